@@ -1,0 +1,58 @@
+// Images: RGBA float, row 0 at the top (as in image files). Files are read
+// and written through OpenImageIO; PNG is 8-bit, EXR float.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace slitview {
+
+struct ImageRGBA {
+  int width = 0;
+  int height = 0;
+  std::vector<glm::vec4> pixels;  // premultiplied RGBA, row-major, row 0 top
+
+  ImageRGBA() = default;
+  ImageRGBA(int w, int h, glm::vec4 fill = glm::vec4(0.0f));
+  glm::vec4& at(int x, int y) { return pixels[static_cast<std::size_t>(y) * width + x]; }
+  const glm::vec4& at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * width + x]; }
+  bool empty() const { return width == 0 || height == 0; }
+};
+
+// A float image of one channel (depth, error maps).
+struct ImageGray {
+  int width = 0;
+  int height = 0;
+  std::vector<float> pixels;
+  ImageGray() = default;
+  ImageGray(int w, int h, float fill = 0.0f);
+  float& at(int x, int y) { return pixels[static_cast<std::size_t>(y) * width + x]; }
+  float at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * width + x]; }
+};
+
+// Write by extension: .png (8-bit, straight RGBA by default, clamped),
+// .exr / .tif (float). Creates parent folders. Throws InputError on failure.
+void writeImage(const std::filesystem::path& file, const ImageRGBA& image);
+void writeImage(const std::filesystem::path& file, const ImageGray& image);
+// Read any format OpenImageIO reads; 1-4 channels become RGBA (grey to
+// RGB, missing alpha = 1). Throws InputError naming the file.
+ImageRGBA readImage(const std::filesystem::path& file);
+
+// Composite over an opaque background colour (for display).
+ImageRGBA overBackground(const ImageRGBA& image, glm::vec3 background);
+
+// Differences between two images of the same size.
+struct ImageDiff {
+  double rmse = 0.0;        // over all RGBA channels
+  double maxAbs = 0.0;      // largest channel difference
+  double psnr = 0.0;        // 20 log10(1 / rmse), infinity when equal
+  double shareOver = 0.0;   // share of pixels with a channel difference over threshold
+};
+ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold = 2.0 / 255.0);
+// |a - b| per channel times `gain`, alpha forced to 1, for looking at.
+ImageRGBA differenceImage(const ImageRGBA& a, const ImageRGBA& b, float gain = 1.0f);
+
+}  // namespace slitview

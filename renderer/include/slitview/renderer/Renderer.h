@@ -1,0 +1,100 @@
+// The renderer interface: every rendering method, CPU or GL, behind one
+// virtual base created by name (createRenderer in slitview/gl/Methods.h for
+// the GL ones, or createReferenceRenderer here for the CPU reference).
+//
+// A renderer holds a volume and a transfer function (set once, kept between
+// renders: GL methods upload them once) and renders views into premultiplied
+// RGBA float images. The volume sits in the world (display) frame through
+// Scene::volumeToWorld, which maps the volume's own mm frame (box
+// [0, extentMm], see Volume.h) to world mm; it must be affine.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "slitview/renderer/Image.h"
+#include "slitview/renderer/TransferFunction.h"
+#include "slitview/renderer/View.h"
+#include "slitview/renderer/Volume.h"
+
+namespace slitview {
+
+enum class RenderMode { Composite, MaximumIntensity, MinimumIntensity, AverageIntensity, Isosurface };
+std::string renderModeName(RenderMode m);
+RenderMode parseRenderMode(const std::string& name);  // "composite", "mip", "minip", "average", "iso"
+
+enum class SliceGeometry { Planes, Shells };  // slices3d
+
+struct RenderSettings {
+  RenderMode mode = RenderMode::Composite;
+  // Sampling distance along each ray in mm (raycast, reference); 0 = half the
+  // smallest voxel spacing, in the world frame.
+  double stepMm = 0.0;
+  bool opacityCorrection = true;      // alpha' = 1 - (1 - alpha)^(step / reference)
+  double earlyTermination = 0.99;     // stop when accumulated alpha reaches this; >= 1 disables
+  bool emptySpaceSkipping = true;     // raycast: min/max bricks against the transfer function
+  int brickSize = 8;                  // voxels per brick edge
+  bool jitter = false;                // raycast: jittered ray start
+  bool quantizeRaySetup8bit = false;  // raycast: the old 8-bit entry/exit coordinates
+  int slices = 0;                     // slices2d/slices3d: slice count, 0 = one per voxel spacing / 2
+  SliceGeometry sliceGeometry = SliceGeometry::Planes;
+  int shellTessellation = 64;         // slices3d shells: segments per 90 degrees
+  bool sliceInterpolation = true;     // slices2d: in-between slices interpolated from neighbours
+  bool emissionOnly = false;          // splat: emission-only compositing (for comparison)
+  double splatOpacityThreshold = 0.0; // splat: skip voxels with opacity <= this
+  double splatRadiusVoxels = 1.5;     // splat: footprint cut-off radius, in voxels (Gaussian sigma = radius / 2)
+  bool shading = false;               // gradient-based Phong in composite mode
+  double isoValue = 0.0;              // isosurface: data value
+  glm::dvec3 lightDirection{0.3, 0.5, 1.0};  // world frame, towards the light
+  std::vector<glm::dvec4> clipPlanes; // world frame: keep points with dot(n, p) + d >= 0; at most 6
+  std::optional<std::pair<glm::dvec3, glm::dvec3>> cropBoxMm;  // volume frame min, max
+  // Throws SettingsError naming the setting when a value cannot be honoured.
+  void validate() const;
+};
+
+struct Scene {
+  glm::dmat4 volumeToWorld{1.0};
+};
+
+struct RenderStats {
+  double seconds = 0.0;
+  double samples = 0.0;        // volume samples taken (where the method samples)
+  double pixels = 0.0;         // pixels rendered
+};
+
+struct RenderResult {
+  ImageRGBA image;
+  std::optional<ImageGray> depth;   // mm along the ray to where opacity first reaches 0.5 (inf: never)
+  RenderStats stats;
+};
+
+// An optional mask of the pixels to render (strip-only rendering): pixels
+// outside keep transparent black. Empty = all pixels.
+struct PixelMask {
+  int width = 0, height = 0;
+  std::vector<unsigned char> inside;  // row 0 top
+  bool empty() const { return inside.empty(); }
+  bool contains(int x, int y) const { return empty() || inside[static_cast<std::size_t>(y) * width + x] != 0; }
+};
+
+class Renderer {
+ public:
+  virtual ~Renderer() = default;
+  virtual std::string name() const = 0;
+  virtual void setVolume(std::shared_ptr<const Volume> volume) = 0;
+  virtual void setTransferFunction(const TransferFunction& tf) = 0;
+  virtual RenderResult render(const View& view, const Scene& scene, const RenderSettings& settings,
+                              const PixelMask& mask = {}) = 0;
+};
+
+// The CPU reference renderer (double precision).
+std::unique_ptr<Renderer> createReferenceRenderer();
+
+// The step renderers use when settings.stepMm is 0, given the scene.
+double defaultStepMm(const Volume& volume, const Scene& scene);
+
+}  // namespace slitview

@@ -1,0 +1,26 @@
+# One GoogleTest program per file tests/<module>/<name>_test.cpp, named
+# <module>_<name>. Tests find data through SLITVIEW_DATA_DIR and write their
+# failure images under build/tests/output.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SLITVIEW_TEST_OUTPUT ${CMAKE_BINARY_DIR}/tests/output)
+file(GLOB SLITVIEW_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_test.cpp)
+foreach(src ${SLITVIEW_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  get_filename_component(dir ${src} DIRECTORY)
+  get_filename_component(module ${dir} NAME)
+  string(REGEX REPLACE "_test$" "" name ${name})
+  set(target test_${module}_${name})
+  add_executable(${target} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/TestSupport.cpp)
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(${target} PRIVATE slitview_renderer_gl slitview_simulator slitview_multiview slitview_renderer
+    slitview_warnings GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_compile_definitions(${target} PRIVATE
+    SLITVIEW_TEST_OUTPUT="${SLITVIEW_TEST_OUTPUT}"
+    SLITVIEW_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    SLITVIEW_BINARY="$<TARGET_FILE:slitview>")
+  add_dependencies(${target} slitview)
+  gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "SLITVIEW_DATA_DIR=${SLITVIEW_DATA_DIR}")
+endforeach()

@@ -1,0 +1,76 @@
+#include "TestSupport.h"
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace slitview::test {
+
+namespace fs = std::filesystem;
+
+fs::path dataDir() {
+  if (const char* env = std::getenv("SLITVIEW_DATA_DIR"); env && *env) return env;
+  return fs::path(SLITVIEW_SOURCE_DIR) / "data";
+}
+
+fs::path sourceDir() { return SLITVIEW_SOURCE_DIR; }
+
+fs::path pydicomTestFiles() { return "/usr/lib/python3/dist-packages/pydicom/data/test_files"; }
+
+fs::path outputDir(const std::string& name) {
+  fs::path dir = fs::path(SLITVIEW_TEST_OUTPUT) / name;
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  fs::create_directories(dir);
+  return dir;
+}
+
+namespace {
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) {
+    if (c == '\'') q += "'\\''";
+    else q += c;
+  }
+  return q + "'";
+}
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+CommandResult runSlitview(const std::vector<std::string>& args) {
+  static int counter = 0;
+  fs::path tmp = fs::temp_directory_path() / ("slitview-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  fs::create_directories(tmp);
+  std::string cmd = shellQuote(SLITVIEW_BINARY);
+  for (const auto& a : args) cmd += " " + shellQuote(a);
+  cmd += " </dev/null >" + shellQuote((tmp / "out").string()) + " 2>" + shellQuote((tmp / "err").string());
+  int status = std::system(cmd.c_str());
+  CommandResult r;
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  r.out = slurp(tmp / "out");
+  r.err = slurp(tmp / "err");
+  fs::remove_all(tmp);
+  return r;
+}
+
+void writeFailureImages(const std::string& name, const ImageRGBA& actual, const ImageRGBA& expected, float gain) {
+  fs::path dir = outputDir(name);
+  writeImage(dir / "actual.png", actual);
+  writeImage(dir / "expected.png", expected);
+  writeImage(dir / "actual.exr", actual);
+  writeImage(dir / "expected.exr", expected);
+  if (actual.width == expected.width && actual.height == expected.height)
+    writeImage(dir / "diff.png", differenceImage(actual, expected, gain));
+  std::fprintf(stderr, "failure images written to %s\n", dir.c_str());
+}
+
+}  // namespace slitview::test
