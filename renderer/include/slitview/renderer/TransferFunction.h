@@ -14,6 +14,7 @@
 //
 // JSON format (docs/transfer-functions.md):
 //   { "name": "ct-bone", "reference_step_mm": 1.0, "scale": 1, "bias": 0,
+//     "normalized": false,
 //     "points": [ { "value": 300, "rgba": [1, 0.9, 0.8, 0.0] }, ... ] }
 #pragma once
 
@@ -37,6 +38,9 @@ class TransferFunction {
   double referenceStepMm = 1.0;
   double scale = 1.0;
   double bias = 0.0;
+  // Keys are fractions of the volume's value range (0 = min, 1 = max);
+  // resolved() turns them into data values.
+  bool normalized = false;
 
   // Colour and opacity (per reference step) at data value v.
   glm::dvec4 evaluate(double v) const;
@@ -48,6 +52,10 @@ class TransferFunction {
   double maxOpacity(double lo, double hi) const;
   // Data value of key i after scale and bias.
   double keyValue(std::size_t i) const { return points[i].value * scale + bias; }
+
+  // A copy with keys in data values: for a normalized function, scale and
+  // bias become (hi - lo) and lo; otherwise unchanged.
+  TransferFunction resolved(double lo, double hi) const;
 
   // Throws InputError (with `where` and the field) when the function is invalid.
   void validate(const std::string& where) const;

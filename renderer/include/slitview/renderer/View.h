@@ -41,7 +41,13 @@ class View {
 };
 
 // A pinhole view defined by a world -> clip matrix (any off-axis frustum).
-// Rays start at the centre of projection recovered from the matrix.
+// Rays start at the centre of projection recovered from the matrix
+// (C = M^-1 (0, 0, 1, 0), the point with clip x = y = w = 0) and have unit
+// length, so ray parameters are mm from the eye; they pass through the
+// pixel's point on the near and far planes. An orthographic matrix gives
+// parallel rays starting on the near plane. project() returns depth = clip w
+// (perspective: distance from the eye along the view axis) or NDC z
+// (orthographic).
 class MatrixView : public View {
  public:
   // Throws SettingsError when the matrix is singular or not finite, or the
@@ -58,6 +64,7 @@ class MatrixView : public View {
   glm::dmat4 m_, inv_;
   glm::dvec3 eye_;
   int width_, height_;
+  bool orthographic_ = false;  // centre of projection at infinity: parallel rays from the near plane
 };
 
 // Kooima's generalised perspective: eye at `eye`, image plane the rectangle

@@ -1,0 +1,54 @@
+// The slitview command line: one function per subcommand registers its
+// options on the CLI11 app and returns the action to run after parsing.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "slitview/renderer/Volume.h"
+
+namespace slitview::app {
+
+using Action = std::function<int()>;
+
+// Exit codes: 0 success, 1 a check failed (check-tearing), 2 usage or
+// settings error, 3 bad input (files, data), 4 internal error.
+enum ExitCode { kOk = 0, kCheckFailed = 1, kUsage = 2, kBadInput = 3, kInternal = 4 };
+
+// Each registers its subcommand and sets `action` to run when it is chosen.
+void addInfoCommand(CLI::App& app, Action& action);
+void addRenderCommand(CLI::App& app, Action& action);
+
+// VOLUME and the raw-file options, shared by every command that loads a volume.
+struct VolumeArgs {
+  std::string spec;
+  std::string rawDims, rawType, rawSpacing = "1,1,1";
+  bool rawBigEndian = false;
+  std::size_t rawHeaderBytes = 0;
+};
+void addVolumeOptions(CLI::App& cmd, VolumeArgs& args, bool required = true);
+// Throws InputError / SettingsError with the file or option named.
+Volume loadVolumeFromArgs(const VolumeArgs& args);
+
+// Shared option helpers.
+// Parse "WxH" (e.g. 512x512); throws SettingsError naming the option.
+std::pair<int, int> parseSize(const std::string& text, const std::string& option);
+// Parse "X,Y,Z" numbers; throws SettingsError naming the option.
+std::vector<double> parseNumbers(const std::string& text, std::size_t count, const std::string& option);
+
+// Progress on a terminal (stderr is a tty): "label  12/48"; silent otherwise.
+class Progress {
+ public:
+  Progress(std::string label, int total);
+  void step(int done);
+  ~Progress();
+
+ private:
+  std::string label_;
+  int total_;
+  bool tty_;
+};
+
+}  // namespace slitview::app

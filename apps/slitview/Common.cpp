@@ -1,0 +1,94 @@
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "Commands.h"
+#include "slitview/renderer/Error.h"
+#include "slitview/renderer/VolumeIO.h"
+
+namespace slitview::app {
+
+std::pair<int, int> parseSize(const std::string& text, const std::string& option) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X'))
+    throw SettingsError(concat(option, ": expected WIDTHxHEIGHT such as 512x512, got '", text, "'"));
+  if (w <= 0 || h <= 0) throw SettingsError(concat(option, ": width and height must be positive, got '", text, "'"));
+  return {w, h};
+}
+
+std::vector<double> parseNumbers(const std::string& text, std::size_t count, const std::string& option) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t used = 0;
+      double v = std::stod(item, &used);
+      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      throw SettingsError(concat(option, ": '", item, "' is not a finite number"));
+    }
+  }
+  if (out.size() != count) throw SettingsError(concat(option, ": expected ", count, " comma-separated numbers, got '", text, "'"));
+  return out;
+}
+
+void addVolumeOptions(CLI::App& cmd, VolumeArgs& args, bool required) {
+  auto* opt = cmd.add_option("VOLUME", args.spec,
+                             "a path (DICOM folder or files, .nii[.gz], .nrrd, .nhdr, .mha, .mhd, .raw), "
+                             "'default' or phantom:shepp-logan[:N]");
+  if (required) opt->required();
+  cmd.add_option("--raw-dims", args.rawDims, "raw files: NX,NY,NZ")->group("Raw files");
+  cmd.add_option("--raw-type", args.rawType, "raw files: uint8, int8, uint16, int16, uint32, int32, float32, float64")
+      ->group("Raw files");
+  cmd.add_option("--raw-spacing", args.rawSpacing, "raw files: SX,SY,SZ in mm (default 1,1,1)")->group("Raw files");
+  cmd.add_flag("--raw-big-endian", args.rawBigEndian, "raw files: big-endian voxels")->group("Raw files");
+  cmd.add_option("--raw-header-bytes", args.rawHeaderBytes, "raw files: bytes to skip at the start")->group("Raw files");
+}
+
+Volume loadVolumeFromArgs(const VolumeArgs& args) {
+  LoadOptions options;
+  if (!args.rawDims.empty() || !args.rawType.empty()) {
+    RawOptions raw;
+    auto d = parseNumbers(args.rawDims, 3, "--raw-dims");
+    for (int i = 0; i < 3; ++i) {
+      if (d[i] < 1 || d[i] != std::floor(d[i])) throw SettingsError("--raw-dims: expected three positive integers");
+      raw.dims[i] = static_cast<int>(d[i]);
+    }
+    auto s = parseNumbers(args.rawSpacing, 3, "--raw-spacing");
+    for (int i = 0; i < 3; ++i) {
+      if (s[i] <= 0) throw SettingsError("--raw-spacing: spacings must be > 0");
+      raw.spacingMm[i] = s[i];
+    }
+    static const std::pair<const char*, VoxelType> types[] = {
+        {"uint8", VoxelType::UInt8},   {"int8", VoxelType::Int8},     {"uint16", VoxelType::UInt16},
+        {"int16", VoxelType::Int16},   {"uint32", VoxelType::UInt32}, {"int32", VoxelType::Int32},
+        {"float32", VoxelType::Float32}, {"float64", VoxelType::Float64}};
+    bool found = false;
+    for (const auto& [name, t] : types)
+      if (args.rawType == name) raw.type = t, found = true;
+    if (!found) throw SettingsError(concat("--raw-type: unknown type '", args.rawType, "'"));
+    raw.bigEndian = args.rawBigEndian;
+    raw.headerBytes = args.rawHeaderBytes;
+    options.raw = raw;
+  }
+  return loadVolume(args.spec, options);
+}
+
+Progress::Progress(std::string label, int total) : label_(std::move(label)), total_(total), tty_(isatty(2) != 0) {}
+
+void Progress::step(int done) {
+  if (!tty_) return;
+  std::fprintf(stderr, "\r%s %d/%d", label_.c_str(), done, total_);
+  std::fflush(stderr);
+}
+
+Progress::~Progress() {
+  if (tty_) std::fprintf(stderr, "\r%s done%*s\n", label_.c_str(), 10, "");
+}
+
+}  // namespace slitview::app

@@ -1,0 +1,145 @@
+// Image files through OpenImageIO; image comparisons.
+#include "slitview/renderer/Image.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "slitview/renderer/Error.h"
+
+namespace slitview {
+
+namespace fs = std::filesystem;
+
+ImageRGBA::ImageRGBA(int w, int h, glm::vec4 fill)
+    : width(w), height(h), pixels(static_cast<std::size_t>(std::max(w, 0)) * std::max(h, 0), fill) {}
+
+ImageGray::ImageGray(int w, int h, float fill)
+    : width(w), height(h), pixels(static_cast<std::size_t>(std::max(w, 0)) * std::max(h, 0), fill) {}
+
+namespace {
+
+std::string lowerExtension(const fs::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+void writeChannels(const fs::path& file, int width, int height, int channels, const float* data) {
+  if (width <= 0 || height <= 0) throw InputError(concat(file.string(), ": cannot write an empty image"));
+  if (file.has_parent_path()) fs::create_directories(file.parent_path());
+  std::string ext = lowerExtension(file);
+  bool eightBit = ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".gif" || ext == ".bmp";
+  auto out = OIIO::ImageOutput::create(file.string());
+  if (!out) throw InputError(concat(file.string(), ": no image writer for this extension (", OIIO::geterror(), ")"));
+  OIIO::ImageSpec spec(width, height, channels, eightBit ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
+  if (channels == 4) spec.alpha_channel = 3;
+  // Write to a temporary name, then rename: no half-written files.
+  fs::path tmp = file;
+  tmp += ".part" + ext;
+  if (!out->open(tmp.string(), spec)) throw InputError(concat(file.string(), ": cannot open for writing: ", out->geterror()));
+  bool ok = out->write_image(OIIO::TypeDesc::FLOAT, data);
+  ok = out->close() && ok;
+  if (!ok) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw InputError(concat(file.string(), ": write failed: ", out->geterror()));
+  }
+  fs::rename(tmp, file);
+}
+
+}  // namespace
+
+void writeImage(const fs::path& file, const ImageRGBA& image) {
+  std::string ext = lowerExtension(file);
+  bool eightBit = ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".gif" || ext == ".bmp";
+  std::vector<float> data(image.pixels.size() * 4);
+  for (std::size_t i = 0; i < image.pixels.size(); ++i) {
+    glm::vec4 p = image.pixels[i];
+    if (eightBit) {
+      // 8-bit files hold straight (not premultiplied) colour, as PNG defines.
+      if (p.a > 1e-6f) p = glm::vec4(glm::vec3(p) / p.a, p.a);
+      p = glm::clamp(p, glm::vec4(0.0f), glm::vec4(1.0f));
+    }
+    for (int c = 0; c < 4; ++c) data[i * 4 + c] = p[c];
+  }
+  writeChannels(file, image.width, image.height, 4, data.data());
+}
+
+void writeImage(const fs::path& file, const ImageGray& image) {
+  writeChannels(file, image.width, image.height, 1, image.pixels.data());
+}
+
+ImageRGBA readImage(const fs::path& file) {
+  if (!fs::exists(file)) throw InputError(concat(file.string(), ": no such file"));
+  auto in = OIIO::ImageInput::open(file.string());
+  if (!in) throw InputError(concat(file.string(), ": cannot read image: ", OIIO::geterror()));
+  const OIIO::ImageSpec& spec = in->spec();
+  int w = spec.width, h = spec.height, nc = spec.nchannels;
+  if (w <= 0 || h <= 0 || nc <= 0) throw InputError(concat(file.string(), ": image has no pixels"));
+  if (static_cast<long long>(w) * h > (1LL << 28)) throw InputError(concat(file.string(), ": image of ", w, "x", h, " is too large"));
+  std::vector<float> data(static_cast<std::size_t>(w) * h * nc);
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, data.data()))
+    throw InputError(concat(file.string(), ": read failed: ", in->geterror()));
+  bool eightBit = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
+  ImageRGBA img(w, h);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) {
+    const float* s = &data[i * nc];
+    glm::vec4 p;
+    if (nc == 1) p = glm::vec4(s[0], s[0], s[0], 1.0f);
+    else if (nc == 2) p = glm::vec4(s[0], s[0], s[0], s[1]);
+    else if (nc == 3) p = glm::vec4(s[0], s[1], s[2], 1.0f);
+    else p = glm::vec4(s[0], s[1], s[2], s[3]);
+    if (eightBit && (nc == 2 || nc >= 4)) p = glm::vec4(glm::vec3(p) * p.a, p.a);  // straight -> premultiplied
+    img.pixels[i] = p;
+  }
+  in->close();
+  return img;
+}
+
+ImageRGBA overBackground(const ImageRGBA& image, glm::vec3 background) {
+  ImageRGBA out(image.width, image.height);
+  for (std::size_t i = 0; i < image.pixels.size(); ++i) {
+    const glm::vec4& p = image.pixels[i];
+    out.pixels[i] = glm::vec4(glm::vec3(p) + background * (1.0f - p.a), 1.0f);
+  }
+  return out;
+}
+
+ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold) {
+  SV_CHECK(a.width == b.width && a.height == b.height, "image sizes differ: ", a.width, "x", a.height, " vs ",
+           b.width, "x", b.height);
+  ImageDiff d;
+  double sum = 0.0;
+  std::size_t over = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    double pixelMax = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      double e = static_cast<double>(a.pixels[i][c]) - b.pixels[i][c];
+      sum += e * e;
+      pixelMax = std::max(pixelMax, std::abs(e));
+    }
+    d.maxAbs = std::max(d.maxAbs, pixelMax);
+    if (pixelMax > threshold) ++over;
+  }
+  std::size_t n = a.pixels.size();
+  d.rmse = n ? std::sqrt(sum / (4.0 * n)) : 0.0;
+  d.psnr = d.rmse > 0 ? 20.0 * std::log10(1.0 / d.rmse) : std::numeric_limits<double>::infinity();
+  d.shareOver = n ? static_cast<double>(over) / n : 0.0;
+  return d;
+}
+
+ImageRGBA differenceImage(const ImageRGBA& a, const ImageRGBA& b, float gain) {
+  SV_CHECK(a.width == b.width && a.height == b.height, "image sizes differ");
+  ImageRGBA out(a.width, a.height);
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    glm::vec4 d = glm::abs(a.pixels[i] - b.pixels[i]) * gain;
+    float alphaDiff = d.a;
+    out.pixels[i] = glm::vec4(glm::max(glm::vec3(d), glm::vec3(alphaDiff)), 1.0f);
+  }
+  return out;
+}
+
+}  // namespace slitview
