@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/Volume.h"
 
 namespace slitview::app {
@@ -31,6 +32,11 @@ struct VolumeArgs {
 void addVolumeOptions(CLI::App& cmd, VolumeArgs& args, bool required = true);
 // Throws InputError / SettingsError with the file or option named.
 Volume loadVolumeFromArgs(const VolumeArgs& args);
+
+// The scene transform for a volume: "patient" turns LPS-like axes so the face
+// looks at the viewer, head up; "volume" keeps the volume axes. Both centre
+// the volume box on the origin.
+Scene sceneForVolume(const Volume& volume, const std::string& orient);
 
 // Shared option helpers.
 // Parse "WxH" (e.g. 512x512); throws SettingsError naming the option.

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "TestSupport.h"
+#include "slitview/renderer/Image.h"
 
 using slitview::test::runSlitview;
 
@@ -95,4 +96,65 @@ TEST(Cli, InfoGlReportsOsMesa) {
     }
   }
   EXPECT_TRUE(osmesa) << r.out;
+}
+
+TEST(Cli, RenderWritesImageAndRecord) {
+  auto dir = slitview::test::outputDir("cli_render");
+  for (const char* method : {"reference", "raycast"}) {
+    auto out = dir / method;
+    auto r = runSlitview({"render", "phantom:shepp-logan:32", "--method", method, "--tf", "phantom-steps", "--size",
+                          "40x30", "--exr", "--out", out.string()});
+    ASSERT_EQ(r.exitCode, 0) << method << ": " << r.err;
+    EXPECT_TRUE(std::filesystem::exists(out / "render.png"));
+    EXPECT_TRUE(std::filesystem::exists(out / "render.exr"));
+    auto j = nlohmann::json::parse(std::ifstream(out / "render.json"));
+    EXPECT_EQ(j["settings"]["method"], method);
+    EXPECT_EQ(j["size"], nlohmann::json({40, 30}));
+    EXPECT_GT(j["seconds"].get<double>(), 0.0);
+    auto img = slitview::readImage(out / "render.exr");
+    EXPECT_EQ(img.width, 40);
+    EXPECT_EQ(img.height, 30);
+    double alpha = 0;
+    for (const auto& p : img.pixels) alpha += p.a;
+    EXPECT_GT(alpha, 1.0) << "the phantom should be visible";
+  }
+}
+
+TEST(Cli, RenderRefusesBadSettings) {
+  auto out = slitview::test::outputDir("cli_render_bad");
+  auto base = std::vector<std::string>{"render", "phantom:shepp-logan:16", "--method", "reference", "--out", out.string()};
+  auto with = [&](std::vector<std::string> extra) {
+    auto args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return runSlitview(args);
+  };
+  struct Case {
+    std::vector<std::string> args;
+    const char* mentions;
+  };
+  for (const Case& c : std::vector<Case>{{{"--step", "-1"}, "step"},
+                                          {{"--step", "nan"}, "step"},
+                                          {{"--size", "0x10"}, "--size"},
+                                          {{"--size", "big"}, "--size"},
+                                          {{"--method", "voxelise"}, "voxelise"},
+                                          {{"--mode", "xray"}, "xray"},
+                                          {{"--slices", "-3"}, "slices"},
+                                          {{"--clip", "0,0,0,1"}, "--clip"}}) {
+    auto r = with(c.args);
+    EXPECT_EQ(r.exitCode, 2) << c.args[0] << " " << c.args[1] << ": " << r.err;
+    EXPECT_NE(r.err.find(c.mentions), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out / "render.png"));
+  auto r = with({"--tf", "/nonexistent/tf.json"});
+  EXPECT_EQ(r.exitCode, 3);
+  EXPECT_NE(r.err.find("/nonexistent/tf.json"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ClipPlanesThatRemoveEverythingGiveAnEmptyImage) {
+  auto out = slitview::test::outputDir("cli_render_clip_all");
+  auto r = runSlitview({"render", "phantom:shepp-logan:16", "--method", "reference", "--tf", "phantom-steps", "--size",
+                        "20x20", "--clip", "0,0,1,-10000", "--exr", "--out", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto img = slitview::readImage(out / "render.exr");
+  for (const auto& p : img.pixels) ASSERT_EQ(p, glm::vec4(0.0f));
 }

@@ -147,20 +147,52 @@ TEST_P(HeadlessBackend, OversizedFramebufferIsRefused) {
 INSTANTIATE_TEST_SUITE_P(GlContext, HeadlessBackend, ::testing::Values(Backend::OSMesa, Backend::EGL),
                          [](const auto& param) { return backendName(param.param); });
 
-TEST(GlContext, TwoLiveContextsSwitchWithMakeCurrent) {
+TEST(GlContext, SwitchFromEglToOsMesaAndBack) {
   auto a = GlContext::create(Backend::OSMesa);
   auto b = GlContext::create(Backend::EGL);
-  EXPECT_EQ(glApiOwner(), b.get());
-  a->makeCurrent();
-  EXPECT_EQ(glApiOwner(), a.get());
-  EXPECT_EQ(a->info().backend, "osmesa");
+  for (int round = 0; round < 2; ++round) {
+    SCOPED_TRACE(round);
+    a->makeCurrent();
+    EXPECT_GT(a->info().maxTextureSize, 0);
+    renderQuadAndCheck();
+    b->makeCurrent();
+    EXPECT_GT(b->info().maxTextureSize, 0);
+    renderQuadAndCheck();
+  }
+}
+
+// EGL current, then an OSMesa context made and destroyed, then the EGL
+// context made current again: without releasing EGL when OSMesa becomes
+// current, GL calls went nowhere here (glGetIntegerv left its output alone).
+TEST(GlContext, EglWorksAgainAfterAnOsMesaContextIsGone) {
+  auto b = GlContext::create(Backend::EGL);
   renderQuadAndCheck();
+  {
+    auto a = GlContext::create(Backend::OSMesa);
+    renderQuadAndCheck();
+  }
+  EXPECT_EQ(glApiOwner(), nullptr);
   b->makeCurrent();
-  EXPECT_EQ(b->info().backend, "egl");
-  renderGradientAndCheck();
-  a.reset();  // not current: the table stays b's
-  EXPECT_EQ(glApiOwner(), b.get());
+  EXPECT_GT(b->info().maxTextureSize, 0);
   renderQuadAndCheck();
+}
+
+TEST(GlContext, LiveContextsOfBothBackendsSwitchWithMakeCurrent) {
+  auto a = GlContext::create(Backend::OSMesa);
+  auto b = GlContext::create(Backend::EGL);
+  auto c = GlContext::create(Backend::OSMesa, 20, 20);
+  EXPECT_EQ(glApiOwner(), c.get());
+  for (int round = 0; round < 2; ++round)
+    for (GlContext* context : {a.get(), b.get(), c.get(), b.get()}) {
+      SCOPED_TRACE(backendName(context->backend()) + " round " + std::to_string(round));
+      context->makeCurrent();
+      EXPECT_EQ(glApiOwner(), context);
+      EXPECT_EQ(context->info().backend, backendName(context->backend()));
+      renderQuadAndCheck();
+    }
+  a.reset();  // not current (b is): the table stays b's
+  EXPECT_EQ(glApiOwner(), b.get());
+  renderGradientAndCheck();
 }
 
 TEST(GlContext, GlfwWithoutDisplayIsASettingsError) {

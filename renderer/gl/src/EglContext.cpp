@@ -78,6 +78,7 @@ class EglContext final : public GlContext {
   }
 
   void makeCurrent() override {
+    releaseCurrentExcept(Backend::EGL);
     if (!eglMakeCurrent(dpy_, surface_, surface_, ctx_))
       throw SettingsError(concat("egl: eglMakeCurrent failed (", eglErrorText(), ")"));
     loadGlApi(*this);
@@ -129,6 +130,13 @@ EGLDisplay openDisplay() {
 }
 
 }  // namespace
+
+void releaseCurrentEgl() {
+  // Only when some context is current: eglGetCurrentContext does not load
+  // or initialise anything.
+  if (eglGetCurrentContext() != EGL_NO_CONTEXT)
+    eglMakeCurrent(eglGetCurrentDisplay(), EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
 
 std::unique_ptr<GlContext> createEglContext(int width, int height) {
   EGLDisplay dpy = openDisplay();

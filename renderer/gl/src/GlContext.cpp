@@ -45,6 +45,12 @@ std::unique_ptr<GlContext> GlContext::create(Backend backend, int width, int hei
   throw SettingsError("unknown GL backend");
 }
 
+void detail::releaseCurrentExcept(Backend self) {
+  if (self != Backend::OSMesa) detail::releaseCurrentOsMesa();
+  if (self != Backend::EGL) detail::releaseCurrentEgl();
+  if (self != Backend::GLFW) detail::releaseCurrentGlfw();
+}
+
 std::vector<BackendProbe> probeBackends(bool includeGlfw) {
   std::vector<BackendProbe> probes;
   std::vector<Backend> backends = {Backend::OSMesa, Backend::EGL};

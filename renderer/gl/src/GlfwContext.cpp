@@ -39,6 +39,7 @@ class GlfwContext final : public GlContext {
   }
 
   void makeCurrent() override {
+    releaseCurrentExcept(Backend::GLFW);
     glfwMakeContextCurrent(window_);
     loadGlApi(*this);
   }
@@ -56,6 +57,10 @@ class GlfwContext final : public GlContext {
 };
 
 }  // namespace
+
+void releaseCurrentGlfw() {
+  if (g_windows > 0 && glfwGetCurrentContext()) glfwMakeContextCurrent(nullptr);
+}
 
 std::unique_ptr<GlContext> createGlfwContext(int width, int height, bool visible) {
   glfwSetErrorCallback(onGlfwError);
@@ -81,6 +86,8 @@ std::unique_ptr<GlContext> createGlfwContext(int width, int height, bool visible
 }
 
 #else
+
+void releaseCurrentGlfw() {}
 
 std::unique_ptr<GlContext> createGlfwContext(int, int, bool) {
   throw SettingsError("glfw: this build has no GLFW (configured with SLITVIEW_WITH_GLFW=OFF)");

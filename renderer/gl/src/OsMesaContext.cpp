@@ -26,6 +26,7 @@ class OsMesaContext final : public GlContext {
   }
 
   void makeCurrent() override {
+    releaseCurrentExcept(Backend::OSMesa);
     if (!OSMesaMakeCurrent(ctx_, buffer_, GL_UNSIGNED_BYTE, width_, height_))
       throw SettingsError("osmesa: OSMesaMakeCurrent failed");
     loadGlApi(*this);
@@ -44,6 +45,10 @@ class OsMesaContext final : public GlContext {
 };
 
 }  // namespace
+
+void releaseCurrentOsMesa() {
+  if (OSMesaGetCurrentContext()) OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+}
 
 std::unique_ptr<GlContext> createOsMesaContext(int width, int height) {
   OSMesaContext ctx = nullptr;

@@ -7,6 +7,23 @@
 // RGBA float images. The volume sits in the world (display) frame through
 // Scene::volumeToWorld, which maps the volume's own mm frame (box
 // [0, extentMm], see Volume.h) to world mm; it must be affine.
+//
+// Mode outputs (every method):
+//  - composite: premultiplied emission-absorption colour and opacity.
+//  - mip / minip / average: grey g = (v - volume.minValue) / (maxValue -
+//    minValue), clamped to [0, 1] (0 when max == min), as RGB = (g, g, g)
+//    with alpha 1 where the ray crosses the (cropped, clipped) volume box
+//    and 0 elsewhere. Depth: where the maximum / minimum lies; average: the
+//    entry point.
+//  - iso: the first crossing of isoValue from below along the ray (a ray that
+//    enters the box already at or above it hits at the entry: a cut face);
+//    colour tf.evaluate(isoValue).rgb shaded, alpha 1.
+// Shading (iso, and composite with settings.shading): normal N = -grad / |grad|
+// of the reconstructed field (central differences, one voxel spacing, taken
+// to the world frame), turned to face the viewer (two-sided); L =
+// normalize(lightDirection), V = towards the eye, H = normalize(L + V);
+// colour = clamp(C (0.25 + 0.75 max(0, N.L)) + 0.25 max(0, N.H)^32, 0, 1).
+// Where the gradient vanishes the colour is left unshaded.
 #pragma once
 
 #include <memory>
@@ -91,7 +108,11 @@ class Renderer {
                               const PixelMask& mask = {}) = 0;
 };
 
-// The CPU reference renderer (double precision).
+// The CPU reference renderer (double precision). It integrates exactly per
+// step segment (midpoint value, a = 1 - exp(-tau h); second order in the
+// step), always opacity-corrected; with stepMm = 0 it uses half of
+// defaultStepMm (a quarter of the smallest voxel spacing). It always
+// returns a depth image.
 std::unique_ptr<Renderer> createReferenceRenderer();
 
 // The step renderers use when settings.stepMm is 0, given the scene.

@@ -1,0 +1,101 @@
+// The shared part of every GL rendering method: the volume as a 3D texture
+// (uploaded once per setVolume), the transfer function as a 1D lookup table,
+// the render target, the pixel mask, and the GLSL that every method's
+// fragment shader includes (classification, opacity correction, clipping,
+// gradients, shading). A method implements draw().
+//
+// GLSL conventions (kCommonGlsl):
+//   volume frame: mm, box [0, uVolumeExtent]; uWorldToVolume maps world mm to it
+//   sampleValue(pVol)     data value (HU...) at a volume-frame point, trilinear
+//   classify(v)           colour and opacity per reference step (post-classification)
+//   correctOpacity(a, s)  opacity for a step of s world mm
+//   inside(pWorld)        inside the crop box, the volume box and every clip plane
+//   masked()              pixel excluded by the PixelMask
+//   gradientWorld(pVol)   data gradient in world axes (central differences)
+//   shade(c, g, viewDir)  the Phong model of Renderer.h
+// Rasterising methods hand triangles in world coordinates to drawWorldTriangles:
+// with the view's matrix where it has one (perspective-correct), otherwise
+// each vertex is projected on the CPU through View::project.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "slitview/gl/GlApi.h"
+#include "slitview/gl/GlContext.h"
+#include "slitview/renderer/Renderer.h"
+
+namespace slitview::gl {
+
+// Everything a method needs for one render call.
+struct FrameSetup {
+  const View* view = nullptr;
+  const Scene* scene = nullptr;
+  const RenderSettings* settings = nullptr;
+  glm::dmat4 worldToVolume{1.0};
+  glm::dmat4 volumeToWorld{1.0};
+  double stepMm = 1.0;          // world mm (settings.stepMm or the default)
+  double worldPerVolumeMm = 1.0;  // scale of the scene transform
+  glm::dvec3 boxMinVol{0.0}, boxMaxVol{0.0};  // crop box clipped to the volume box
+  int width = 0, height = 0;
+};
+
+// One vertex for drawWorldTriangles: world position and a free attribute.
+struct WorldVertex {
+  glm::vec3 world;
+  glm::vec4 extra{0.0f};
+};
+
+class GlVolumeRenderer : public Renderer {
+ public:
+  explicit GlVolumeRenderer(GlContext& context);
+  ~GlVolumeRenderer() override;
+  void setVolume(std::shared_ptr<const Volume> volume) override;
+  void setTransferFunction(const TransferFunction& tf) override;
+  RenderResult render(const View& view, const Scene& scene, const RenderSettings& settings,
+                      const PixelMask& mask) final;
+  int volumeUploads() const { return volumeUploads_; }
+
+  static const char* const kCommonGlsl;       // prepend after "#version 330 core"
+  static const char* const kWorldVertexShader;  // for drawWorldTriangles
+
+ protected:
+  // Draw into the bound, cleared (transparent black) render target. Return
+  // the number of volume samples taken (an estimate where the GPU decides).
+  virtual double draw(const FrameSetup& frame) = 0;
+  // Set every uniform of kCommonGlsl on `program` (which must be in use) and
+  // bind the textures to units 0 (volume), 1 (transfer function), 2 (mask).
+  void setCommonUniforms(GLuint program, const FrameSetup& frame) const;
+  // Draw triangles (3 vertices each) in world coordinates through the view.
+  void drawWorldTriangles(const std::vector<WorldVertex>& vertices, const FrameSetup& frame);
+  // Compile "#version 330 core" + kCommonGlsl + body, cached by name.
+  GLuint program(const std::string& name, const char* vertexSource, const char* fragmentBody);
+
+  const Volume& volume() const { return *volume_; }
+  const TransferFunction& transferFunction() const { return tf_; }
+  GlContext& context() { return context_; }
+  GLuint volumeTexture() const { return volumeTexture_; }
+
+ private:
+  GlContext& context_;
+  std::shared_ptr<const Volume> volume_;
+  TransferFunction tf_;
+  bool haveTf_ = false;
+  GLuint volumeTexture_ = 0, tfTexture_ = 0, maskTexture_ = 0;
+  GLuint vao_ = 0, vbo_ = 0;
+  glm::vec2 valueMap_{1.0f, 0.0f};
+  bool useMask_ = false;
+  int volumeUploads_ = 0;
+  std::optional<Framebuffer> target_;
+  std::vector<std::pair<std::string, GLuint>> programs_;
+};
+
+// Factories, one per method file.
+std::unique_ptr<Renderer> createRaycastRenderer(GlContext& context);
+std::unique_ptr<Renderer> createSlices2dRenderer(GlContext& context);
+std::unique_ptr<Renderer> createSlices3dRenderer(GlContext& context);
+std::unique_ptr<Renderer> createSplatRenderer(GlContext& context);
+
+}  // namespace slitview::gl

@@ -1,0 +1,638 @@
+// slices3d: 3D-texture slicing (DESIGN.md, Rendering: "3D texture:
+// view-aligned slices and spherical shells").
+//
+// Proxy geometry (settings.sliceGeometry):
+//  - Planes: perpendicular to n, the unit direction from the view's centre of
+//    projection C to the centre of the (cropped) volume box (orthographic
+//    views: the view direction). They are spaced evenly over the box's depth
+//    range along n: settings.slices planes, or (slices = 0) as many as make
+//    the spacing at most half the smallest voxel spacing in world mm
+//    (defaultStepMm). Plane k sits at the middle of its slab, depth
+//    dmin + (k + 1/2) spacing. Each plane is cut with the box on the CPU (the
+//    edge intersections sorted around their centroid give a convex polygon),
+//    clipped by the clip planes, fanned into triangles and drawn with
+//    drawWorldTriangles. For a view without a matrix every triangle is
+//    subdivided until each edge's projected midpoint is within 0.25 pixel of
+//    the midpoint of its projected ends (linear interpolation in the image is
+//    then within about that of the true mapping).
+//  - Shells: spheres centred on C, radii spaced the same way between a lower
+//    bound of the distance from C to the box (the largest signed distance to
+//    its six face planes, 0 when C is inside) and the farthest corner. Each
+//    shell is a grid of settings.shellTessellation segments per 90 degrees
+//    over the rectangle (in gnomonic coordinates around the axis C -> box
+//    centre) that holds the box's corners; when C is inside the box or a
+//    corner is more than about 75 degrees off that axis, a whole cube-sphere.
+//    Fragments outside the box or the clip planes are discarded (inside()).
+//    Matrix views transform a shared direction mesh in the vertex shader (one
+//    draw per radius); views without a matrix go through drawWorldTriangles.
+//
+// Per fragment: the trilinear value (sampleValue), post-classification, and
+// opacity correction for the true length of the ray between this proxy
+// surface and the next: planes spacing / |cos(ray, n)| (for a perspective
+// view constant along each ray), shells the radial spacing dr / |cos(ray,
+// radius)|, i.e. dr for a view whose rays start at C.
+//
+// Compositing (float RGBA target):
+//  - composite: front to back, nearest surface first, 'under' blending of
+//    premultiplied colour: dst += (1 - dst.a) src, i.e.
+//    glBlendFuncSeparate(ONE_MINUS_DST_ALPHA, ONE, ONE_MINUS_DST_ALPHA, ONE).
+//    Early termination (settings.earlyTermination) is not applied: blending
+//    cannot stop a pixel, so every surface is composited (the image differs
+//    from one that stops at 0.99 by at most 1 - earlyTermination).
+//  - mip: GL_MAX of (g, g, g, 1) straight into the target (alpha 1 = the ray
+//    met the box). minip: GL_MAX of (1 - g, ., ., 1) into a scratch target,
+//    resolved to g. average: additive (w g, w) with w the step length along
+//    the ray into the scratch target, resolved to sum(w g) / sum(w).
+//  - iso: front to back 'under' blending of opaque hits. A fragment at or
+//    above isoValue whose predecessor on the ray (one step back) is outside
+//    or below it bisects between the two (12 steps) and shades the crossing
+//    (or the entry point: a cut face); fragments behind a hit write nothing.
+//    A surface thinner than a slab can be missed.
+// Views with a matrix are drawn with GL_DEPTH_CLAMP, so the near and far
+// planes do not cut the volume (the reference has no near/far either);
+// perspective rays start at C, so planes behind it are skipped; orthographic
+// rays start on the near plane, so geometry in front of it is skipped or
+// discarded. Known limitation: planes need C outside the box (rays leaving C
+// away from n meet planes in the wrong order); shells have no such limit.
+//
+// RenderStats.samples: fragments that reached the blending stage (a
+// GL_SAMPLES_PASSED query: inside the box, the clip planes and the mask),
+// one volume sample each, plus 6 per fragment for the gradient when shading
+// (an upper bound: fragments of zero opacity skip it); iso: 2 per fragment
+// plus 18 per pixel (the bisection and the gradient of the hit).
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "GlVolumeRenderer.h"
+#include "slitview/renderer/Error.h"
+
+namespace slitview::gl {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+const char* const kShellVertexShader = R"(#version 330 core
+layout(location = 0) in vec3 aDir;
+uniform mat4 uViewMatrix;
+uniform vec3 uShellCentre;
+uniform float uRadius;
+out vec3 vWorld;
+out vec4 vExtra;
+void main() {
+  vec3 w = uShellCentre + uRadius * aDir;
+  vWorld = w;
+  vExtra = vec4(0.0);
+  gl_Position = uViewMatrix * vec4(w, 1.0);
+}
+)";
+
+const char* const kSliceFragment = R"(
+in vec3 vWorld;
+in vec4 vExtra;
+out vec4 fragColor;
+uniform int uMode;          // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
+uniform int uGeometry;      // 0 planes, 1 shells
+uniform vec3 uCentre;       // centre of projection: the shells' centre
+uniform vec3 uPlaneNormal;  // planes: unit normal, away from the viewer
+uniform float uSpacing;     // mm between consecutive surfaces, along n or radially
+uniform int uRayMode;       // 0 perspective from uEye, 1 parallel uRayDir from the plane through uEye, 2 per vertex
+uniform vec3 uEye;
+uniform vec3 uRayDir;
+uniform bool uShading;
+uniform float uIsoValue;
+uniform vec3 uIsoColour;
+
+vec3 rayDirection() {
+  vec3 d = uRayMode == 0 ? vWorld - uEye : (uRayMode == 1 ? uRayDir : vExtra.xyz);
+  float l = length(d);
+  return l > 0.0 ? d / l : uPlaneNormal;
+}
+// Length of the ray between this surface and the next one.
+float stepAlongRay(vec3 d) {
+  vec3 n = uPlaneNormal;
+  if (uGeometry == 1) {
+    vec3 r = vWorld - uCentre;
+    float l = length(r);
+    n = l > 0.0 ? r / l : d;
+  }
+  return uSpacing / max(abs(dot(d, n)), 1e-3);
+}
+vec3 toVolume(vec3 pWorld) { return (uWorldToVolume * vec4(pWorld, 1.0)).xyz; }
+bool isoHit(vec3 pWorld) { return inside(pWorld) && sampleValue(toVolume(pWorld)) >= uIsoValue; }
+
+void main() {
+  if (masked()) discard;
+  if (!inside(vWorld)) discard;
+  if (uRayMode == 1 && dot(vWorld - uEye, uRayDir) < 0.0) discard;  // before the rays' start
+  vec3 pVol = toVolume(vWorld);
+  float v = sampleValue(pVol);
+  vec3 d = rayDirection();
+  float stepMm = stepAlongRay(d);
+  if (uMode == 0) {
+    vec4 c = classify(v);
+    if (c.a <= 0.0) { fragColor = vec4(0.0); return; }
+    float a = correctOpacity(c.a, stepMm);
+    vec3 rgb = c.rgb;
+    if (uShading) rgb = shade(rgb, gradientWorld(pVol), -d);
+    fragColor = vec4(rgb * a, a);
+  } else if (uMode == 1) {
+    float g = greyOf(v);
+    fragColor = vec4(g, g, g, 1.0);
+  } else if (uMode == 2) {
+    float g = 1.0 - greyOf(v);
+    fragColor = vec4(g, g, g, 1.0);
+  } else if (uMode == 3) {
+    fragColor = vec4(greyOf(v) * stepMm, stepMm, 0.0, 1.0);
+  } else {
+    if (v < uIsoValue) { fragColor = vec4(0.0); return; }
+    vec3 a = vWorld - d * stepMm;  // the previous surface on this ray
+    if (isoHit(a)) { fragColor = vec4(0.0); return; }  // it hit already: this one is hidden
+    vec3 b = vWorld;
+    for (int i = 0; i < 12; ++i) {
+      vec3 m = 0.5 * (a + b);
+      if (isoHit(m)) b = m; else a = m;
+    }
+    fragColor = vec4(shade(uIsoColour, gradientWorld(toVolume(b)), -d), 1.0);
+  }
+}
+)";
+
+const char* const kResolveFragment = R"(
+in vec2 vUv;
+uniform sampler2D uAccum;
+uniform int uResolve;  // 0 minip (max of 1 - grey), 1 average (sum w g, sum w)
+out vec4 fragColor;
+void main() {
+  vec4 s = texelFetch(uAccum, ivec2(gl_FragCoord.xy), 0);
+  if (uResolve == 0)
+    fragColor = s.a > 0.0 ? vec4(vec3(1.0 - s.r), 1.0) : vec4(0.0);
+  else
+    fragColor = s.g > 0.0 ? vec4(vec3(clamp(s.r / s.g, 0.0, 1.0)), 1.0) : vec4(0.0);
+}
+)";
+
+// Box corner i has x from bit 0, y from bit 1, z from bit 2.
+constexpr int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
+                               {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+
+struct Box {
+  std::array<glm::dvec3, 8> corners;  // world
+  glm::dvec3 centre{0.0};
+  double size = 0.0;  // longest diagonal, world mm
+  // Outward face planes in world: dot(n, p) + d <= 0 inside.
+  std::array<glm::dvec4, 6> faces;
+};
+
+Box worldBox(const FrameSetup& f) {
+  Box b;
+  const glm::dvec3 lo = f.boxMinVol, hi = f.boxMaxVol;
+  for (int i = 0; i < 8; ++i) {
+    glm::dvec3 p((i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z);
+    b.corners[i] = glm::dvec3(f.volumeToWorld * glm::dvec4(p, 1.0));
+  }
+  b.centre = glm::dvec3(f.volumeToWorld * glm::dvec4(0.5 * (lo + hi), 1.0));
+  b.size = std::max(glm::length(b.corners[7] - b.corners[0]), glm::length(b.corners[6] - b.corners[1]));
+  b.size = std::max({b.size, glm::length(b.corners[5] - b.corners[2]), glm::length(b.corners[4] - b.corners[3])});
+  // Normals of scalar planes go with the inverse transpose of the linear part.
+  glm::dmat3 nt = glm::transpose(glm::dmat3(f.worldToVolume));
+  for (int a = 0; a < 3; ++a) {
+    for (int s = 0; s < 2; ++s) {
+      glm::dvec3 nv(0.0);
+      nv[a] = s == 0 ? -1.0 : 1.0;
+      glm::dvec3 nw = glm::normalize(nt * nv);
+      const glm::dvec3& onPlane = s == 0 ? b.corners[0] : b.corners[7];
+      b.faces[2 * a + s] = glm::dvec4(nw, -glm::dot(nw, onPlane));
+    }
+  }
+  return b;
+}
+
+// Keep the part of a convex polygon where dot(n, p) + d >= 0.
+std::vector<glm::dvec3> clipPolygon(const std::vector<glm::dvec3>& poly, const glm::dvec4& plane) {
+  std::vector<glm::dvec3> out;
+  glm::dvec3 n(plane);
+  std::size_t count = poly.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    const glm::dvec3& a = poly[i];
+    const glm::dvec3& b = poly[(i + 1) % count];
+    double fa = glm::dot(n, a) + plane.w, fb = glm::dot(n, b) + plane.w;
+    if (fa >= 0.0) out.push_back(a);
+    if ((fa >= 0.0) != (fb >= 0.0)) out.push_back(a + (b - a) * (fa / (fa - fb)));
+  }
+  return out;
+}
+
+// The convex polygon where the plane dot(n, p) = s cuts the box, ordered
+// around its centroid; empty where it misses.
+std::vector<glm::dvec3> planeSection(const Box& box, const glm::dvec3& n, double s, const glm::dvec3& u,
+                                     const glm::dvec3& v) {
+  std::vector<glm::dvec3> pts;
+  for (const auto& e : kEdges) {
+    const glm::dvec3& a = box.corners[e[0]];
+    const glm::dvec3& b = box.corners[e[1]];
+    double fa = glm::dot(n, a) - s, fb = glm::dot(n, b) - s;
+    if ((fa <= 0.0) != (fb <= 0.0)) pts.push_back(a + (b - a) * (fa / (fa - fb)));
+  }
+  if (pts.size() < 3) return {};
+  glm::dvec3 c(0.0);
+  for (const auto& p : pts) c += p;
+  c /= static_cast<double>(pts.size());
+  std::sort(pts.begin(), pts.end(), [&](const glm::dvec3& a, const glm::dvec3& b) {
+    return std::atan2(glm::dot(a - c, v), glm::dot(a - c, u)) < std::atan2(glm::dot(b - c, v), glm::dot(b - c, u));
+  });
+  // Corners on the plane give the same point from several edges.
+  double tol = 1e-9 * std::max(box.size, 1e-30);
+  std::vector<glm::dvec3> unique;
+  for (const auto& p : pts)
+    if (unique.empty() || glm::length(p - unique.back()) > tol) unique.push_back(p);
+  while (unique.size() > 1 && glm::length(unique.front() - unique.back()) <= tol) unique.pop_back();
+  if (unique.size() < 3) return {};
+  return unique;
+}
+
+// Triangles for a view without a matrix: each is split in four until every
+// edge's projected midpoint lies within 0.25 px of its projected ends' midpoint.
+class ProjectedTessellator {
+ public:
+  ProjectedTessellator(const View& view, std::vector<WorldVertex>& out) : view_(view), out_(out) {}
+
+  void triangle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
+    recurse(vertex(a), vertex(b), vertex(c), 0);
+  }
+
+ private:
+  struct PV {
+    glm::dvec3 w;
+    glm::dvec2 px;
+  };
+  static constexpr int kMaxDepth = 6;
+  static constexpr double kTolerancePx = 0.25;
+
+  PV vertex(const glm::dvec3& w) const { return {w, glm::dvec2(view_.project(w))}; }
+
+  void emit(const PV& p) {
+    glm::dvec3 d = view_.ray(p.px.x, p.px.y).direction;
+    double l = glm::length(d);
+    glm::vec3 dir = l > 0.0 && std::isfinite(l) ? glm::vec3(d / l) : glm::vec3(0.0f);
+    out_.push_back({glm::vec3(p.w), glm::vec4(dir, 0.0f)});
+  }
+
+  void recurse(const PV& a, const PV& b, const PV& c, int depth) {
+    if (depth < kMaxDepth) {
+      PV ab = vertex(0.5 * (a.w + b.w)), bc = vertex(0.5 * (b.w + c.w)), ca = vertex(0.5 * (c.w + a.w));
+      double err = std::max({glm::length(ab.px - 0.5 * (a.px + b.px)), glm::length(bc.px - 0.5 * (b.px + c.px)),
+                             glm::length(ca.px - 0.5 * (c.px + a.px))});
+      if (!(err <= kTolerancePx)) {
+        recurse(a, ab, ca, depth + 1);
+        recurse(ab, b, bc, depth + 1);
+        recurse(ca, bc, c, depth + 1);
+        recurse(ab, bc, ca, depth + 1);
+        return;
+      }
+    }
+    emit(a);
+    emit(b);
+    emit(c);
+  }
+
+  const View& view_;
+  std::vector<WorldVertex>& out_;
+};
+
+// Unit directions, three per triangle, of a grid over the gnomonic
+// rectangle [x0, x1] x [y0, y1] around axis a (with u, v), uniform in angle.
+void gnomonicGrid(const glm::dvec3& a, const glm::dvec3& u, const glm::dvec3& v, double ax0, double ax1,
+                  double ay0, double ay1, int perQuarter, std::vector<glm::vec3>& out) {
+  int nx = std::max(1, static_cast<int>(std::ceil((ax1 - ax0) / (0.5 * kPi) * perQuarter - 1e-9)));
+  int ny = std::max(1, static_cast<int>(std::ceil((ay1 - ay0) / (0.5 * kPi) * perQuarter - 1e-9)));
+  auto dir = [&](int i, int j) {
+    double x = std::tan(ax0 + (ax1 - ax0) * i / nx), y = std::tan(ay0 + (ay1 - ay0) * j / ny);
+    return glm::vec3(glm::normalize(a + x * u + y * v));
+  };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      glm::vec3 p00 = dir(i, j), p10 = dir(i + 1, j), p01 = dir(i, j + 1), p11 = dir(i + 1, j + 1);
+      out.insert(out.end(), {p00, p10, p11, p00, p11, p01});
+    }
+  }
+}
+
+// Directions of a shell mesh that covers the box as seen from c.
+std::vector<glm::vec3> shellDirections(const Box& box, const glm::dvec3& c, bool cInside, int perQuarter) {
+  std::vector<glm::vec3> out;
+  glm::dvec3 axis = box.centre - c;
+  double al = glm::length(axis);
+  bool whole = cInside || !(al > 1e-9 * box.size);
+  glm::dvec3 a(0.0, 0.0, 1.0), u(1.0, 0.0, 0.0), v(0.0, 1.0, 0.0);
+  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  if (!whole) {
+    a = axis / al;
+    glm::dvec3 helper = std::abs(a.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
+    u = glm::normalize(glm::cross(helper, a));
+    v = glm::cross(a, u);
+    x0 = y0 = std::numeric_limits<double>::infinity();
+    x1 = y1 = -x0;
+    for (const auto& corner : box.corners) {
+      glm::dvec3 q = corner - c;
+      double z = glm::dot(q, a);
+      if (!(z > 0.25 * glm::length(q))) {  // more than ~75.5 degrees off the axis
+        whole = true;
+        break;
+      }
+      double x = glm::dot(q, u) / z, y = glm::dot(q, v) / z;
+      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+  }
+  if (!whole) {
+    double ax0 = std::atan(x0), ax1 = std::atan(x1), ay0 = std::atan(y0), ay1 = std::atan(y1);
+    double mx = 1e-3 * (ax1 - ax0) + 1e-6, my = 1e-3 * (ay1 - ay0) + 1e-6;  // margin for rounding
+    gnomonicGrid(a, u, v, ax0 - mx, ax1 + mx, ay0 - my, ay1 + my, perQuarter, out);
+    return out;
+  }
+  // A cube-sphere: six faces of 90 x 90 degrees.
+  for (int k = 0; k < 3; ++k) {
+    for (double s : {-1.0, 1.0}) {
+      glm::dvec3 fa(0.0), fu(0.0), fv(0.0);
+      fa[k] = s;
+      fu[(k + 1) % 3] = 1.0;
+      fv[(k + 2) % 3] = 1.0;
+      gnomonicGrid(fa, fu, fv, -0.25 * kPi, 0.25 * kPi, -0.25 * kPi, 0.25 * kPi, perQuarter, out);
+    }
+  }
+  return out;
+}
+
+class Slices3dRenderer final : public GlVolumeRenderer {
+ public:
+  explicit Slices3dRenderer(GlContext& context) : GlVolumeRenderer(context) {
+    glGenVertexArrays(1, &shellVao_);
+    glGenBuffers(1, &shellVbo_);
+    quad_.emplace();
+    checkGlError("Slices3dRenderer()");
+  }
+  ~Slices3dRenderer() override {
+    if (glApiOwner() != &context()) return;  // the context is gone; it took the objects with it
+    if (shellVbo_) glDeleteBuffers(1, &shellVbo_);
+    if (shellVao_) glDeleteVertexArrays(1, &shellVao_);
+    if (query_) glDeleteQueries(1, &query_);
+    scratch_.reset();
+    quad_.reset();
+  }
+  std::string name() const override { return "slices3d"; }
+
+ protected:
+  double draw(const FrameSetup& f) override;
+
+ private:
+  enum class RayModel { Perspective, Parallel, PerVertex };
+  struct Frame {
+    RayModel rays = RayModel::PerVertex;
+    glm::dvec3 eye{0.0};      // centre of projection (orthographic: the near plane's centre)
+    glm::dvec3 rayDir{0.0};   // orthographic: the common ray direction
+    glm::dvec3 normal{0.0};   // planes
+    double spacing = 1.0;
+  };
+  void setSliceUniforms(GLuint prog, const FrameSetup& f, const Frame& fr, int geometry) const;
+  void drawPlanes(const FrameSetup& f, Frame& fr, const Box& box);
+  void drawShells(const FrameSetup& f, Frame& fr, const Box& box);
+
+  GLuint shellVao_ = 0, shellVbo_ = 0, query_ = 0;
+  std::optional<Framebuffer> scratch_;
+  std::optional<FullscreenQuad> quad_;
+};
+
+int modeIndex(RenderMode m) {
+  switch (m) {
+    case RenderMode::Composite: return 0;
+    case RenderMode::MaximumIntensity: return 1;
+    case RenderMode::MinimumIntensity: return 2;
+    case RenderMode::AverageIntensity: return 3;
+    case RenderMode::Isosurface: return 4;
+  }
+  return 0;
+}
+
+// Evenly spaced surfaces over [lo, hi]: count and spacing.
+std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double defaultStep) {
+  double range = hi - lo;
+  if (!(range > 0.0)) return {0, 0.0};
+  int count = slices > 0 ? slices : std::max(1, static_cast<int>(std::ceil(range / defaultStep - 1e-9)));
+  return {count, range / count};
+}
+
+void Slices3dRenderer::setSliceUniforms(GLuint prog, const FrameSetup& f, const Frame& fr, int geometry) const {
+  glUseProgram(prog);
+  setCommonUniforms(prog, f);
+  auto loc = [&](const char* n) { return glGetUniformLocation(prog, n); };
+  const RenderSettings& s = *f.settings;
+  glUniform1i(loc("uMode"), modeIndex(s.mode));
+  glUniform1i(loc("uGeometry"), geometry);
+  glm::vec3 eye(fr.eye), normal(fr.normal), rayDir(fr.rayDir);
+  glUniform3fv(loc("uCentre"), 1, &eye[0]);
+  glUniform3fv(loc("uEye"), 1, &eye[0]);
+  glUniform3fv(loc("uPlaneNormal"), 1, &normal[0]);
+  glUniform3fv(loc("uRayDir"), 1, &rayDir[0]);
+  glUniform1f(loc("uSpacing"), static_cast<float>(fr.spacing));
+  glUniform1i(loc("uRayMode"), fr.rays == RayModel::Perspective ? 0 : (fr.rays == RayModel::Parallel ? 1 : 2));
+  glUniform1i(loc("uShading"), s.shading ? 1 : 0);
+  glUniform1f(loc("uIsoValue"), static_cast<float>(s.isoValue));
+  const Volume& vol = volume();
+  glm::vec3 iso(glm::dvec3(transferFunction().resolved(vol.minValue, vol.maxValue).evaluate(s.isoValue)));
+  glUniform3fv(loc("uIsoColour"), 1, &iso[0]);
+}
+
+void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box) {
+  const glm::dvec3 n = fr.normal;
+  double dmin = std::numeric_limits<double>::infinity(), dmax = -dmin;
+  for (const auto& c : box.corners) {
+    double d = glm::dot(n, c - fr.eye);
+    dmin = std::min(dmin, d);
+    dmax = std::max(dmax, d);
+  }
+  auto [count, spacing] = surfaceSpacing(dmin, dmax, f.settings->slices, defaultStepMm(volume(), *f.scene));
+  if (count == 0) return;
+  fr.spacing = spacing;
+  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  setSliceUniforms(prog, f, fr, 0);
+
+  glm::dvec3 helper = std::abs(n.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
+  glm::dvec3 u = glm::normalize(glm::cross(helper, n)), v = glm::cross(n, u);
+  bool projected = fr.rays == RayModel::PerVertex;
+  std::vector<WorldVertex> vertices;
+  ProjectedTessellator tess(*f.view, vertices);
+  double base = glm::dot(n, fr.eye);
+  auto flush = [&] {
+    drawWorldTriangles(vertices, f);
+    vertices.clear();
+  };
+  for (int k = 0; k < count; ++k) {  // nearest first
+    double d = dmin + (k + 0.5) * spacing;
+    if (d <= 0.0) continue;  // behind the rays' start
+    std::vector<glm::dvec3> poly = planeSection(box, n, base + d, u, v);
+    for (const auto& cp : f.settings->clipPlanes) {
+      if (poly.size() < 3) break;
+      poly = clipPolygon(poly, cp);
+    }
+    if (poly.size() < 3) continue;
+    for (std::size_t i = 1; i + 1 < poly.size(); ++i) {
+      if (projected) {
+        tess.triangle(poly[0], poly[i], poly[i + 1]);
+      } else {
+        for (const glm::dvec3* p : {&poly[0], &poly[i], &poly[i + 1]}) vertices.push_back({glm::vec3(*p)});
+      }
+    }
+    if (vertices.size() > (1u << 20)) flush();  // keep the buffers modest; draws stay in order
+  }
+  flush();
+}
+
+void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box) {
+  const glm::dvec3 c = fr.eye;
+  double rmin = 0.0, rmax = 0.0;
+  for (const auto& face : box.faces) rmin = std::max(rmin, glm::dot(glm::dvec3(face), c) + face.w);
+  for (const auto& corner : box.corners) rmax = std::max(rmax, glm::length(corner - c));
+  bool cInside = rmin <= 0.0;
+  auto [count, spacing] = surfaceSpacing(rmin, rmax, f.settings->slices, defaultStepMm(volume(), *f.scene));
+  if (count == 0) return;
+  fr.spacing = spacing;
+  std::vector<glm::vec3> dirs = shellDirections(box, c, cInside, f.settings->shellTessellation);
+  if (dirs.empty()) return;
+
+  if (fr.rays != RayModel::PerVertex) {
+    GLuint prog = program("slices3d-shells", kShellVertexShader, kSliceFragment);
+    setSliceUniforms(prog, f, fr, 1);
+    glm::mat4 m(*f.view->matrix());
+    glm::vec3 centre(c);
+    glUniformMatrix4fv(glGetUniformLocation(prog, "uViewMatrix"), 1, GL_FALSE, &m[0][0]);
+    glUniform3fv(glGetUniformLocation(prog, "uShellCentre"), 1, &centre[0]);
+    GLint radius = glGetUniformLocation(prog, "uRadius");
+    glBindVertexArray(shellVao_);
+    glBindBuffer(GL_ARRAY_BUFFER, shellVbo_);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(dirs.size() * sizeof(glm::vec3)), dirs.data(),
+                 GL_STREAM_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
+    for (int k = 0; k < count; ++k) {  // nearest first
+      glUniform1f(radius, static_cast<float>(rmin + (k + 0.5) * spacing));
+      glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(dirs.size()));
+    }
+    glBindVertexArray(0);
+    return;
+  }
+  // No matrix: every shell's vertices projected on the CPU.
+  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  setSliceUniforms(prog, f, fr, 1);
+  std::vector<WorldVertex> vertices;
+  vertices.reserve(dirs.size());
+  for (int k = 0; k < count; ++k) {
+    double r = rmin + (k + 0.5) * spacing;
+    vertices.clear();
+    for (const auto& d : dirs) {
+      glm::dvec3 w = c + r * glm::dvec3(d);
+      glm::dvec3 px = f.view->project(w);
+      glm::dvec3 rd = f.view->ray(px.x, px.y).direction;
+      double l = glm::length(rd);
+      glm::vec3 dir = l > 0.0 && std::isfinite(l) ? glm::vec3(rd / l) : glm::vec3(0.0f);
+      vertices.push_back({glm::vec3(w), glm::vec4(dir, 0.0f)});
+    }
+    drawWorldTriangles(vertices, f);
+  }
+}
+
+double Slices3dRenderer::draw(const FrameSetup& f) {
+  const RenderSettings& s = *f.settings;
+  const View& view = *f.view;
+  if (!(f.boxMinVol.x < f.boxMaxVol.x && f.boxMinVol.y < f.boxMaxVol.y && f.boxMinVol.z < f.boxMaxVol.z))
+    return 0.0;  // the crop box misses the volume
+  GLint target = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &target);
+  Box box = worldBox(f);
+
+  Frame fr;
+  auto m = view.matrix();
+  glm::dvec3 centreRay = view.ray(0.5 * f.width, 0.5 * f.height).direction;
+  centreRay = glm::length(centreRay) > 0.0 ? glm::normalize(centreRay) : glm::dvec3(0.0, 0.0, -1.0);
+  fr.eye = view.centreOfProjection();
+  if (m) {
+    const glm::dmat4& mm = *m;
+    double wl = std::abs(mm[0][3]) + std::abs(mm[1][3]) + std::abs(mm[2][3]);
+    fr.rays = wl > 1e-12 * std::abs(mm[3][3]) ? RayModel::Perspective : RayModel::Parallel;
+  }
+  fr.rayDir = centreRay;
+  glm::dvec3 toCentre = box.centre - fr.eye;
+  if (fr.rays == RayModel::Parallel || !(glm::length(toCentre) > 1e-9 * box.size))
+    fr.normal = centreRay;
+  else
+    fr.normal = glm::normalize(toCentre);
+
+  bool scratch = s.mode == RenderMode::MinimumIntensity || s.mode == RenderMode::AverageIntensity;
+  if (scratch) {
+    if (!scratch_ || scratch_->width() != f.width || scratch_->height() != f.height) {
+      scratch_.reset();
+      scratch_.emplace(f.width, f.height);
+    }
+    scratch_->bind();
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+  }
+  glEnable(GL_BLEND);
+  switch (s.mode) {
+    case RenderMode::Composite:
+    case RenderMode::Isosurface:
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFuncSeparate(GL_ONE_MINUS_DST_ALPHA, GL_ONE, GL_ONE_MINUS_DST_ALPHA, GL_ONE);
+      break;
+    case RenderMode::MaximumIntensity:
+    case RenderMode::MinimumIntensity:
+      glBlendEquation(GL_MAX);
+      break;
+    case RenderMode::AverageIntensity:
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFunc(GL_ONE, GL_ONE);
+      break;
+  }
+  if (m) glEnable(GL_DEPTH_CLAMP);
+  if (!query_) glGenQueries(1, &query_);
+  glBeginQuery(GL_SAMPLES_PASSED, query_);
+  if (s.sliceGeometry == SliceGeometry::Shells)
+    drawShells(f, fr, box);
+  else
+    drawPlanes(f, fr, box);
+  glEndQuery(GL_SAMPLES_PASSED);
+  glDisable(GL_DEPTH_CLAMP);
+  glBlendEquation(GL_FUNC_ADD);
+
+  if (scratch) {
+    glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(target));
+    glViewport(0, 0, f.width, f.height);
+    glDisable(GL_BLEND);
+    GLuint prog = program("slices3d-resolve", FullscreenQuad::kVertexShader, kResolveFragment);
+    glUseProgram(prog);
+    glActiveTexture(GL_TEXTURE3);
+    glBindTexture(GL_TEXTURE_2D, scratch_->colorTexture());
+    glUniform1i(glGetUniformLocation(prog, "uAccum"), 3);
+    glUniform1i(glGetUniformLocation(prog, "uResolve"), s.mode == RenderMode::MinimumIntensity ? 0 : 1);
+    quad_->draw();
+    glBindTexture(GL_TEXTURE_2D, 0);
+    glActiveTexture(GL_TEXTURE0);
+  }
+  glUseProgram(0);
+  GLuint64 passed = 0;
+  glGetQueryObjectui64v(query_, GL_QUERY_RESULT, &passed);
+  double fragments = static_cast<double>(passed);
+  if (s.mode == RenderMode::Isosurface) return 2.0 * fragments + 18.0 * f.width * f.height;
+  if (s.mode == RenderMode::Composite && s.shading) return 7.0 * fragments;
+  return fragments;
+}
+
+}  // namespace
+
+std::unique_ptr<Renderer> createSlices3dRenderer(GlContext& context) {
+  return std::make_unique<Slices3dRenderer>(context);
+}
+
+}  // namespace slitview::gl

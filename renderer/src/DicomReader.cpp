@@ -1,0 +1,670 @@
+// DICOM series, read with GDCM 3.
+//
+// Input: files and/or folders (searched recursively; in a folder, files that
+// are not DICOM images, e.g. DICOMDIR or README, are skipped). The files must
+// form exactly one series (one SeriesInstanceUID) of greyscale images of one
+// size and orientation. Slices (single-frame files, or the frames of
+// multi-frame files) are ordered by ImagePositionPatient projected on the
+// slice normal (row cosine x column cosine); the slice spacing comes from
+// those positions, never from SpacingBetweenSlices or SliceThickness, which
+// are often wrong. Small jitter in the positions is tolerated; a gap wider
+// than 1.5 times the median step (a missing slice), two slices at one
+// position, or a step under half the median is refused.
+// Multi-frame: per-frame positions from the functional groups (enhanced
+// objects) or GridFrameOffsetVector (RT dose); otherwise frames are taken in
+// file order with SpacingBetweenSlices, else SliceThickness, else 1 mm.
+// Pixels: 8/16/32-bit signed and unsigned (and float), every transfer syntax
+// GDCM decodes; rescale slope/intercept applied per slice. A transfer syntax
+// GDCM cannot decode is refused by name; truncated files are refused.
+// Geometry: direction columns = row cosine, column cosine, slice normal;
+// origin = position of the first slice; frame LPS.
+#include <gdcmAttribute.h>
+#include <gdcmDataSet.h>
+#include <gdcmImage.h>
+#include <gdcmImageReader.h>
+#include <gdcmReader.h>
+#include <gdcmSequenceOfItems.h>
+#include <gdcmTrace.h>
+#include <gdcmTransferSyntax.h>
+#include <gdcmUIDs.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <set>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <numeric>
+#include <optional>
+#include <sstream>
+#include <streambuf>
+
+#include "slitview/renderer/Error.h"
+#include "slitview/renderer/VolumeIO.h"
+
+namespace fs = std::filesystem;
+
+namespace slitview {
+
+namespace detail {  // defined in VolumeIO.cpp
+std::vector<unsigned char> readFileBytes(const fs::path& file);
+}  // namespace detail
+
+namespace {
+
+const gdcm::Tag kPixelData(0x7fe0, 0x0010);
+
+// GDCM prints its own warnings and errors on stderr; we report through InputError.
+void quietGdcm() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    gdcm::Trace::SetDebug(false);
+    gdcm::Trace::SetWarning(false);
+    gdcm::Trace::SetError(false);
+  });
+}
+
+// ---- reading attributes -------------------------------------------------
+
+std::string str(const gdcm::DataSet& ds, const gdcm::Tag& t) {
+  if (!ds.FindDataElement(t)) return {};
+  const gdcm::DataElement& de = ds.GetDataElement(t);
+  const gdcm::ByteValue* bv = de.GetByteValue();
+  if (!bv || !bv->GetPointer()) return {};
+  std::string s(bv->GetPointer(), bv->GetLength());
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
+  std::size_t b = 0;
+  while (b < s.size() && s[b] == ' ') ++b;
+  return s.substr(b);
+}
+
+// A DS or IS value list ("a\b\c"); empty when absent or not numeric.
+std::vector<double> nums(const gdcm::DataSet& ds, const gdcm::Tag& t) {
+  std::string s = str(ds, t);
+  std::vector<double> out;
+  if (s.empty()) return out;
+  std::size_t b = 0;
+  while (b <= s.size()) {
+    std::size_t e = s.find('\\', b);
+    if (e == std::string::npos) e = s.size();
+    std::string part = s.substr(b, e - b);
+    std::size_t p0 = part.find_first_not_of(' ');
+    std::size_t p1 = part.find_last_not_of(' ');
+    if (p0 == std::string::npos) return {};
+    part = part.substr(p0, p1 - p0 + 1);
+    if (!part.empty() && part[0] == '+') part.erase(0, 1);
+    double d;
+    auto [ptr, ec] = std::from_chars(part.data(), part.data() + part.size(), d);
+    if (ec != std::errc() || ptr != part.data() + part.size() || !std::isfinite(d)) return {};
+    out.push_back(d);
+    b = e + 1;
+  }
+  return out;
+}
+
+template <std::uint16_t G, std::uint16_t E>
+std::optional<int> usValue(const gdcm::DataSet& ds) {
+  if (!ds.FindDataElement(gdcm::Tag(G, E)) || ds.GetDataElement(gdcm::Tag(G, E)).IsEmpty()) return std::nullopt;
+  gdcm::Attribute<G, E> a;
+  a.SetFromDataSet(ds);
+  return static_cast<int>(a.GetValue());
+}
+
+// Copies of the item data sets of a sequence (empty when absent).
+std::vector<gdcm::DataSet> items(const gdcm::DataSet& ds, const gdcm::Tag& t) {
+  std::vector<gdcm::DataSet> out;
+  if (!ds.FindDataElement(t)) return out;
+  gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(t).GetValueAsSQ();
+  if (!sq) return out;
+  for (gdcm::SequenceOfItems::SizeType i = 1; i <= sq->GetNumberOfItems(); ++i)
+    out.push_back(sq->GetItem(i).GetNestedDataSet());
+  return out;
+}
+
+// Attribute `attr` inside the first item of the functional-group macro `macro` of group `g`.
+std::vector<double> groupNums(const gdcm::DataSet* g, const gdcm::Tag& macro, const gdcm::Tag& attr) {
+  if (!g) return {};
+  auto it = items(*g, macro);
+  return it.empty() ? std::vector<double>{} : nums(it[0], attr);
+}
+
+// ---- per-file information from the header (pass 1) ------------------------
+
+struct FrameInfo {
+  std::optional<glm::dvec3> position;
+  std::vector<double> orientation;  // 6 values or empty
+  double slope = 1.0, intercept = 0.0;
+};
+
+struct FileInfo {
+  fs::path path;
+  std::string seriesUid, modality, seriesDescription, photometric;
+  int rows = 0, cols = 0, frames = 1, samples = 1;
+  std::optional<int> instance;
+  glm::dvec2 pixelSpacing{1.0};  // x (between columns), y (between rows)
+  std::optional<double> spacingBetweenSlices, sliceThickness;
+  std::optional<glm::dvec3> position;  // top-level ImagePositionPatient
+  std::vector<FrameInfo> frameInfo;
+};
+
+bool looksLikeDicom(const fs::path& p, bool& hasPreamble) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw InputError(concat(p.string(), ": cannot open for reading (", std::strerror(errno), ")"));
+  unsigned char b[132] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  std::streamsize n = in.gcount();
+  hasPreamble = n == 132 && std::memcmp(b + 128, "DICM", 4) == 0;
+  if (hasPreamble) return true;
+  // No preamble (old ACR-NEMA style or raw data set): the first group is 0002 or 0008.
+  if (n < 8) return false;
+  unsigned le = b[0] | (b[1] << 8), be = (b[0] << 8) | b[1];
+  return le == 0x0002 || le == 0x0008 || be == 0x0002 || be == 0x0008;
+}
+
+double sliceSlopeOr(const std::vector<double>& v, double fallback) { return v.size() == 1 ? v[0] : fallback; }
+
+// Reads the header of one file. Returns nullopt for files to skip (in a
+// folder: not DICOM, or not an image); throws for explicit files.
+std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
+  const std::string what = p.string();
+  bool preamble = false;
+  if (!looksLikeDicom(p, preamble)) {
+    if (explicitFile) throw InputError(concat(what, ": not a DICOM file (no 'DICM' marker at byte 128)"));
+    return std::nullopt;
+  }
+  gdcm::Reader reader;
+  reader.SetFileName(what.c_str());
+  bool ok = false;
+  try {
+    ok = reader.ReadUpToTag(kPixelData, std::set<gdcm::Tag>{kPixelData});
+  } catch (const std::exception&) {
+    ok = false;
+  }
+  if (!ok) {
+    if (explicitFile || preamble) throw InputError(concat(what, ": cannot parse the DICOM file (corrupt or truncated)"));
+    return std::nullopt;
+  }
+  const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
+  auto rows = usValue<0x0028, 0x0010>(ds);
+  auto cols = usValue<0x0028, 0x0011>(ds);
+  if (!rows || !cols) {
+    if (explicitFile) throw InputError(concat(what, ": DICOM file is not an image (no Rows / Columns)"));
+    return std::nullopt;
+  }
+
+  FileInfo f;
+  f.path = p;
+  f.rows = *rows;
+  f.cols = *cols;
+  f.samples = usValue<0x0028, 0x0002>(ds).value_or(1);
+  f.seriesUid = str(ds, gdcm::Tag(0x0020, 0x000e));
+  f.modality = str(ds, gdcm::Tag(0x0008, 0x0060));
+  f.seriesDescription = str(ds, gdcm::Tag(0x0008, 0x103e));
+  f.photometric = str(ds, gdcm::Tag(0x0028, 0x0004));
+  if (auto v = nums(ds, gdcm::Tag(0x0020, 0x0013)); v.size() == 1) f.instance = static_cast<int>(v[0]);
+  if (auto v = nums(ds, gdcm::Tag(0x0028, 0x0008)); v.size() == 1) {
+    if (v[0] < 1 || v[0] > 1e6 || v[0] != std::floor(v[0]))
+      throw InputError(concat(what, ": NumberOfFrames '", str(ds, gdcm::Tag(0x0028, 0x0008)), "' is not valid"));
+    f.frames = static_cast<int>(v[0]);
+  }
+
+  // Functional groups (enhanced multi-frame objects).
+  auto shared = items(ds, gdcm::Tag(0x5200, 0x9229));
+  auto perFrame = items(ds, gdcm::Tag(0x5200, 0x9230));
+  const gdcm::DataSet* sharedG = shared.empty() ? nullptr : &shared[0];
+  const gdcm::Tag pixelMeasures(0x0028, 0x9110), planePosition(0x0020, 0x9113), planeOrientation(0x0020, 0x9116),
+      valueTransform(0x0028, 0x9145);
+  const gdcm::Tag ipp(0x0020, 0x0032), iop(0x0020, 0x0037), pixelSpacing(0x0028, 0x0030),
+      slope(0x0028, 0x1053), intercept(0x0028, 0x1052), sbs(0x0018, 0x0088), st(0x0018, 0x0050);
+
+  auto ps = nums(ds, pixelSpacing);
+  if (ps.size() != 2) ps = groupNums(sharedG, pixelMeasures, pixelSpacing);
+  if (ps.size() != 2 && !perFrame.empty()) ps = groupNums(&perFrame[0], pixelMeasures, pixelSpacing);
+  if (ps.size() != 2) ps = nums(ds, gdcm::Tag(0x0018, 0x1164));  // ImagerPixelSpacing
+  if (ps.size() == 2 && ps[0] > 0 && ps[1] > 0) f.pixelSpacing = glm::dvec2(ps[1], ps[0]);
+
+  auto one = [](std::vector<double> v) -> std::optional<double> {
+    if (v.size() == 1 && v[0] > 0) return v[0];
+    return std::nullopt;
+  };
+  f.spacingBetweenSlices = one(nums(ds, sbs));
+  if (!f.spacingBetweenSlices) f.spacingBetweenSlices = one(groupNums(sharedG, pixelMeasures, sbs));
+  f.sliceThickness = one(nums(ds, st));
+  if (!f.sliceThickness) f.sliceThickness = one(groupNums(sharedG, pixelMeasures, st));
+
+  auto topPos = nums(ds, ipp);
+  if (topPos.size() == 3) f.position = glm::dvec3(topPos[0], topPos[1], topPos[2]);
+  auto topIop = nums(ds, iop);
+  if (topIop.size() != 6) topIop = groupNums(sharedG, planeOrientation, iop);
+  if (topIop.size() != 6) topIop.clear();
+  double topSlope = sliceSlopeOr(nums(ds, slope), sliceSlopeOr(groupNums(sharedG, valueTransform, slope), 1.0));
+  double topIntercept =
+      sliceSlopeOr(nums(ds, intercept), sliceSlopeOr(groupNums(sharedG, valueTransform, intercept), 0.0));
+  if (!nums(ds, gdcm::Tag(0x3004, 0x000e)).empty() && nums(ds, slope).empty())  // RT dose grid scaling
+    topSlope = sliceSlopeOr(nums(ds, gdcm::Tag(0x3004, 0x000e)), topSlope);
+
+  auto gridOffsets = nums(ds, gdcm::Tag(0x3004, 0x000c));  // RT dose GridFrameOffsetVector
+  f.frameInfo.resize(static_cast<std::size_t>(f.frames));
+  for (int k = 0; k < f.frames; ++k) {
+    FrameInfo& fi = f.frameInfo[static_cast<std::size_t>(k)];
+    fi.orientation = topIop;
+    fi.slope = topSlope;
+    fi.intercept = topIntercept;
+    const gdcm::DataSet* pf =
+        static_cast<std::size_t>(k) < perFrame.size() ? &perFrame[static_cast<std::size_t>(k)] : nullptr;
+    if (pf) {
+      auto pos = groupNums(pf, planePosition, ipp);
+      if (pos.size() == 3) fi.position = glm::dvec3(pos[0], pos[1], pos[2]);
+      auto o = groupNums(pf, planeOrientation, iop);
+      if (o.size() == 6) fi.orientation = o;
+      fi.slope = sliceSlopeOr(groupNums(pf, valueTransform, slope), fi.slope);
+      fi.intercept = sliceSlopeOr(groupNums(pf, valueTransform, intercept), fi.intercept);
+    }
+    if (!fi.position && f.frames == 1) fi.position = f.position;
+    if (!fi.position && f.position && gridOffsets.size() == static_cast<std::size_t>(f.frames) &&
+        fi.orientation.size() == 6) {
+      glm::dvec3 r(fi.orientation[0], fi.orientation[1], fi.orientation[2]);
+      glm::dvec3 c(fi.orientation[3], fi.orientation[4], fi.orientation[5]);
+      fi.position = *f.position + gridOffsets[static_cast<std::size_t>(k)] * glm::normalize(glm::cross(r, c));
+    }
+    if (fi.slope == 0.0) fi.slope = 1.0;
+  }
+  return f;
+}
+
+// ---- pixel data (pass 2) ---------------------------------------------------
+
+// A read-only, seekable stream buffer over bytes we already hold.
+class MemoryBuf : public std::streambuf {
+ public:
+  MemoryBuf(const unsigned char* data, std::size_t size) {
+    char* p = reinterpret_cast<char*>(const_cast<unsigned char*>(data));
+    setg(p, p, p + size);
+  }
+
+ protected:
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
+    char* base = dir == std::ios_base::beg ? eback() : dir == std::ios_base::cur ? gptr() : egptr();
+    if (off < eback() - base || off > egptr() - base) return pos_type(off_type(-1));
+    setg(eback(), base + off, egptr());
+    return pos_type(gptr() - eback());
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode mode) override {
+    return seekoff(off_type(pos), std::ios_base::beg, mode);
+  }
+};
+
+std::uint32_t read32(const unsigned char* p, bool big) {
+  return big ? (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3]
+             : (std::uint32_t(p[3]) << 24) | (std::uint32_t(p[2]) << 16) | (std::uint32_t(p[1]) << 8) | p[0];
+}
+
+// GDCM tolerates a Pixel Data element cut short by the end of the file (and
+// pads it); we do not. Finds the element in the file bytes and checks that
+// its value (or, when encapsulated, its fragment items up to the sequence
+// delimiter) lies inside the file. Returns a message when it does not.
+std::optional<std::string> truncation(const std::vector<unsigned char>& bytes, const gdcm::TransferSyntax& ts,
+                                      const gdcm::DataElement& pd) {
+  if (ts.IsEncoded()) return std::nullopt;  // deflated: zlib notices truncation
+  const bool big = ts == gdcm::TransferSyntax::ExplicitVRBigEndian;
+  const unsigned char tagLE[4] = {0xe0, 0x7f, 0x10, 0x00}, tagBE[4] = {0x7f, 0xe0, 0x00, 0x10};
+  const unsigned char* tag = big ? tagBE : tagLE;
+  const std::uint32_t vl = pd.GetVL();
+  const std::size_t n = bytes.size();
+  for (std::size_t i = 0; i + 8 <= n; ++i) {
+    if (std::memcmp(bytes.data() + i, tag, 4) != 0) continue;
+    std::size_t valueAt = 0;
+    if (i + 12 <= n && std::isupper(bytes[i + 4]) && std::isupper(bytes[i + 5]) && bytes[i + 6] == 0 &&
+        bytes[i + 7] == 0 && read32(bytes.data() + i + 8, big) == vl)
+      valueAt = i + 12;  // explicit VR (OB/OW/...)
+    else if (read32(bytes.data() + i + 4, big) == vl)
+      valueAt = i + 8;  // implicit VR
+    else
+      continue;
+    if (vl != 0xffffffffu) {
+      if (valueAt + vl > n)
+        return concat("Pixel Data declares ", vl, " bytes but the file ends after ", n - valueAt, " (truncated file)");
+      return std::nullopt;
+    }
+    // Encapsulated: items (FFFE,E000) up to the sequence delimiter (FFFE,E0DD).
+    std::size_t p = valueAt;
+    while (true) {
+      if (p + 8 > n) return std::string("encapsulated Pixel Data ends before its sequence delimiter (truncated file)");
+      unsigned g = bytes[p] | (bytes[p + 1] << 8), e = bytes[p + 2] | (bytes[p + 3] << 8);
+      std::uint32_t len = read32(bytes.data() + p + 4, false);
+      if (g == 0xfffe && e == 0xe0dd) return std::nullopt;
+      if (g != 0xfffe || e != 0xe000) return std::nullopt;  // not what we expected; let GDCM judge
+      if (len == 0xffffffffu || p + 8 + len > n)
+        return std::string("a Pixel Data fragment runs past the end of the file (truncated file)");
+      p += 8 + len;
+    }
+  }
+  return std::nullopt;
+}
+
+std::string tsName(const gdcm::TransferSyntax& ts) {
+  const char* uid = gdcm::TransferSyntax::GetTSString(ts);
+  gdcm::UIDs u;
+  std::string name;
+  if (uid && u.SetFromUID(uid) && u.GetName()) name = u.GetName();
+  if (name.empty()) name = "unknown transfer syntax";
+  return concat(name, " (", uid ? uid : "?", ")");
+}
+
+std::optional<VoxelType> voxelType(const gdcm::PixelFormat& pf) {
+  switch (pf.GetScalarType()) {
+    case gdcm::PixelFormat::UINT8: return VoxelType::UInt8;
+    case gdcm::PixelFormat::INT8: return VoxelType::Int8;
+    case gdcm::PixelFormat::UINT12:
+    case gdcm::PixelFormat::UINT16: return VoxelType::UInt16;
+    case gdcm::PixelFormat::INT12:
+    case gdcm::PixelFormat::INT16: return VoxelType::Int16;
+    case gdcm::PixelFormat::UINT32: return VoxelType::UInt32;
+    case gdcm::PixelFormat::INT32: return VoxelType::Int32;
+    case gdcm::PixelFormat::FLOAT32: return VoxelType::Float32;
+    case gdcm::PixelFormat::FLOAT64: return VoxelType::Float64;
+    default: return std::nullopt;
+  }
+}
+
+// Keep only the BitsStored low bits, sign-extending signed data, so that
+// overlay bits or unextended 12-bit values do not leak into the values.
+template <typename U>
+void maskStoredBits(unsigned char* buf, std::size_t count, int bitsStored, bool isSigned) {
+  if (bitsStored <= 0 || bitsStored >= static_cast<int>(8 * sizeof(U))) return;
+  const U mask = static_cast<U>((U(1) << bitsStored) - 1);
+  const U sign = static_cast<U>(U(1) << (bitsStored - 1));
+  for (std::size_t i = 0; i < count; ++i) {
+    U w;
+    std::memcpy(&w, buf + i * sizeof(U), sizeof(U));
+    w &= mask;
+    if (isSigned && (w & sign)) w |= static_cast<U>(~mask);
+    std::memcpy(buf + i * sizeof(U), &w, sizeof(U));
+  }
+}
+
+struct DecodedFile {
+  VoxelType type;
+  std::vector<unsigned char> buffer;  // frames of rows x cols, native byte order
+};
+
+DecodedFile decodeFile(const FileInfo& f) {
+  const std::string what = f.path.string();
+  std::vector<unsigned char> bytes = detail::readFileBytes(f.path);
+  MemoryBuf buf(bytes.data(), bytes.size());
+  std::istream is(&buf);
+  gdcm::ImageReader reader;
+  reader.SetStream(is);
+  bool ok = false;
+  try {
+    ok = reader.Read();
+  } catch (const std::exception&) {
+    ok = false;
+  }
+  if (!ok) throw InputError(concat(what, ": cannot read the DICOM image (corrupt or truncated file)"));
+  const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
+  const gdcm::TransferSyntax& ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();
+  if (!ds.FindDataElement(kPixelData) || ds.GetDataElement(kPixelData).IsEmpty())
+    throw InputError(concat(what, ": DICOM image has no Pixel Data"));
+  if (auto t = truncation(bytes, ts, ds.GetDataElement(kPixelData))) throw InputError(concat(what, ": ", *t));
+
+  const gdcm::Image& image = reader.GetImage();
+  const gdcm::PixelFormat& pf = image.GetPixelFormat();
+  const unsigned nd = image.GetNumberOfDimensions();
+  const unsigned cols = image.GetDimension(0), rows = image.GetDimension(1);
+  const unsigned frames = nd > 2 ? image.GetDimension(2) : 1;
+  if (static_cast<int>(cols) != f.cols || static_cast<int>(rows) != f.rows || static_cast<int>(frames) != f.frames)
+    throw InputError(concat(what, ": image is ", cols, "x", rows, "x", frames, " but the header said ", f.cols, "x",
+                            f.rows, "x", f.frames));
+  if (pf.GetSamplesPerPixel() != 1)
+    throw InputError(concat(what, ": SamplesPerPixel ", pf.GetSamplesPerPixel(), " (", f.photometric,
+                            "): only greyscale images are supported"));
+  auto type = voxelType(pf);
+  if (!type)
+    throw InputError(concat(what, ": pixel type ", pf.GetScalarTypeAsString(), " (BitsAllocated ",
+                            pf.GetBitsAllocated(), ") is not supported (expected 8, 16 or 32 bits)"));
+  const std::size_t count = std::size_t(cols) * rows * frames;
+  const std::size_t need = count * voxelTypeBytes(*type);
+  const gdcm::DataElement& pd = ds.GetDataElement(kPixelData);
+  if (!ts.IsEncapsulated() && !pd.IsUndefinedLength() && pf.GetBitsAllocated() % 8 == 0 &&
+      std::size_t(pd.GetVL()) < count * (pf.GetBitsAllocated() / 8))
+    throw InputError(concat(what, ": Pixel Data holds ", pd.GetVL(), " bytes but ", cols, "x", rows, "x", frames,
+                            " pixels of ", pf.GetBitsAllocated(), " bits need ", count * (pf.GetBitsAllocated() / 8)));
+  if (image.GetBufferLength() != need)
+    throw InputError(concat(what, ": decoded pixel data would be ", image.GetBufferLength(), " bytes, expected ", need));
+
+  DecodedFile out{*type, std::vector<unsigned char>(need)};
+  bool decoded = false;
+  try {
+    decoded = image.GetBuffer(reinterpret_cast<char*>(out.buffer.data()));
+  } catch (const std::exception&) {
+    decoded = false;
+  }
+  if (!decoded)
+    throw InputError(concat(what, ": cannot decode the pixel data, transfer syntax ", tsName(ts),
+                            ts.IsEncapsulated() ? " (unsupported codec or corrupt compressed data)" : ""));
+  const int bitsStored = pf.GetBitsStored();
+  if (pf.GetHighBit() == bitsStored - 1) {
+    const bool isSigned = pf.GetPixelRepresentation() == 1;
+    if (voxelTypeBytes(*type) == 2) maskStoredBits<std::uint16_t>(out.buffer.data(), count, bitsStored, isSigned);
+    if (voxelTypeBytes(*type) == 1 && (*type == VoxelType::UInt8 || *type == VoxelType::Int8))
+      maskStoredBits<std::uint8_t>(out.buffer.data(), count, bitsStored, isSigned);
+  }
+  return out;
+}
+
+// ---- gathering files ---------------------------------------------------------
+
+struct Candidate {
+  fs::path path;
+  bool explicitFile;
+};
+
+std::vector<Candidate> gatherFiles(const std::vector<fs::path>& inputs) {
+  std::vector<Candidate> out;
+  for (const auto& in : inputs) {
+    std::error_code ec;
+    auto st = fs::status(in, ec);
+    if (ec || !fs::exists(st)) throw InputError(concat(in.string(), ": no such file or folder"));
+    if (fs::is_directory(st)) {
+      std::vector<fs::path> found;
+      fs::recursive_directory_iterator it(in, fs::directory_options::skip_permission_denied, ec);
+      if (ec) throw InputError(concat(in.string(), ": cannot list the folder (", ec.message(), ")"));
+      for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
+        if (ec) throw InputError(concat(in.string(), ": cannot list the folder (", ec.message(), ")"));
+        std::error_code ec2;
+        if (it->is_regular_file(ec2)) found.push_back(it->path());
+      }
+      if (found.empty()) throw InputError(concat(in.string(), ": folder is empty (no DICOM files)"));
+      std::sort(found.begin(), found.end());
+      for (auto& p : found) out.push_back({p, false});
+    } else {
+      out.push_back({in, true});
+    }
+  }
+  return out;
+}
+
+bool sameOrientation(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::abs(a[i] - b[i]) > 1e-3) return false;
+  return true;
+}
+
+std::string fmtPos(const glm::dvec3& p) { return concat("(", p.x, ", ", p.y, ", ", p.z, ")"); }
+
+}  // namespace
+
+Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
+  quietGdcm();
+  if (filesOrFolder.empty()) throw InputError("DICOM: no files or folders given");
+  const std::string where = filesOrFolder.size() == 1 ? filesOrFolder[0].string()
+                                                      : concat(filesOrFolder[0].string(), " (and ",
+                                                               filesOrFolder.size() - 1, " more)");
+
+  // Pass 1: headers.
+  std::vector<Candidate> candidates = gatherFiles(filesOrFolder);
+  std::vector<FileInfo> files;
+  for (const auto& c : candidates)
+    if (auto f = readHeader(c.path, c.explicitFile)) files.push_back(std::move(*f));
+  if (files.empty())
+    throw InputError(concat(where, ": no DICOM images found (", candidates.size(),
+                            " files looked at; none is a DICOM image)"));
+
+  // Exactly one series.
+  std::map<std::string, std::vector<const FileInfo*>> bySeries;
+  for (const auto& f : files) bySeries[f.seriesUid].push_back(&f);
+  if (bySeries.size() > 1) {
+    std::string list;
+    for (const auto& [uid, fs_] : bySeries)
+      list += concat(list.empty() ? "" : "; ", uid.empty() ? "(no SeriesInstanceUID)" : uid, " (", fs_.size(),
+                     " files, e.g. ", fs_.front()->path.filename().string(),
+                     fs_.front()->seriesDescription.empty() ? "" : ", \"" + fs_.front()->seriesDescription + "\"",
+                     ")");
+    throw InputError(concat(where, ": found ", bySeries.size(),
+                            " DICOM series, expected one; give the files or folder of one series: ", list));
+  }
+
+  // One size, greyscale, one orientation.
+  const FileInfo& first = files.front();
+  for (const auto& f : files) {
+    if (f.rows != first.rows || f.cols != first.cols)
+      throw InputError(concat(f.path.string(), ": slice size ", f.cols, "x", f.rows, " differs from ", first.cols, "x",
+                              first.rows, " of ", first.path.string(), " (one series must have one slice size)"));
+    if (f.samples != 1)
+      throw InputError(concat(f.path.string(), ": SamplesPerPixel ", f.samples, " (", f.photometric,
+                              "): only greyscale images are supported"));
+    if (f.photometric == "PALETTE COLOR")
+      throw InputError(concat(f.path.string(), ": PALETTE COLOR images are not supported"));
+  }
+
+  struct Slice {
+    std::size_t file;
+    int frame;
+    std::optional<glm::dvec3> position;
+  };
+  std::vector<Slice> slices;
+  for (std::size_t i = 0; i < files.size(); ++i)
+    for (int k = 0; k < files[i].frames; ++k) slices.push_back({i, k, files[i].frameInfo[static_cast<std::size_t>(k)].position});
+
+  std::vector<double> orientation = files[0].frameInfo[0].orientation;
+  for (const auto& s : slices) {
+    const auto& o = files[s.file].frameInfo[static_cast<std::size_t>(s.frame)].orientation;
+    if (!sameOrientation(o, orientation))
+      throw InputError(concat(files[s.file].path.string(), ": ImageOrientationPatient differs from that of ",
+                              first.path.string(), " (one series must have one orientation; a localizer?)"));
+  }
+  glm::dvec3 rowCos(1, 0, 0), colCos(0, 1, 0);
+  if (orientation.size() == 6) {
+    glm::dvec3 r(orientation[0], orientation[1], orientation[2]), c(orientation[3], orientation[4], orientation[5]);
+    if (glm::length(r) > 0.5 && glm::length(c) > 0.5 && glm::length(glm::cross(r, c)) > 0.5) {
+      rowCos = glm::normalize(r);
+      colCos = glm::normalize(c);
+    }
+  }
+  const glm::dvec3 normal = glm::normalize(glm::cross(rowCos, colCos));
+
+  // Order the slices and find the slice spacing.
+  double sliceSpacing = 1.0;
+  std::string note;
+  const bool allPositions =
+      std::all_of(slices.begin(), slices.end(), [](const Slice& s) { return s.position.has_value(); });
+  auto sliceName = [&](const Slice& s) {
+    return files[s.file].frames > 1 ? concat(files[s.file].path.filename().string(), " frame ", s.frame + 1)
+                                    : files[s.file].path.filename().string();
+  };
+  if (allPositions && slices.size() > 1) {
+    std::stable_sort(slices.begin(), slices.end(), [&](const Slice& a, const Slice& b) {
+      return glm::dot(*a.position, normal) < glm::dot(*b.position, normal);
+    });
+    std::vector<double> steps;
+    for (std::size_t i = 0; i + 1 < slices.size(); ++i)
+      steps.push_back(glm::dot(*slices[i + 1].position - *slices[i].position, normal));
+    std::vector<double> sorted = steps;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const Slice& a = slices[i];
+      const Slice& b = slices[i + 1];
+      if (steps[i] < 1e-3)
+        throw InputError(concat(where, ": two slices at the same position ", fmtPos(*a.position), " (", sliceName(a),
+                                " and ", sliceName(b), "): several echoes, phases or acquisitions in one series?"));
+      if (steps[i] > 1.5 * median)
+        throw InputError(concat(where, ": missing slice: a gap of ", steps[i], " mm between the slices at ",
+                                fmtPos(*a.position), " (", sliceName(a), ") and ", fmtPos(*b.position), " (",
+                                sliceName(b), "), where the median slice step is ", median, " mm"));
+      if (steps[i] < 0.5 * median)
+        throw InputError(concat(where, ": irregular slice spacing: a step of ", steps[i], " mm between ",
+                                sliceName(a), " and ", sliceName(b), ", where the median slice step is ", median,
+                                " mm"));
+    }
+    // With no gap the mean step (first to last) is the best spacing estimate:
+    // it keeps the end slices in place where the median would drift.
+    sliceSpacing = glm::dot(*slices.back().position - *slices.front().position, normal) /
+                   static_cast<double>(slices.size() - 1);
+    // A sheared stack (gantry tilt) is placed as if it were not.
+    double shear = 0.0;
+    for (const auto& s : slices) {
+      glm::dvec3 d = *s.position - *slices.front().position;
+      shear = std::max(shear, glm::length(d - glm::dot(d, normal) * normal));
+    }
+    if (shear > 0.5 * std::max(first.pixelSpacing.x, first.pixelSpacing.y))
+      note = concat("; slices offset in-plane by up to ", shear, " mm (gantry tilt?), not corrected");
+  } else if (slices.size() > 1) {
+    // No positions: file order (one multi-frame file) or InstanceNumber.
+    if (files.size() > 1) {
+      std::stable_sort(slices.begin(), slices.end(), [&](const Slice& a, const Slice& b) {
+        auto ia = files[a.file].instance.value_or(0), ib = files[b.file].instance.value_or(0);
+        return ia != ib ? ia < ib : a.frame < b.frame;
+      });
+    }
+    sliceSpacing = first.spacingBetweenSlices.value_or(first.sliceThickness.value_or(1.0));
+    note = "; no slice positions, slices in file order";
+  } else {
+    sliceSpacing = first.sliceThickness.value_or(first.spacingBetweenSlices.value_or(1.0));
+  }
+
+  Volume v;
+  v.dims = glm::ivec3(first.cols, first.rows, static_cast<int>(slices.size()));
+  checkVolumeSize(v.dims, where);
+  v.spacingMm = glm::dvec3(first.pixelSpacing.x, first.pixelSpacing.y, sliceSpacing);
+  v.direction = glm::dmat3(rowCos, colCos, normal);
+  v.originMm = slices.front().position.value_or(first.position.value_or(glm::dvec3(0.0)));
+  v.orientationFrame = "LPS";
+
+  // Pass 2: pixels, file by file, into their slices.
+  std::vector<std::vector<std::pair<int, int>>> targets(files.size());  // file -> (frame, slice index)
+  for (std::size_t k = 0; k < slices.size(); ++k)
+    targets[slices[k].file].push_back({slices[k].frame, static_cast<int>(k)});
+  v.values.resize(v.voxelCount());
+  const std::size_t sliceVoxels = std::size_t(first.cols) * first.rows;
+  std::optional<VoxelType> stored;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    DecodedFile d = decodeFile(files[i]);
+    if (!stored) stored = d.type;
+    const std::size_t bpp = voxelTypeBytes(d.type);
+    for (auto [frame, k] : targets[i]) {
+      const FrameInfo& fi = files[i].frameInfo[static_cast<std::size_t>(frame)];
+      decodeVoxels(d.buffer.data() + std::size_t(frame) * sliceVoxels * bpp, sliceVoxels, d.type,
+                   std::endian::native == std::endian::big, fi.slope, fi.intercept,
+                   v.values.data() + std::size_t(k) * sliceVoxels);
+    }
+  }
+  v.storedType = *stored;
+  v.format = "DICOM";
+  v.source = where;
+  v.description = concat(first.modality.empty() ? "DICOM" : first.modality,
+                         first.seriesDescription.empty() ? "" : ", " + first.seriesDescription, ", ", files.size(),
+                         files.size() == 1 ? " file" : " files",
+                         slices.size() != files.size() ? concat(", ", slices.size(), " slices") : "",
+                         first.photometric == "MONOCHROME1" ? ", MONOCHROME1 (low values display white)" : "", note);
+  v.updateRange();
+  return v;
+}
+
+}  // namespace slitview
