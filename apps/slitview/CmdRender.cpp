@@ -90,14 +90,17 @@ Scene sceneForVolume(const Volume& volume, const std::string& orient) {
   glm::dmat4 centre = glm::translate(glm::dmat4(1.0), -c);
   if (orient == "volume") return Scene{centre};
   if (orient != "patient") throw SettingsError(concat("--orient: expected patient or volume, got '", orient, "'"));
-  // Patient axes (LPS: x to the patient's left, y posterior, z superior) to
-  // the display frame (x right, y up, z towards the viewer): the face looks
-  // at the viewer, head up.
+  // Voxel axes to the patient frame (Volume::direction; RAS frames turned to
+  // LPS), then LPS (x to the patient's left, y posterior, z superior) to the
+  // display frame (x right, y up, z towards the viewer): the face looks at
+  // the viewer, head up.
+  glm::dmat3 toLps = volume.direction;
+  if (volume.orientationFrame == "RAS") toLps = glm::dmat3(glm::dvec3(-1, 0, 0), glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1)) * toLps;
   glm::dmat4 r(1.0);
   r[0] = glm::dvec4(1, 0, 0, 0);
   r[1] = glm::dvec4(0, 0, -1, 0);
   r[2] = glm::dvec4(0, 1, 0, 0);
-  return Scene{r * centre};
+  return Scene{r * glm::dmat4(toLps) * centre};
 }
 
 void addRenderCommand(CLI::App& app, Action& action) {
@@ -110,7 +113,7 @@ void addRenderCommand(CLI::App& app, Action& action) {
   cmd->add_option("--elevation", a->elevationDeg, "camera elevation, degrees")->capture_default_str();
   cmd->add_option("--distance", a->distanceMm, "camera distance from the volume centre, mm (0 = fit)");
   cmd->add_option("--fov", a->fovDeg, "vertical field of view, degrees")->capture_default_str();
-  cmd->add_option("--orient", a->orient, "patient (face the viewer, head up, assumes LPS-like axes) or volume")
+  cmd->add_option("--orient", a->orient, "patient (the face looks at the viewer, head up, from the file's orientation) or volume (voxel axes)")
       ->capture_default_str();
   cmd->add_option("--background", a->background, "R,G,B the PNG is composited over")->capture_default_str();
   cmd->add_flag("--exr", a->exr, "also write the float image as render.exr");

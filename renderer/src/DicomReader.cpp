@@ -32,6 +32,7 @@
 #include <array>
 #include <bit>
 #include <set>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -151,6 +152,246 @@ struct FileInfo {
   std::vector<FrameInfo> frameInfo;
 };
 
+// ---- the file's element structure ------------------------------------------
+
+// A read-only, seekable stream buffer over bytes we already hold.
+class MemoryBuf : public std::streambuf {
+ public:
+  MemoryBuf(const unsigned char* data, std::size_t size) {
+    char* p = reinterpret_cast<char*>(const_cast<unsigned char*>(data));
+    setg(p, p, p + size);
+  }
+
+ protected:
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
+    char* base = dir == std::ios_base::beg ? eback() : dir == std::ios_base::cur ? gptr() : egptr();
+    if (off < eback() - base || off > egptr() - base) return pos_type(off_type(-1));
+    setg(eback(), base + off, egptr());
+    return pos_type(gptr() - eback());
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode mode) override {
+    return seekoff(off_type(pos), std::ios_base::beg, mode);
+  }
+};
+
+// What a walk over the file's elements found.
+struct Layout {
+  std::optional<std::string> error;  // truncated or malformed
+  std::size_t usable = 0;            // bytes up to the end of the top-level Pixel Data (or all)
+};
+
+// Walks the element structure (tags, VRs, lengths; values unread) of the meta
+// group and the data set, up to the end of the top-level Pixel Data, checking
+// that every length stays inside the file. GDCM is lenient with such files:
+// it pads a Pixel Data element cut short by the end of the file, and on a
+// malformed element it may allocate gigabytes for a bogus length or take
+// many seconds; so files must pass this before GDCM reads them. Bytes after
+// the Pixel Data (some files carry megabytes of zeros, which GDCM parses
+// slowly as empty elements) are left out of `usable`.
+class StructureScan {
+ public:
+  explicit StructureScan(const std::vector<unsigned char>& b) : b_(b), n_(b.size()) {}
+
+  Layout run() {
+    std::size_t p = 0;
+    if (n_ >= 132 && std::memcmp(b_.data() + 128, "DICM", 4) == 0) p = 132;
+    std::string ts;
+    try {
+      big_ = false;
+      explicit_ = true;
+      // Meta group 0002: explicit VR little endian.
+      while (p + 8 <= n_ && u16(p) == 0x0002) {
+        const std::size_t at = p;
+        std::uint32_t len = 0;
+        p = element(p, 0, false, &len);
+        if (u16(at + 2) == 0x0010) ts = text(at + (longVr(at + 4) ? 12 : 8), len);
+      }
+    } catch (const Malformed& m) {
+      return {m.why, n_};
+    }
+    if (ts == "1.2.840.10008.1.2.1.99") return {std::nullopt, n_};  // deflated: GDCM inflates and checks
+    const std::size_t start = p;
+    bool tryBig = ts == "1.2.840.10008.1.2.2";
+    bool tryExplicit = !(ts == "1.2.840.10008.1.2" || ts == "1.2.840.113619.5.2");
+    if (ts.empty() && p + 6 <= n_) {  // no meta: guess from the first element
+      tryBig = u16le(p) != 0x0008 && u16be(p) == 0x0008;
+      tryExplicit = validVr(p + 4);
+    }
+    Layout first = walk(start, tryBig, tryExplicit);
+    if (!first.error || !ts.empty()) {
+      // A data set in the other VR encoding than its transfer syntax says
+      // sends GDCM into recovery paths that can allocate gigabytes: refuse.
+      if (first.error && !walk(start, tryBig, !tryExplicit).error)
+        first.error = concat("the data set is written in ", tryExplicit ? "implicit" : "explicit",
+                             " VR but its transfer syntax ", ts, " says ", tryExplicit ? "explicit" : "implicit",
+                             " VR (malformed file)");
+      return first;
+    }
+    Layout other = walk(start, tryBig, !tryExplicit);  // no meta group: the guess may be wrong
+    return other.error ? first : other;
+  }
+
+ private:
+  struct Malformed {
+    std::string why;
+  };
+
+  Layout walk(std::size_t start, bool big, bool explicitVr) {
+    big_ = big;
+    explicit_ = explicitVr;
+    pixelEnd_.reset();
+    try {
+      elements(start, n_, 0, false);
+    } catch (const Malformed& m) {
+      return {m.why, n_};
+    }
+    return {std::nullopt, pixelEnd_.value_or(n_)};
+  }
+
+  std::uint16_t u16le(std::size_t p) const { return static_cast<std::uint16_t>(b_[p] | (b_[p + 1] << 8)); }
+  std::uint16_t u16be(std::size_t p) const { return static_cast<std::uint16_t>((b_[p] << 8) | b_[p + 1]); }
+  std::uint16_t u16(std::size_t p) const { return big_ ? u16be(p) : u16le(p); }
+  std::uint32_t u32(std::size_t p) const {
+    return big_ ? (std::uint32_t(b_[p]) << 24) | (std::uint32_t(b_[p + 1]) << 16) | (std::uint32_t(b_[p + 2]) << 8) |
+                      b_[p + 3]
+                : (std::uint32_t(b_[p + 3]) << 24) | (std::uint32_t(b_[p + 2]) << 16) |
+                      (std::uint32_t(b_[p + 1]) << 8) | b_[p];
+  }
+  std::string text(std::size_t p, std::uint32_t len) const {
+    std::string s(reinterpret_cast<const char*>(b_.data()) + p, len);
+    while (!s.empty() && (s.back() == '\0' || s.back() == ' ')) s.pop_back();
+    return s;
+  }
+  bool validVr(std::size_t p) const {
+    static const char* vrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FL", "FD", "IS", "LO", "LT",
+                                "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ", "SS", "ST",
+                                "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
+    if (p + 2 > n_) return false;
+    for (const char* v : vrs)
+      if (b_[p] == v[0] && b_[p + 1] == v[1]) return true;
+    return false;
+  }
+  bool longVr(std::size_t p) const {
+    static const char* vrs[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "UC", "UN", "UR", "UT", "SV", "UV"};
+    for (const char* v : vrs)
+      if (b_[p] == v[0] && b_[p + 1] == v[1]) return true;
+    return false;
+  }
+  [[noreturn]] void fail(std::size_t p, const std::string& why) const {
+    throw Malformed{concat(why, " (at byte ", p, "; truncated or corrupt file)")};
+  }
+  static std::string tagName(std::uint16_t g, std::uint16_t e) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "(%04X,%04X)", g, e);
+    return buf;
+  }
+
+  // Elements from p up to `end`, or up to an item delimiter when inItem. At
+  // depth 0 the walk stops after the Pixel Data. Returns the position after.
+  std::size_t elements(std::size_t p, std::size_t end, int depth, bool inItem) {
+    while (p < end) {
+      if (depth == 0 && pixelEnd_) return p;
+      if (p + 8 > end) fail(p, "an element header runs past the end");
+      if (u16(p) == 0xfffe && u16(p + 2) == 0xe00d && inItem) return p + 8;
+      std::uint32_t len = 0;
+      p = element(p, depth, inItem, &len);
+    }
+    if (inItem && end == n_) fail(p, "a sequence item has no end");
+    return p;
+  }
+
+  // One element at p; returns the position after it.
+  std::size_t element(std::size_t p, int depth, bool inItem, std::uint32_t* lenOut) {
+    if (depth > 32) fail(p, "sequences nested too deep");
+    const std::uint16_t g = u16(p), e = u16(p + 2);
+    if (g == 0xfffe) fail(p, concat("unexpected item tag ", tagName(g, e), inItem ? " in a sequence item" : ""));
+    std::size_t hdr = 8;
+    std::uint32_t len = 0;
+    bool isSq = false, isUn = false;
+    if (explicit_ || g == 0x0002) {
+      if (!validVr(p + 4)) fail(p, concat("element ", tagName(g, e), " has no valid VR"));
+      isSq = b_[p + 4] == 'S' && b_[p + 5] == 'Q';
+      isUn = b_[p + 4] == 'U' && b_[p + 5] == 'N';
+      if (longVr(p + 4)) {
+        if (p + 12 > n_) fail(p, concat("the header of element ", tagName(g, e), " runs past the end"));
+        hdr = 12;
+        len = u32(p + 8);
+      } else {
+        len = u16(p + 6);
+      }
+    } else {
+      len = u32(p + 4);
+    }
+    *lenOut = len;
+    const bool pixelData = g == 0x7fe0 && e == 0x0010 && depth == 0;
+    std::size_t q = p + hdr;
+    if (len == 0xffffffffu) {
+      // Undefined length: a sequence (items hold data sets), or encapsulated
+      // Pixel Data (items hold fragments). Explicit UN of undefined length is
+      // implicit VR inside (CP-246).
+      const bool saveExplicit = explicit_;
+      if (isUn) explicit_ = false;
+      q = items(q, depth, !pixelData, pixelData, g, e);
+      explicit_ = saveExplicit;
+    } else {
+      if (q + len > n_) {
+        if (pixelData)
+          fail(p, concat("Pixel Data declares ", len, " bytes but the file ends after ", n_ - q));
+        fail(p, concat("element ", tagName(g, e), " declares ", len, " bytes but the file ends after ", n_ - q));
+      }
+      if (isSq && len > 0) definedSequence(q, q + len, depth);
+      q += len;
+    }
+    if (pixelData) pixelEnd_ = q;
+    return q;
+  }
+
+  // Items of an undefined-length element up to the sequence delimiter.
+  std::size_t items(std::size_t q, int depth, bool dataSets, bool fragments, std::uint16_t g, std::uint16_t e) {
+    while (true) {
+      if (q + 8 > n_)
+        fail(q, fragments ? std::string("encapsulated Pixel Data ends before its sequence delimiter")
+                          : concat("sequence ", tagName(g, e), " ends before its delimiter"));
+      const std::uint16_t ig = u16(q), ie = u16(q + 2);
+      const std::uint32_t ilen = u32(q + 4);
+      if (ig == 0xfffe && ie == 0xe0dd) return q + 8;
+      if (ig != 0xfffe || ie != 0xe000) fail(q, concat("expected an item in ", tagName(g, e)));
+      if (ilen == 0xffffffffu) {
+        if (fragments) fail(q, "a Pixel Data fragment has undefined length");
+        q = elements(q + 8, n_, depth + 1, true);
+      } else {
+        if (q + 8 + ilen > n_)
+          fail(q, fragments ? std::string("a Pixel Data fragment runs past the end of the file")
+                            : concat("an item of ", tagName(g, e), " runs past the end of the file"));
+        if (dataSets && ilen > 0) elements(q + 8, q + 8 + ilen, depth + 1, false);
+        q += 8 + ilen;
+      }
+    }
+  }
+
+  // Items of a sequence of defined length [q, end).
+  void definedSequence(std::size_t q, std::size_t end, int depth) {
+    while (q < end) {
+      if (q + 8 > end) fail(q, "a sequence item header runs past its sequence");
+      if (u16(q) != 0xfffe || u16(q + 2) != 0xe000) fail(q, "expected a sequence item");
+      const std::uint32_t ilen = u32(q + 4);
+      if (ilen == 0xffffffffu) {
+        q = elements(q + 8, end, depth + 1, true);
+      } else {
+        if (q + 8 + ilen > end) fail(q, "a sequence item runs past its sequence");
+        if (ilen > 0) elements(q + 8, q + 8 + ilen, depth + 1, false);
+        q += 8 + ilen;
+      }
+    }
+  }
+
+  const std::vector<unsigned char>& b_;
+  std::size_t n_;
+  bool big_ = false;
+  bool explicit_ = true;
+  std::optional<std::size_t> pixelEnd_;
+};
+
 bool looksLikeDicom(const fs::path& p, bool& hasPreamble) {
   std::ifstream in(p, std::ios::binary);
   if (!in) throw InputError(concat(p.string(), ": cannot open for reading (", std::strerror(errno), ")"));
@@ -176,8 +417,16 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
     if (explicitFile) throw InputError(concat(what, ": not a DICOM file (no 'DICM' marker at byte 128)"));
     return std::nullopt;
   }
+  std::vector<unsigned char> bytes = detail::readFileBytes(p);
+  Layout layout = StructureScan(bytes).run();
+  if (layout.error) {
+    if (explicitFile || preamble) throw InputError(concat(what, ": ", *layout.error));
+    return std::nullopt;
+  }
+  MemoryBuf buf(bytes.data(), layout.usable);
+  std::istream is(&buf);
   gdcm::Reader reader;
-  reader.SetFileName(what.c_str());
+  reader.SetStream(is);
   bool ok = false;
   try {
     ok = reader.ReadUpToTag(kPixelData, std::set<gdcm::Tag>{kPixelData});
@@ -185,7 +434,7 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
     ok = false;
   }
   if (!ok) {
-    if (explicitFile || preamble) throw InputError(concat(what, ": cannot parse the DICOM file (corrupt or truncated)"));
+    if (explicitFile || preamble) throw InputError(concat(what, ": cannot parse the DICOM file (corrupt file)"));
     return std::nullopt;
   }
   const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
@@ -278,74 +527,6 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
 
 // ---- pixel data (pass 2) ---------------------------------------------------
 
-// A read-only, seekable stream buffer over bytes we already hold.
-class MemoryBuf : public std::streambuf {
- public:
-  MemoryBuf(const unsigned char* data, std::size_t size) {
-    char* p = reinterpret_cast<char*>(const_cast<unsigned char*>(data));
-    setg(p, p, p + size);
-  }
-
- protected:
-  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
-    char* base = dir == std::ios_base::beg ? eback() : dir == std::ios_base::cur ? gptr() : egptr();
-    if (off < eback() - base || off > egptr() - base) return pos_type(off_type(-1));
-    setg(eback(), base + off, egptr());
-    return pos_type(gptr() - eback());
-  }
-  pos_type seekpos(pos_type pos, std::ios_base::openmode mode) override {
-    return seekoff(off_type(pos), std::ios_base::beg, mode);
-  }
-};
-
-std::uint32_t read32(const unsigned char* p, bool big) {
-  return big ? (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3]
-             : (std::uint32_t(p[3]) << 24) | (std::uint32_t(p[2]) << 16) | (std::uint32_t(p[1]) << 8) | p[0];
-}
-
-// GDCM tolerates a Pixel Data element cut short by the end of the file (and
-// pads it); we do not. Finds the element in the file bytes and checks that
-// its value (or, when encapsulated, its fragment items up to the sequence
-// delimiter) lies inside the file. Returns a message when it does not.
-std::optional<std::string> truncation(const std::vector<unsigned char>& bytes, const gdcm::TransferSyntax& ts,
-                                      const gdcm::DataElement& pd) {
-  if (ts.IsEncoded()) return std::nullopt;  // deflated: zlib notices truncation
-  const bool big = ts == gdcm::TransferSyntax::ExplicitVRBigEndian;
-  const unsigned char tagLE[4] = {0xe0, 0x7f, 0x10, 0x00}, tagBE[4] = {0x7f, 0xe0, 0x00, 0x10};
-  const unsigned char* tag = big ? tagBE : tagLE;
-  const std::uint32_t vl = pd.GetVL();
-  const std::size_t n = bytes.size();
-  for (std::size_t i = 0; i + 8 <= n; ++i) {
-    if (std::memcmp(bytes.data() + i, tag, 4) != 0) continue;
-    std::size_t valueAt = 0;
-    if (i + 12 <= n && std::isupper(bytes[i + 4]) && std::isupper(bytes[i + 5]) && bytes[i + 6] == 0 &&
-        bytes[i + 7] == 0 && read32(bytes.data() + i + 8, big) == vl)
-      valueAt = i + 12;  // explicit VR (OB/OW/...)
-    else if (read32(bytes.data() + i + 4, big) == vl)
-      valueAt = i + 8;  // implicit VR
-    else
-      continue;
-    if (vl != 0xffffffffu) {
-      if (valueAt + vl > n)
-        return concat("Pixel Data declares ", vl, " bytes but the file ends after ", n - valueAt, " (truncated file)");
-      return std::nullopt;
-    }
-    // Encapsulated: items (FFFE,E000) up to the sequence delimiter (FFFE,E0DD).
-    std::size_t p = valueAt;
-    while (true) {
-      if (p + 8 > n) return std::string("encapsulated Pixel Data ends before its sequence delimiter (truncated file)");
-      unsigned g = bytes[p] | (bytes[p + 1] << 8), e = bytes[p + 2] | (bytes[p + 3] << 8);
-      std::uint32_t len = read32(bytes.data() + p + 4, false);
-      if (g == 0xfffe && e == 0xe0dd) return std::nullopt;
-      if (g != 0xfffe || e != 0xe000) return std::nullopt;  // not what we expected; let GDCM judge
-      if (len == 0xffffffffu || p + 8 + len > n)
-        return std::string("a Pixel Data fragment runs past the end of the file (truncated file)");
-      p += 8 + len;
-    }
-  }
-  return std::nullopt;
-}
-
 std::string tsName(const gdcm::TransferSyntax& ts) {
   const char* uid = gdcm::TransferSyntax::GetTSString(ts);
   gdcm::UIDs u;
@@ -392,12 +573,36 @@ struct DecodedFile {
   std::vector<unsigned char> buffer;  // frames of rows x cols, native byte order
 };
 
+// gdcm::ImageReader with fixes for inputs on which GDCM would abort on an
+// assertion (Debian builds GDCM with assertions on).
+class GuardedImageReader : public gdcm::ImageReader {
+ protected:
+  bool ReadImage(gdcm::MediaStorage const& ms) override {
+    // RT dose with a GridFrameOffsetVector but no NumberOfFrames: GDCM's
+    // spacing code reads NumberOfFrames unchecked. One frame is what it means.
+    gdcm::DataSet& ds = GetFile().GetDataSet();
+    const gdcm::Tag frames(0x0028, 0x0008);
+    if (ds.FindDataElement(gdcm::Tag(0x3004, 0x000c)) &&
+        (!ds.FindDataElement(frames) || ds.GetDataElement(frames).IsEmpty())) {
+      gdcm::DataElement de(frames);
+      de.SetVR(gdcm::VR::IS);
+      de.SetByteValue("1 ", 2);
+      ds.Replace(de);
+    }
+    return gdcm::ImageReader::ReadImage(ms);
+  }
+};
+
 DecodedFile decodeFile(const FileInfo& f) {
   const std::string what = f.path.string();
   std::vector<unsigned char> bytes = detail::readFileBytes(f.path);
-  MemoryBuf buf(bytes.data(), bytes.size());
+
+  Layout layout = StructureScan(bytes).run();
+  if (layout.error) throw InputError(concat(what, ": ", *layout.error));
+  const std::size_t usable = layout.usable;
+  MemoryBuf buf(bytes.data(), usable);
   std::istream is(&buf);
-  gdcm::ImageReader reader;
+  GuardedImageReader reader;
   reader.SetStream(is);
   bool ok = false;
   try {
@@ -410,7 +615,6 @@ DecodedFile decodeFile(const FileInfo& f) {
   const gdcm::TransferSyntax& ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();
   if (!ds.FindDataElement(kPixelData) || ds.GetDataElement(kPixelData).IsEmpty())
     throw InputError(concat(what, ": DICOM image has no Pixel Data"));
-  if (auto t = truncation(bytes, ts, ds.GetDataElement(kPixelData))) throw InputError(concat(what, ": ", *t));
 
   const gdcm::Image& image = reader.GetImage();
   const gdcm::PixelFormat& pf = image.GetPixelFormat();
@@ -472,14 +676,22 @@ std::vector<Candidate> gatherFiles(const std::vector<fs::path>& inputs) {
     if (ec || !fs::exists(st)) throw InputError(concat(in.string(), ": no such file or folder"));
     if (fs::is_directory(st)) {
       std::vector<fs::path> found;
+      int indexes = 0;
       fs::recursive_directory_iterator it(in, fs::directory_options::skip_permission_denied, ec);
       if (ec) throw InputError(concat(in.string(), ": cannot list the folder (", ec.message(), ")"));
       for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
         if (ec) throw InputError(concat(in.string(), ": cannot list the folder (", ec.message(), ")"));
         std::error_code ec2;
-        if (it->is_regular_file(ec2)) found.push_back(it->path());
+        // DICOMDIR is an index, not an image.
+        std::string name = it->path().filename().string();
+        for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        if (!it->is_regular_file(ec2)) continue;
+        if (name.rfind("DICOMDIR", 0) == 0) ++indexes;
+        else found.push_back(it->path());
       }
-      if (found.empty()) throw InputError(concat(in.string(), ": folder is empty (no DICOM files)"));
+      if (found.empty())
+        throw InputError(concat(in.string(), indexes ? ": folder holds only a DICOMDIR index, no images"
+                                                     : ": folder is empty (no DICOM files)"));
       std::sort(found.begin(), found.end());
       for (auto& p : found) out.push_back({p, false});
     } else {
@@ -595,7 +807,8 @@ Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
         throw InputError(concat(where, ": two slices at the same position ", fmtPos(*a.position), " (", sliceName(a),
                                 " and ", sliceName(b), "): several echoes, phases or acquisitions in one series?"));
       if (steps[i] > 1.5 * median)
-        throw InputError(concat(where, ": missing slice: a gap of ", steps[i], " mm between the slices at ",
+        throw InputError(concat(where, ": missing slice: a gap of ", steps[i], " mm (about ",
+                                std::max(1L, std::lround(steps[i] / median) - 1), " slice(s) missing) between the slices at ",
                                 fmtPos(*a.position), " (", sliceName(a), ") and ", fmtPos(*b.position), " (",
                                 sliceName(b), "), where the median slice step is ", median, " mm"));
       if (steps[i] < 0.5 * median)

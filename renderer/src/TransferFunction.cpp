@@ -110,15 +110,18 @@ const std::map<std::string, TransferFunction>& presets() {
   static const std::map<std::string, TransferFunction> table = [] {
     std::map<std::string, TransferFunction> m;
     // CT, keyed in HU, opacity per 1 mm. Skin as a faint shell, bone bright.
+    // The skin is the air/tissue partial-volume band (-600..0 HU), so only a
+    // thin shell is opaque; soft tissue and brain (0..100 HU) stay clear.
     m["ct-skin-bone"] = make("ct-skin-bone", {
         {-1024, {0.0, 0.0, 0.0, 0.0}},
-        {-500, {0.85, 0.55, 0.45, 0.0}},
-        {-200, {0.90, 0.62, 0.52, 0.015}},
-        {150, {0.90, 0.62, 0.52, 0.015}},
+        {-600, {0.85, 0.55, 0.45, 0.0}},
+        {-400, {0.90, 0.62, 0.52, 0.08}},
+        {-150, {0.90, 0.62, 0.52, 0.08}},
+        {0, {0.90, 0.62, 0.52, 0.0}},
         {250, {0.95, 0.85, 0.70, 0.0}},
-        {400, {1.0, 0.95, 0.85, 0.25}},
-        {1500, {1.0, 1.0, 0.95, 0.6}},
-        {3100, {1.0, 1.0, 1.0, 0.6}},
+        {400, {1.0, 0.95, 0.85, 0.3}},
+        {1500, {1.0, 1.0, 0.95, 0.7}},
+        {3100, {1.0, 1.0, 1.0, 0.7}},
     });
     m["ct-bone"] = make("ct-bone", {
         {150, {0.9, 0.8, 0.7, 0.0}},

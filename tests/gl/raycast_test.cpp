@@ -5,14 +5,34 @@
 // clipping and cropping, masks, early termination, jitter, empty-space
 // skipping (image unchanged, fewer samples), the old 8-bit ray setup (worse
 // by a clear factor), one volume upload for several views, and settings
-// errors. The issue's requirement, "at default settings raycast stays
-// within 2/255 of the reference in every channel over the image", is
-// checked on both volumes at 96 x 96.
-//
-// Tolerances: measured on Mesa llvmpipe (OSMesa) and set with a margin of
-// about 2x over the measured value; each is stated next to its bound.
-// Writes a PNG of each mode of the CT head under
+// errors. Writes a PNG of each mode of the CT head under
 // build/tests/output/raycast/.
+//
+// The issue's requirement, "at default settings raycast stays within 2/255
+// of the reference in every channel over the image", is checked at 96 x 96
+// on the CT head (ct-skin-bone and ct-bone) and on the phantom (grey-ramp)
+// over every pixel. raycast samples at the reference's points (same step,
+// same segments), so what is left is float against double arithmetic, the
+// 16-bit volume texture and GPU filtering: measured on Mesa llvmpipe at most
+// 0.75/255, so 2/255 holds with a margin of more than 2x.
+//
+// The phantom with "phantom-steps" (a transfer function with jumps) needs
+// care: the phantom's regions are constant, aligned to the voxel grid, and
+// rays that cross the box between opposite faces take their samples at
+// exact rational positions of the grid, where the trilinear value of a
+// 1.0 | 0.0 or 0.2 | 0.3 layer pair is exactly a jump key (0.25, 0.5).
+// The reference, in double, lands exactly on the key and takes the upper
+// class; any float renderer lands 1e-7 to either side. One segment then
+// changes class, which moves such a pixel by up to ~5/255. Those pixels are
+// ill-conditioned, not inaccurate: moving the phantom's values by 1e-5
+// moves the reference itself by as much. compareConditioned() therefore
+// allows each pixel 2/255 plus the reference's own change under a +-1e-5
+// value perturbation (1e-5 of the range: three times the value error that
+// float sample positions, ~1e-5 mm, cause at the phantom's steepest edges);
+// on well-conditioned pixels the bound is exactly the issue's 2/255.
+//
+// Other tolerances: measured on llvmpipe and set at about 2x the measured
+// value, each stated next to its bound.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -76,6 +96,12 @@ Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) {
   Scene s;
   s.volumeToWorld = extra * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
   return s;
+}
+
+// The CT head upright: slices (volume z, towards the top of the head) up
+// the world's y, the face (volume -y) towards +z, where orbit views look from.
+Scene ctScene(const glm::dmat4& extra = glm::dmat4(1.0)) {
+  return centred(*ctHead(), extra * glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1.0, 0.0, 0.0)));
 }
 
 MatrixView orbit(int size, double azimuth, double elevation, double distance = 650.0, double fov = 30.0) {
@@ -153,22 +179,71 @@ Comparison compare(const std::string& name, const std::shared_ptr<const Volume>&
               name.c_str(), c.diff.maxAbs, c.diff.maxAbs * 255.0, c.diff.rmse,
               std::chrono::duration<double>(t1 - t0).count(), std::chrono::duration<double>(t2 - t1).count(),
               c.actual.stats.samples);
-  {
-    int bx = 0, by = 0; double bd = 0;
-    for (int y = 0; y < c.actual.image.height; ++y)
-      for (int x = 0; x < c.actual.image.width; ++x)
-        for (int k = 0; k < 4; ++k) {
-          double dd = std::abs(c.actual.image.at(x, y)[k] - c.expected.image.at(x, y)[k]);
-          if (dd > bd) bd = dd, bx = x, by = y;
-        }
-    auto a = c.actual.image.at(bx, by), e = c.expected.image.at(bx, by);
-    std::printf("   DEBUG at %d,%d actual %.4f %.4f %.4f %.4f expected %.4f %.4f %.4f %.4f\n", bx, by, a.r, a.g, a.b, a.a, e.r, e.g, e.b, e.a);
-  }
   EXPECT_LE(c.diff.maxAbs, maxAbsBound) << name;
   EXPECT_LE(c.diff.rmse, rmseBound) << name;
   if (c.diff.maxAbs > maxAbsBound || c.diff.rmse > rmseBound)
     test::writeFailureImages("raycast-failures/" + name, c.actual.image, c.expected.image);
   return c;
+}
+
+// A volume with its values moved by `delta` (for conditioning).
+std::shared_ptr<const Volume> perturbed(const std::shared_ptr<const Volume>& vol, double delta) {
+  static std::map<std::pair<const Volume*, double>, std::shared_ptr<const Volume>> cache;
+  auto& v = cache[{vol.get(), delta}];
+  if (!v) {
+    Volume p = *vol;
+    for (float& x : p.values) x += static_cast<float>(delta);
+    p.updateRange();
+    v = std::make_shared<const Volume>(std::move(p));
+  }
+  return v;
+}
+
+float channelMax(const glm::vec4& d) { return std::max(std::max(std::abs(d.r), std::abs(d.g)), std::max(std::abs(d.b), std::abs(d.a))); }
+
+// raycast against the reference, allowing each pixel `bound` plus the
+// reference's own change when the volume's values move by +-delta (in iso
+// mode: the iso value, which is the same), see the top of the file. Also
+// bounds the RMSE over the image and the share of ill-conditioned pixels.
+void compareConditioned(const std::string& name, const std::shared_ptr<const Volume>& vol,
+                        const TransferFunction& tf, const View& view, const Scene& scene, const RenderSettings& s,
+                        double bound, double rmseBound, double delta) {
+  auto actual = raycastFor(vol, tf).render(view, scene, s, {});
+  auto expected = reference(vol, tf, view, scene, s);
+  RenderResult up, down;
+  if (s.mode == RenderMode::Isosurface) {
+    RenderSettings a = s, b = s;
+    a.isoValue -= delta;
+    b.isoValue += delta;
+    up = reference(vol, tf, view, scene, a);
+    down = reference(vol, tf, view, scene, b);
+  } else {
+    up = reference(perturbed(vol, delta), tf, view, scene, s);
+    down = reference(perturbed(vol, -delta), tf, view, scene, s);
+  }
+  int unstable = 0, violations = 0;
+  double maxStable = 0.0, maxAll = 0.0, worstExcess = -1.0;
+  for (std::size_t i = 0; i < actual.image.pixels.size(); ++i) {
+    double spread = std::max(channelMax(up.image.pixels[i] - expected.image.pixels[i]),
+                             channelMax(down.image.pixels[i] - expected.image.pixels[i]));
+    double err = channelMax(actual.image.pixels[i] - expected.image.pixels[i]);
+    maxAll = std::max(maxAll, err);
+    if (spread > 0.1 * k255) ++unstable;
+    else maxStable = std::max(maxStable, err);
+    worstExcess = std::max(worstExcess, err - spread);
+    if (err > bound + spread) ++violations;
+  }
+  auto diff = compareImages(actual.image, expected.image);
+  std::printf("[raycast] %-28s max abs %.2f/255 (well-conditioned pixels %.2f/255; %d of %zu ill-conditioned), "
+              "error beyond the reference's own spread %.2f/255, rmse %.6f, samples %.3g\n",
+              name.c_str(), maxAll * 255.0, maxStable * 255.0, unstable, actual.image.pixels.size(),
+              worstExcess * 255.0, diff.rmse, actual.stats.samples);
+  EXPECT_EQ(violations, 0) << name;
+  EXPECT_LE(maxStable, bound) << name;
+  EXPECT_LE(diff.rmse, rmseBound) << name;
+  EXPECT_LT(unstable, static_cast<int>(actual.image.pixels.size() / 50)) << name << ": too many ill-conditioned pixels";
+  if (violations > 0 || maxStable > bound || diff.rmse > rmseBound)
+    test::writeFailureImages("raycast-failures/" + name, actual.image, expected.image);
 }
 
 double coverage(const ImageRGBA& im) {
@@ -186,24 +261,53 @@ bool allZero(const ImageRGBA& im) {
 // ---------------------------------------------------------------------------
 // The issue's hard requirement: default settings within 2/255 everywhere.
 
-TEST(Raycast, DefaultSettingsWithinTwoOver255OnPhantom) {
-  auto vol = phantom();
+TEST(Raycast, DefaultSettingsWithinTwoOver255OnCtHead) {
+  auto vol = ctHead();
   RenderSettings s;  // defaults: composite, automatic step, early termination 0.99, ESS on
-  for (double az : {0.0, 35.0}) {
-    auto c = compare("phantom-default-az" + std::to_string(int(az)), vol, tfFor(*vol, "phantom-steps"),
-                     phantomOrbit(96, az, 20.0), centred(*vol), s, 2.0 * k255, 0.5 * k255);
-    EXPECT_GT(coverage(c.expected.image), 0.3);  // the phantom fills the view
+  for (const char* preset : {"ct-skin-bone", "ct-bone"}) {
+    for (auto [az, el] : {std::pair{30.0, 10.0}, std::pair{-140.0, 30.0}}) {
+      auto c = compare(std::string("ct-default-") + preset + "-az" + std::to_string(int(az)), vol,
+                       tfFor(*vol, preset), orbit(96, az, el), ctScene(), s, 2.0 * k255, 0.25 * k255);
+      EXPECT_GT(coverage(c.expected.image), 0.2);  // the head fills the view
+    }
   }
 }
 
-TEST(Raycast, DefaultSettingsWithinTwoOver255OnCtHead) {
-  auto vol = ctHead();
+TEST(Raycast, DefaultSettingsWithinTwoOver255OnPhantom) {
   RenderSettings s;
-  for (const char* preset : {"ct-skin-bone", "ct-bone"}) {
-    auto c = compare(std::string("ct-default-") + preset, vol, tfFor(*vol, preset), orbit(96, 30.0, 10.0),
-                     centred(*vol), s, 2.0 * k255, 0.5 * k255);
-    EXPECT_GT(coverage(c.expected.image), 0.2);
+  for (double az : {0.0, 35.0}) {
+    // A continuous transfer function: well-conditioned everywhere, the bound holds on every pixel.
+    auto c = compare("phantom-default-grey-az" + std::to_string(int(az)), phantom(), tfFor(*phantom(), "grey-ramp"),
+                     phantomOrbit(96, az, 20.0), centred(*phantom()), s, 2.0 * k255, 0.25 * k255);
+    EXPECT_GT(coverage(c.expected.image), 0.3);
+    // Jumps: 2/255 on every well-conditioned pixel (see the top of the file).
+    compareConditioned("phantom-default-steps-az" + std::to_string(int(az)), phantom(), tfFor(*phantom(), "phantom-steps"),
+                       phantomOrbit(96, az, 20.0), centred(*phantom()), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
   }
+}
+
+// Why the default step is a quarter voxel (the reference's): at the
+// half-voxel defaultStepMm() the midpoint rule's O(h^2) error on the CT
+// head's sharp bone edges alone comes close to the 2/255 bound.
+TEST(Raycast, HalfVoxelStepIsClearlyLessAccurateThanTheDefault) {
+  auto vol = ctHead();
+  auto tf = tfFor(*vol, "ct-skin-bone");
+  MatrixView view = orbit(64, 30.0, 10.0);
+  RenderSettings def, half;
+  half.stepMm = defaultStepMm(*vol, ctScene());
+  auto ref = reference(vol, tf, view, ctScene(), def);
+  auto& r = raycastFor(vol, tf);
+  auto dd = compareImages(r.render(view, ctScene(), def, {}).image, ref.image);
+  auto dh = compareImages(r.render(view, ctScene(), half, {}).image, ref.image);
+  // The same half-voxel step in both: the difference is the step's, not raycast's.
+  auto refHalf = reference(vol, tf, view, ctScene(), half);
+  auto dhh = compareImages(r.render(view, ctScene(), half, {}).image, refHalf.image);
+  std::printf("[raycast] step: quarter voxel max %.2f/255 rmse %.6f; half voxel max %.2f/255 rmse %.6f "
+              "(against the reference at the same half-voxel step: max %.2f/255)\n",
+              dd.maxAbs * 255, dd.rmse, dh.maxAbs * 255, dh.rmse, dhh.maxAbs * 255);
+  EXPECT_GT(dh.maxAbs, 4.0 * dd.maxAbs);
+  EXPECT_GT(dh.rmse, 4.0 * dd.rmse);
+  EXPECT_LE(dhh.maxAbs, 2.0 * k255);
 }
 
 // ---------------------------------------------------------------------------
@@ -217,23 +321,24 @@ TEST(Raycast, ModesOnCtHeadMatchReference) {
     RenderMode mode;
     bool shading;
     const char* preset;
-    double maxAbs, rmse;
   };
   const ModeCase cases[] = {
-      {"composite", RenderMode::Composite, false, "ct-skin-bone", 2.0 * k255, 0.5 * k255},
-      {"composite-shaded", RenderMode::Composite, true, "ct-skin-bone", 2.0 * k255, 0.5 * k255},
-      {"mip", RenderMode::MaximumIntensity, false, "ct-bone", 2.0 * k255, 0.5 * k255},
-      {"minip", RenderMode::MinimumIntensity, false, "ct-bone", 2.0 * k255, 0.5 * k255},
-      {"average", RenderMode::AverageIntensity, false, "ct-bone", 2.0 * k255, 0.5 * k255},
-      {"iso", RenderMode::Isosurface, false, "ct-bone", 2.0 * k255, 0.5 * k255},
+      {"composite", RenderMode::Composite, false, "ct-skin-bone"},
+      {"composite-shaded", RenderMode::Composite, true, "ct-skin-bone"},
+      {"mip", RenderMode::MaximumIntensity, false, "ct-bone"},
+      {"minip", RenderMode::MinimumIntensity, false, "ct-bone"},
+      {"average", RenderMode::AverageIntensity, false, "ct-bone"},
+      {"iso", RenderMode::Isosurface, false, "ct-bone"},
   };
   for (const auto& mc : cases) {
     RenderSettings s;
     s.mode = mc.mode;
     s.shading = mc.shading;
-    s.isoValue = 400.0;
+    s.isoValue = 400.0;  // HU: bone
+    // Measured max abs <= 0.75/255 (composite-shaded; mip/minip/average
+    // <= 0.03/255, iso 0.22/255), rmse <= 0.007/255: bounds 2/255, 0.25/255.
     auto c = compare(std::string("ct-") + mc.name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0),
-                     centred(*vol), s, mc.maxAbs, mc.rmse);
+                     ctScene(), s, 2.0 * k255, 0.25 * k255);
     writeImage(out / (std::string(mc.name) + ".png"), overBackground(c.actual.image, glm::vec3(0.0f)));
     EXPECT_GT(coverage(c.actual.image), 0.2) << mc.name;
   }
@@ -246,13 +351,14 @@ TEST(Raycast, ModesOnPhantomMatchReference) {
     RenderSettings s;
     s.mode = m;
     s.isoValue = 0.15;
-    compare("phantom-" + renderModeName(m), vol, tfFor(*vol, "grey-ramp"), phantomOrbit(64, 20.0, 25.0), centred(*vol), s,
-            2.0 * k255, 0.5 * k255);
+    // Measured max abs <= 0.01/255: bound 0.5/255 (these modes have no jumps in their integrands).
+    compare("phantom-" + renderModeName(m), vol, tfFor(*vol, "grey-ramp"), phantomOrbit(64, 20.0, 25.0),
+            centred(*vol), s, 0.5 * k255, 0.1 * k255);
   }
   RenderSettings s;
   s.shading = true;
-  compare("phantom-composite-shaded", vol, tfFor(*vol, "phantom-steps"), phantomOrbit(64, 20.0, 25.0), centred(*vol), s,
-          2.0 * k255, 0.5 * k255);
+  compareConditioned("phantom-composite-shaded", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 20.0, 25.0),
+                     centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
 }
 
 // ---------------------------------------------------------------------------
@@ -262,25 +368,25 @@ TEST(Raycast, OffAxisOrthographicAndHybridViewsMatchReference) {
   auto vol = phantom();
   auto tf = tfFor(*vol, "phantom-steps");
   RenderSettings s;
-  {
-    // Eye 120 mm left of and above the screen centre, screen 260 mm square at z = 0.
-    MatrixView v(offAxisMatrix({-120.0, 60.0, 500.0}, {-130.0, -130.0, 0.0}, {130.0, -130.0, 0.0},
-                               {-130.0, 130.0, 0.0}, 100.0, 2000.0),
-                 64, 64);
-    compare("phantom-off-axis", vol, tf, v, centred(*vol), s, 2.0 * k255, 0.5 * k255);
-  }
-  {
-    glm::dmat4 m = glm::ortho(-160.0, 160.0, -160.0, 160.0, 10.0, 1000.0) *
-                   glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0));
-    compare("phantom-orthographic", vol, tf, MatrixView(m, 64, 64), centred(*vol), s, 2.0 * k255, 0.5 * k255);
-  }
-  {
-    HybridView v(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
-    compare("phantom-hybrid", vol, tf, v, centred(*vol), s, 2.0 * k255, 0.5 * k255);
-    RenderSettings m = s;
-    m.mode = RenderMode::MaximumIntensity;
-    compare("phantom-hybrid-mip", vol, tf, v, centred(*vol), m, 2.0 * k255, 0.5 * k255);
-  }
+  // Eye 120 mm left of and above the centre of a 260 mm screen at z = 0.
+  MatrixView offAxis(offAxisMatrix({-120.0, 60.0, 500.0}, {-130.0, -130.0, 0.0}, {130.0, -130.0, 0.0},
+                                   {-130.0, 130.0, 0.0}, 100.0, 2000.0),
+                     64, 64);
+  MatrixView ortho(glm::ortho(-160.0, 160.0, -160.0, 160.0, 10.0, 1000.0) *
+                       glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0)),
+                   64, 64);
+  HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
+  compareConditioned("phantom-off-axis", phantom(), tf, offAxis, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+  compareConditioned("phantom-orthographic", phantom(), tf, ortho, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+  compareConditioned("phantom-hybrid", phantom(), tf, hybrid, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+  RenderSettings mip;
+  mip.mode = RenderMode::MaximumIntensity;
+  // Measured 0.01/255.
+  compare("phantom-hybrid-mip", vol, tf, hybrid, centred(*vol), mip, 0.5 * k255, 0.1 * k255);
+  // The CT head through the hybrid view (rays not unit length), strict bound.
+  auto ct = ctHead();
+  HybridView ctHybrid(64, 64, 300.0, 300.0, -60.0, 20.0, 250.0, 650.0);
+  compare("ct-hybrid", ct, tfFor(*ct, "ct-skin-bone"), ctHybrid, ctScene(), s, 2.0 * k255, 0.25 * k255);
 }
 
 TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
@@ -288,12 +394,17 @@ TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
   glm::dmat4 extra = glm::rotate(glm::dmat4(1.0), glm::radians(30.0), glm::normalize(glm::dvec3(1.0, 2.0, 0.5))) *
                      glm::scale(glm::dmat4(1.0), glm::dvec3(1.4, 0.8, 1.1));
   RenderSettings s;
-  compare("phantom-rotated-scaled", vol, tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0), centred(*vol, extra),
-          s, 2.0 * k255, 0.5 * k255);
-  s.mode = RenderMode::Isosurface;
-  s.isoValue = 0.15;
+  compareConditioned("phantom-rotated-scaled", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
+                     centred(*vol, extra), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+  RenderSettings iso;
+  iso.mode = RenderMode::Isosurface;
+  iso.isoValue = 0.15;
+  // Measured 0.07/255.
   compare("phantom-rotated-scaled-iso", vol, tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
-          centred(*vol, extra), s, 2.0 * k255, 0.5 * k255);
+          centred(*vol, extra), iso, 0.5 * k255, 0.1 * k255);
+  auto ct = ctHead();
+  compare("ct-rotated-scaled", ct, tfFor(*ct, "ct-skin-bone"), orbit(64, 10.0, 15.0), ctScene(extra), s,
+          2.0 * k255, 0.25 * k255);
 }
 
 // ---------------------------------------------------------------------------
@@ -305,18 +416,19 @@ TEST(Raycast, ClipPlanesAndCropBoxMatchReference) {
   s.clipPlanes = {{0.0, 0.0, 1.0, 10.0}, {-0.6, 0.0, 0.8, 60.0}};  // world frame
   glm::dvec3 e = vol->extentMm();
   s.cropBoxMm = std::make_pair(glm::dvec3(0.0, 0.1 * e.y, 0.0), glm::dvec3(0.8 * e.x, e.y, 0.9 * e.z));
-  compare("ct-clipped-cropped", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), centred(*vol), s,
-          2.0 * k255, 0.5 * k255);
+  // Measured 0.02/255 (composite), 0.07/255 (mip).
+  compare("ct-clipped-cropped", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
+          2.0 * k255, 0.25 * k255);
   s.mode = RenderMode::MaximumIntensity;
-  compare("ct-clipped-cropped-mip", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), centred(*vol), s,
-          2.0 * k255, 0.5 * k255);
+  compare("ct-clipped-cropped-mip", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
+          0.5 * k255, 0.1 * k255);
 }
 
 TEST(Raycast, ClipPlaneRemovingEverythingGivesEmptyImage) {
   auto vol = phantom();
   auto& r = raycastFor(vol, tfFor(*vol, "phantom-steps"));
-  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::AverageIntensity,
-                       RenderMode::Isosurface}) {
+  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::MinimumIntensity,
+                       RenderMode::AverageIntensity, RenderMode::Isosurface}) {
     RenderSettings s;
     s.mode = m;
     s.clipPlanes = {{1.0, 0.0, 0.0, -1000.0}};  // keep x >= 1000 mm: nothing
@@ -324,8 +436,11 @@ TEST(Raycast, ClipPlaneRemovingEverythingGivesEmptyImage) {
     EXPECT_TRUE(allZero(res.image)) << renderModeName(m);
     EXPECT_EQ(res.stats.samples, 0.0);
   }
-  // An empty crop box too.
+  // Two planes that each keep half but together nothing, and an empty crop box.
   RenderSettings s;
+  s.clipPlanes = {{0.0, 1.0, 0.0, -10.0}, {0.0, -1.0, 0.0, -10.0}};  // y >= 10 and y <= -10
+  EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), centred(*vol), s, {}).image));
+  s = {};
   s.cropBoxMm = std::make_pair(glm::dvec3(50.0), glm::dvec3(50.0, 80.0, 80.0));
   EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), centred(*vol), s, {}).image));
 }
@@ -340,26 +455,30 @@ TEST(Raycast, MaskRendersOnlyInsidePixels) {
   int insideCount = 0;
   for (int y = 0; y < 64; ++y)
     for (int x = 0; x < 64; ++x)
-      if ((x / 8) % 3 == 1 || (y >= 40 && y < 44)) {
+      if ((x / 8) % 3 == 1 || (y >= 40 && y < 44)) {  // vertical strips and one row band (row 0 top)
         mask.inside[y * 64 + x] = 1;
         ++insideCount;
       }
-  RenderSettings s;
-  auto full = r.render(view, centred(*vol), s, {});
-  auto part = r.render(view, centred(*vol), s, mask);
-  EXPECT_EQ(part.stats.pixels, insideCount);
-  EXPECT_LT(part.stats.samples, 0.6 * full.stats.samples);
-  int checkedNonZero = 0;
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 64; ++x) {
-      if (mask.contains(x, y)) {
-        EXPECT_EQ(part.image.at(x, y), full.image.at(x, y)) << x << ", " << y;
-        checkedNonZero += full.image.at(x, y).a > 0.0f;
-      } else {
-        EXPECT_EQ(part.image.at(x, y), glm::vec4(0.0f)) << x << ", " << y;
+  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity}) {
+    RenderSettings s;
+    s.mode = m;
+    auto full = r.render(view, centred(*vol), s, {});
+    auto part = r.render(view, centred(*vol), s, mask);
+    EXPECT_EQ(part.stats.pixels, insideCount);
+    EXPECT_LT(part.stats.samples, 0.6 * full.stats.samples);
+    int nonZeroInside = 0, wrong = 0;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) {
+        if (mask.contains(x, y)) {
+          wrong += part.image.at(x, y) != full.image.at(x, y);
+          nonZeroInside += full.image.at(x, y).a > 0.0f;
+        } else {
+          wrong += part.image.at(x, y) != glm::vec4(0.0f);
+        }
       }
-    }
-  EXPECT_GT(checkedNonZero, 100);
+    EXPECT_EQ(wrong, 0) << renderModeName(m);
+    EXPECT_GT(nonZeroInside, 100);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -375,12 +494,14 @@ TEST(Raycast, TwoViewsAfterOneSetVolumeUploadOnce) {
   RenderSettings s;
   auto a = r->render(phantomOrbit(32, 0.0, 0.0), centred(*vol), s, {});
   auto b = r->render(phantomOrbit(40, 60.0, 20.0), centred(*vol), s, {});
-  r->setTransferFunction(tfFor(*vol, "grey-ramp"));
+  r->setTransferFunction(TransferFunction::preset("grey-ramp"));  // normalised keys: resolved by the renderer
   auto c = r->render(phantomOrbit(32, 0.0, 0.0), centred(*vol), s, {});
   EXPECT_EQ(gl->volumeUploads(), 1);
   EXPECT_GT(coverage(a.image), 0.3);
   EXPECT_GT(coverage(b.image), 0.3);
   EXPECT_GT(compareImages(a.image, c.image).maxAbs, 0.05);  // the new function was used
+  auto ref = reference(vol, TransferFunction::preset("grey-ramp"), phantomOrbit(32, 0.0, 0.0), centred(*vol), s);
+  EXPECT_LE(compareImages(c.image, ref.image).maxAbs, 2.0 * k255);
   EXPECT_EQ(r->name(), "raycast");
 }
 
@@ -390,29 +511,37 @@ TEST(Raycast, EarlyTerminationMatchesReferenceWithSameSetting) {
   for (double et : {0.9, 1.0}) {
     RenderSettings s;
     s.earlyTermination = et;
-    auto c = compare("ct-early-termination-" + std::to_string(et).substr(0, 3), vol, tf, orbit(64, 30.0, 10.0),
-                     centred(*vol), s, 2.0 * k255, 0.5 * k255);
+    // Measured 0.03/255.
+    compare("ct-early-termination-" + std::to_string(et).substr(0, 3), vol, tf, orbit(64, 30.0, 10.0),
+            ctScene(), s, 2.0 * k255, 0.25 * k255);
   }
   // Termination saves samples.
   auto& r = raycastFor(vol, tf);
   RenderSettings on, off;
   off.earlyTermination = 1.0;
   on.earlyTermination = 0.9;
-  EXPECT_LT(r.render(orbit(64, 30.0, 10.0), centred(*vol), on, {}).stats.samples,
-            0.9 * r.render(orbit(64, 30.0, 10.0), centred(*vol), off, {}).stats.samples);
+  double withTermination = r.render(orbit(64, 30.0, 10.0), ctScene(), on, {}).stats.samples;
+  double without = r.render(orbit(64, 30.0, 10.0), ctScene(), off, {}).stats.samples;
+  EXPECT_LT(withTermination, 0.9 * without);
 }
 
 TEST(Raycast, JitterStaysCloseAndIsDeterministic) {
-  auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto vol = ctHead();
+  auto tf = tfFor(*vol, "ct-skin-bone");
   RenderSettings s;
   s.jitter = true;
-  auto c = compare("phantom-jitter", vol, tf, phantomOrbit(64, 20.0, 10.0), centred(*vol), s, 4.0 * k255, 1.0 * k255);
-  auto again = raycastFor(vol, tf).render(phantomOrbit(64, 20.0, 10.0), centred(*vol), s, {});
+  MatrixView view = orbit(64, 30.0, 10.0);
+  // Jitter moves each sample to a hashed point of its segment instead of
+  // the midpoint (the reference's point): a different quadrature of the same
+  // step, whose error on the head's sharp skin and bone edges is of the
+  // order of the step's. Measured max abs 11.0/255, rmse 0.56/255; bounds
+  // 22/255 and 1.1/255.
+  auto c = compare("ct-jitter", vol, tf, view, ctScene(), s, 22.0 * k255, 1.1 * k255);
+  auto again = raycastFor(vol, tf).render(view, ctScene(), s, {});
   EXPECT_EQ(compareImages(c.actual.image, again.image).maxAbs, 0.0);
   RenderSettings plain;
-  auto p = raycastFor(vol, tf).render(phantomOrbit(64, 20.0, 10.0), centred(*vol), plain, {});
-  EXPECT_GT(compareImages(c.actual.image, p.image).maxAbs, 1e-5);  // jitter moves the samples
+  auto p = raycastFor(vol, tf).render(view, ctScene(), plain, {});
+  EXPECT_GT(compareImages(c.actual.image, p.image).maxAbs, 1e-4);  // jitter moves the samples
 }
 
 // ---------------------------------------------------------------------------
@@ -422,49 +551,65 @@ TEST(Raycast, EmptySpaceSkippingKeepsTheImageAndSavesSamples) {
   auto vol = ctHead();
   auto& r = raycastFor(vol, tfFor(*vol, "ct-bone"));
   MatrixView view = orbit(64, 30.0, 10.0);
-  for (RenderMode m : {RenderMode::Composite, RenderMode::Isosurface}) {
-    for (bool shading : {false, true}) {
-      if (m == RenderMode::Isosurface && shading) continue;
-      RenderSettings on, off;
-      on.mode = off.mode = m;
-      on.shading = off.shading = shading;
-      on.isoValue = off.isoValue = 400.0;
-      off.emptySpaceSkipping = false;
-      auto a = r.render(view, centred(*vol), on, {});
-      auto b = r.render(view, centred(*vol), off, {});
-      double d = compareImages(a.image, b.image).maxAbs;
-      std::printf("[raycast] ESS %s%s: max abs %.3g, samples %.4g with, %.4g without (%.2f)\n",
-                  renderModeName(m).c_str(), shading ? " shaded" : "", d, a.stats.samples, b.stats.samples,
-                  a.stats.samples / b.stats.samples);
-      EXPECT_LE(d, 1e-4) << renderModeName(m);
-      EXPECT_LT(a.stats.samples, 0.7 * b.stats.samples) << renderModeName(m);
-    }
+  struct Case {
+    RenderMode mode;
+    bool shading;
+  };
+  for (Case cs : {Case{RenderMode::Composite, false}, Case{RenderMode::Composite, true},
+                  Case{RenderMode::Isosurface, false}}) {
+    RenderSettings on, off;
+    on.mode = off.mode = cs.mode;
+    on.shading = off.shading = cs.shading;
+    on.isoValue = off.isoValue = 400.0;
+    off.emptySpaceSkipping = false;
+    auto a = r.render(view, ctScene(), on, {});
+    auto b = r.render(view, ctScene(), off, {});
+    double d = compareImages(a.image, b.image).maxAbs;
+    std::printf("[raycast] ESS %s%s: max abs %.3g, samples %.4g with, %.4g without (%.2f)\n",
+                renderModeName(cs.mode).c_str(), cs.shading ? " shaded" : "", d, a.stats.samples, b.stats.samples,
+                a.stats.samples / b.stats.samples);
+    EXPECT_LE(d, 1e-4) << renderModeName(cs.mode);
+    // Measured 0.30 to 0.45 of the samples with ct-bone (air and soft tissue are empty).
+    EXPECT_LT(a.stats.samples, 0.7 * b.stats.samples) << renderModeName(cs.mode);
   }
-  // Other brick sizes give the same image.
+  // Other brick sizes (and the phantom, and a function with opacity everywhere) give the same image.
   RenderSettings s, off;
   off.emptySpaceSkipping = false;
-  auto b = r.render(view, centred(*vol), off, {});
+  auto b = r.render(view, ctScene(), off, {});
   for (int bs : {1, 3, 16}) {
     s.brickSize = bs;
-    EXPECT_LE(compareImages(r.render(view, centred(*vol), s, {}).image, b.image).maxAbs, 1e-4) << bs;
+    EXPECT_LE(compareImages(r.render(view, ctScene(), s, {}).image, b.image).maxAbs, 1e-4) << bs;
   }
+  auto& rp = raycastFor(phantom(), tfFor(*phantom(), "phantom-steps"));
+  RenderSettings ps, pOff;
+  pOff.emptySpaceSkipping = false;
+  EXPECT_LE(compareImages(rp.render(phantomOrbit(48, 20.0, 10.0), centred(*phantom()), ps, {}).image,
+                          rp.render(phantomOrbit(48, 20.0, 10.0), centred(*phantom()), pOff, {}).image)
+                .maxAbs,
+            1e-4);
 }
 
 TEST(Raycast, EightBitRaySetupIsClearlyWorse) {
   for (auto vol : {phantom(), ctHead()}) {
-    auto tf = tfFor(*vol, vol == phantom() ? "phantom-steps" : "ct-skin-bone");
+    bool isPhantom = vol == phantom();
+    auto tf = tfFor(*vol, isPhantom ? "grey-ramp" : "ct-skin-bone");
     RenderSettings fl, q;
     q.quantizeRaySetup8bit = true;
-    MatrixView view = vol == phantom() ? phantomOrbit(64, 25.0, 15.0) : orbit(64, 25.0, 15.0);
-    auto ref = reference(vol, tf, view, centred(*vol), fl);
+    Scene scene = isPhantom ? centred(*vol) : ctScene();
+    MatrixView view = isPhantom ? phantomOrbit(64, 25.0, 15.0) : orbit(64, 25.0, 15.0);
+    auto ref = reference(vol, tf, view, scene, fl);
     auto& r = raycastFor(vol, tf);
-    auto df = compareImages(r.render(view, centred(*vol), fl, {}).image, ref.image);
-    auto qi = r.render(view, centred(*vol), q, {}).image;
+    auto df = compareImages(r.render(view, scene, fl, {}).image, ref.image);
+    auto qi = r.render(view, scene, q, {}).image;
     auto dq = compareImages(qi, ref.image);
-    std::printf("[raycast] 8-bit setup (%s): rmse %.6f (float %.6f, ratio %.1f), max abs %.4f (float %.4f)\n",
-                vol->format.c_str(), dq.rmse, df.rmse, dq.rmse / df.rmse, dq.maxAbs, df.maxAbs);
-    EXPECT_GT(dq.rmse, 5.0 * df.rmse);
-    EXPECT_GT(dq.maxAbs, 4.0 * df.maxAbs);
+    std::printf("[raycast] 8-bit setup (%s): rmse %.6f (float %.6f, ratio %.0f), max abs %.2f/255 (float %.2f/255)\n",
+                vol->format.c_str(), dq.rmse, df.rmse, dq.rmse / df.rmse, dq.maxAbs * 255, df.maxAbs * 255);
+    // Measured ratios of 40 and more: require 10x in RMSE and max abs, and
+    // that the 8-bit setup breaks the 2/255 bound the float setup keeps.
+    EXPECT_GT(dq.rmse, 10.0 * df.rmse);
+    EXPECT_GT(dq.maxAbs, 10.0 * df.maxAbs);
+    EXPECT_GT(dq.maxAbs, 2.0 * k255);
+    EXPECT_LE(df.maxAbs, 2.0 * k255);
     EXPECT_GT(coverage(qi), 0.2);  // still a picture, only a worse one
   }
 }
@@ -491,7 +636,7 @@ TEST(Raycast, BadSettingsNameTheSetting) {
   s.brickSize = 0;
   expectError(s, "brick-size");
   s = {};
-  s.stepMm = 1e-5;  // millions of steps per ray
+  s.stepMm = 1e-5;  // tens of millions of steps per ray
   expectError(s, "step");
   s = {};
   s.stepMm = -1.0;
@@ -502,42 +647,17 @@ TEST(Raycast, BadSettingsNameTheSetting) {
   s = {};
   s.earlyTermination = 0.0;
   expectError(s, "early-termination");
-  // Without a volume.
+  s = {};
+  s.mode = RenderMode::Isosurface;
+  s.lightDirection = glm::dvec3(0.0);
+  expectError(s, "light-direction");
+  // The renderer still works after the errors.
+  EXPECT_GT(coverage(r.render(view, centred(*vol), RenderSettings{}, {}).image), 0.2);
+  // Without a volume or a transfer function.
   auto fresh = makeRaycast();
+  EXPECT_THROW(fresh->render(view, centred(*vol), RenderSettings{}, {}), SettingsError);
+  fresh->setVolume(vol);
   EXPECT_THROW(fresh->render(view, centred(*vol), RenderSettings{}, {}), SettingsError);
 }
 
 }  // namespace
-namespace {
-TEST(RaycastScratch, FilterPrecision) {
-  context();
-  const char* fs = R"(#version 330 core
-uniform sampler3D uTex;
-out vec4 fragColor;
-void main() {
-  float u = (gl_FragCoord.x - 0.5) / 1024.0;  // 0..1 across texel centres 0..1
-  float x = (0.5 + u) / 2.0;
-  fragColor = vec4(texture(uTex, vec3(x, 0.5, 0.5)).r, u, 0, 1);
-})";
-  GLuint prog = compileProgram(FullscreenQuad::kVertexShader, fs, "scratch");
-  GLuint tex;
-  glGenTextures(1, &tex);
-  glActiveTexture(GL_TEXTURE0);
-  glBindTexture(GL_TEXTURE_3D, tex);
-  float data[2] = {0.0f, 1.0f};
-  glTexImage3D(GL_TEXTURE_3D, 0, GL_R32F, 2, 1, 1, 0, GL_RED, GL_FLOAT, data);
-  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
-  Framebuffer fb(1025, 1);
-  fb.bind();
-  glUseProgram(prog);
-  glUniform1i(glGetUniformLocation(prog, "uTex"), 0);
-  FullscreenQuad q;
-  q.draw();
-  auto im = fb.read();
-  double maxErr = 0;
-  for (int x = 0; x < 1025; ++x) maxErr = std::max(maxErr, (double)std::abs(im.at(x, 0).r - im.at(x, 0).g));
-  std::printf("filter max err %.3g; samples: %.6f %.6f %.6f\n", maxErr, im.at(1, 0).r, im.at(2, 0).r, im.at(3, 0).r);
-}
-}

@@ -13,7 +13,6 @@
 // float GLSL against double.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -71,9 +70,14 @@ Scene centred(const Volume& v, const glm::dmat4& rotation = glm::dmat4(1.0)) {
   return s;
 }
 
-// The CT head upright (slice axis up), face towards +z.
+// The CT head upright, face towards +z: its slice axis (z, to the crown)
+// to world +y, its y axis (to the face) to world +z, x to -x (a rotation).
 Scene headScene() {
-  return centred(*ctHead(), glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1.0, 0.0, 0.0)));
+  glm::dmat4 r(1.0);
+  r[0] = glm::dvec4(-1.0, 0.0, 0.0, 0.0);
+  r[1] = glm::dvec4(0.0, 0.0, 1.0, 0.0);
+  r[2] = glm::dvec4(0.0, 1.0, 0.0, 0.0);
+  return centred(*ctHead(), r);
 }
 
 MatrixView orbit(double azimuth, double elevation, double distance, int size) {
@@ -89,17 +93,25 @@ struct Pair {
   ImageDiff diff;
 };
 
+// One renderer of each kind for the whole program (shaders compile once);
+// volumes are set only when they change.
 class Slices2d : public ::testing::Test {
  protected:
   void SetUp() override {
-    renderer_ = createRenderer("slices2d", &context());
-    reference_ = createReferenceRenderer();
+    static std::unique_ptr<Renderer> renderer = createRenderer("slices2d", &context());
+    static std::unique_ptr<Renderer> reference = createReferenceRenderer();
+    renderer_ = renderer.get();
+    reference_ = reference.get();
   }
 
   void use(std::shared_ptr<const Volume> v, const TransferFunction& tf) {
-    renderer_->setVolume(v);
+    static std::shared_ptr<const Volume> current;
+    if (current != v) {
+      renderer_->setVolume(v);
+      reference_->setVolume(v);
+      current = v;
+    }
     renderer_->setTransferFunction(tf);
-    reference_->setVolume(v);
     reference_->setTransferFunction(tf);
   }
 
@@ -116,15 +128,25 @@ class Slices2d : public ::testing::Test {
     return p;
   }
 
-  // EXPECT the bounds; write failure images when one is broken.
-  void expectWithin(const std::string& label, const Pair& p, double maxAbs, double rmse) {
-    EXPECT_LE(p.diff.maxAbs, maxAbs) << label;
+  // EXPECT the bounds; write failure images when one is broken. `share`:
+  // the largest share of pixels allowed to differ by more than 0.1 (iso,
+  // where a pixel either hits or misses and maxAbs says nothing), < 0: not
+  // checked; maxAbs < 0: not checked.
+  void expectWithin(const std::string& label, const Pair& p, double maxAbs, double rmse, double share = -1.0) {
+    bool ok = (maxAbs < 0.0 || p.diff.maxAbs <= maxAbs) && p.diff.rmse <= rmse &&
+              (share < 0.0 || p.diff.shareOver <= share);
+    if (maxAbs >= 0.0) {
+      EXPECT_LE(p.diff.maxAbs, maxAbs) << label;
+    }
     EXPECT_LE(p.diff.rmse, rmse) << label;
-    if (p.diff.maxAbs > maxAbs || p.diff.rmse > rmse)
-      test::writeFailureImages("slices2d_fail_" + label, p.actual.image, p.expected.image);
+    if (share >= 0.0) {
+      EXPECT_LE(p.diff.shareOver, share) << label;
+    }
+    if (!ok) test::writeFailureImages("slices2d_fail_" + label, p.actual.image, p.expected.image);
   }
 
-  std::unique_ptr<Renderer> renderer_, reference_;
+  Renderer* renderer_ = nullptr;
+  Renderer* reference_ = nullptr;
 };
 
 std::filesystem::path modeOutputDir() {
@@ -144,10 +166,16 @@ TEST_F(Slices2d, CompositePhantomMatchesReference) {
   use(phantom(), tfFor("phantom-steps", *phantom()));
   Scene scene = centred(*phantom());
   RenderSettings st;
+  // Measured maxAbs 0.077, rmse 0.0079: the 128 slices (2 per voxel) step
+  // 1.6-1.7 mm along these rays against the reference's 0.78 mm, across the
+  // phantom's jumps; the largest errors sit on its edges.
   auto p = compare("composite-phantom", orbit(20.0, 15.0, 600.0, 64), scene, st);
-  expectWithin("composite-phantom", p, 0.08, 0.012);
-  EXPECT_GT(p.actual.stats.samples, 64.0 * 64.0);
+  expectWithin("composite-phantom", p, 0.1, 0.011);
   EXPECT_DOUBLE_EQ(p.actual.stats.pixels, 64.0 * 64.0);
+  // Samples: one per slice fragment that samples (about 1500 covered pixels
+  // x about 130 slices), not more than every pixel on every slice.
+  EXPECT_GT(p.actual.stats.samples, 64.0 * 64.0);
+  EXPECT_LT(p.actual.stats.samples, 64.0 * 64.0 * 128.0);
 }
 
 TEST_F(Slices2d, EveryModeOnThePhantom) {
@@ -155,15 +183,25 @@ TEST_F(Slices2d, EveryModeOnThePhantom) {
   Scene scene = centred(*phantom());
   MatrixView view = orbit(20.0, 15.0, 600.0, 64);
   RenderSettings st;
+  // MIP: measured maxAbs 0.105, rmse 0.0086. The skull shell (value 1) is
+  // about one voxel thick; the reference refines the maximum along the ray,
+  // slices see it only where a slice crosses it.
   st.mode = RenderMode::MaximumIntensity;
-  expectWithin("mip-phantom", compare("mip-phantom", view, scene, st), 0.5, 0.03);
+  expectWithin("mip-phantom", compare("mip-phantom", view, scene, st), 0.15, 0.012);
+  // minIP: 0 inside the box around the head, so this checks coverage (the box
+  // faces are drawn too): measured exact.
   st.mode = RenderMode::MinimumIntensity;
-  expectWithin("minip-phantom", compare("minip-phantom", view, scene, st), 0.5, 0.03);
+  expectWithin("minip-phantom", compare("minip-phantom", view, scene, st), 0.01, 0.001);
+  // Average: measured maxAbs 0.0073, rmse 0.00067 (sample positions; the
+  // slices' end samples weigh like the others).
   st.mode = RenderMode::AverageIntensity;
-  expectWithin("average-phantom", compare("average-phantom", view, scene, st), 0.05, 0.01);
+  expectWithin("average-phantom", compare("average-phantom", view, scene, st), 0.015, 0.0012);
+  // Iso: measured rmse 0.0045, 3 of 4096 pixels off by more than 0.1 (hits
+  // a slice late or missed on grazing rays; maxAbs is then 0.23). The hit is
+  // refined between slices, the normal comes from the stack.
   st.mode = RenderMode::Isosurface;
   st.isoValue = 0.15;
-  expectWithin("iso-phantom", compare("iso-phantom", view, scene, st), 1.0, 0.1);
+  expectWithin("iso-phantom", compare("iso-phantom", view, scene, st), -1.0, 0.008, 0.003);
 }
 
 TEST_F(Slices2d, EveryModeOnTheCtHead) {
@@ -176,15 +214,26 @@ TEST_F(Slices2d, EveryModeOnTheCtHead) {
     const char* name;
     RenderMode mode;
     bool shading;
-    double maxAbs, rmse;
+    double maxAbs, rmse, share;
   };
+  // Measured (96 x 96, 256 slices along the volume's y axis):
+  //  composite         maxAbs 0.168, rmse 0.0139: skin seen edge-on at the
+  //                    silhouette and the thin head rest, sampled 0.96 mm
+  //                    apart on the slices against 0.48 mm;
+  //  composite-shaded  maxAbs 0.174, rmse 0.0128 (also the gradient of the
+  //                    stack reconstruction, same as trilinear);
+  //  mip               maxAbs 0.055, rmse 0.0026; minip 0.0026, 0.00006;
+  //  average           maxAbs 0.013, rmse 0.0005;
+  //  iso (-300 HU)     rmse 0.0145, 5 of 9216 pixels off by more than 0.1
+  //                    (thin skin folds and the neck cut: missed or a slice
+  //                    late); maxAbs 1 there, so not bounded.
   const Case cases[] = {
-      {"composite", RenderMode::Composite, false, 0.2, 0.02},
-      {"composite-shaded", RenderMode::Composite, true, 0.3, 0.03},
-      {"mip", RenderMode::MaximumIntensity, false, 0.5, 0.05},
-      {"minip", RenderMode::MinimumIntensity, false, 0.5, 0.05},
-      {"average", RenderMode::AverageIntensity, false, 0.05, 0.01},
-      {"iso", RenderMode::Isosurface, false, 1.0, 0.1},
+      {"composite", RenderMode::Composite, false, 0.22, 0.018, -1.0},
+      {"composite-shaded", RenderMode::Composite, true, 0.22, 0.017, -1.0},
+      {"mip", RenderMode::MaximumIntensity, false, 0.08, 0.004, -1.0},
+      {"minip", RenderMode::MinimumIntensity, false, 0.006, 0.0002, -1.0},
+      {"average", RenderMode::AverageIntensity, false, 0.02, 0.001, -1.0},
+      {"iso", RenderMode::Isosurface, false, -1.0, 0.02, 0.002},
   };
   for (const Case& c : cases) {
     RenderSettings st;
@@ -193,7 +242,7 @@ TEST_F(Slices2d, EveryModeOnTheCtHead) {
     st.isoValue = -300.0;  // skin
     std::string label = std::string(c.name) + "-ct";
     auto p = compare(label, view, scene, st);
-    expectWithin(label, p, c.maxAbs, c.rmse);
+    expectWithin(label, p, c.maxAbs, c.rmse, c.share);
     writeImage(out / (std::string(c.name) + ".png"), p.actual.image);
     writeImage(out / (std::string(c.name) + "-reference.png"), p.expected.image);
   }
@@ -206,11 +255,14 @@ TEST_F(Slices2d, ClipPlaneAndCropBoxMatchReference) {
   Scene scene = centred(*phantom());
   MatrixView view = orbit(-30.0, 20.0, 600.0, 64);
   RenderSettings st;
+  // Measured maxAbs 0.097, rmse 0.0076 (plane) and 0.089, 0.0073 (box): as
+  // the unclipped composite; the cut is exact per fragment, the cut face's
+  // first slice lies up to one slice behind it (half a slice on average).
   st.clipPlanes = {glm::dvec4(glm::normalize(glm::dvec3(1.0, 0.3, 0.2)), 10.0)};
-  expectWithin("clip-plane", compare("clip-plane", view, scene, st), 0.1, 0.012);
+  expectWithin("clip-plane", compare("clip-plane", view, scene, st), 0.13, 0.011);
   st.clipPlanes.clear();
   st.cropBoxMm = {glm::dvec3(30.0, 0.0, 40.0), glm::dvec3(200.0, 150.0, 170.0)};
-  expectWithin("crop-box", compare("crop-box", view, scene, st), 0.1, 0.012);
+  expectWithin("crop-box", compare("crop-box", view, scene, st), 0.12, 0.011);
 }
 
 TEST_F(Slices2d, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
@@ -283,25 +335,29 @@ TEST_F(Slices2d, ViewsWithoutMatrixAndOrthographicMatchReference) {
   use(phantom(), tfFor("phantom-steps", *phantom()));
   Scene scene = centred(*phantom());
   RenderSettings st;
-  // Tessellated quads (16 x 16 per slice) through View::project, no
-  // perspective-correct interpolation: a little above the matrix path.
+  // Through View::project and the per-pixel rays (each fragment's point is
+  // its ray cut with the slice): measured as the matrix path of the same
+  // camera (maxAbs 0.077, rmse 0.0079), same bounds.
   expectWithin("no-matrix", compare("no-matrix", NoMatrixView(orbit(20.0, 15.0, 600.0, 64)), scene, st), 0.1,
-               0.015);
+               0.011);
+  // Parallel rays: measured maxAbs 0.072, rmse 0.0074.
   glm::dmat4 ortho = glm::ortho(-180.0, 180.0, -180.0, 180.0, 10.0, 2000.0) *
                      glm::lookAt(glm::dvec3(300.0, 200.0, 500.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0));
-  expectWithin("orthographic", compare("orthographic", MatrixView(ortho, 64, 64), scene, st), 0.1, 0.015);
+  expectWithin("orthographic", compare("orthographic", MatrixView(ortho, 64, 64), scene, st), 0.1, 0.011);
 }
 
 TEST_F(Slices2d, TwoViewsAfterOneSetVolumeUploadOnce) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
-  auto* base = dynamic_cast<GlVolumeRenderer*>(renderer_.get());
+  auto fresh = createRenderer("slices2d", &context());
+  auto* base = dynamic_cast<GlVolumeRenderer*>(fresh.get());
   ASSERT_NE(base, nullptr);
+  fresh->setVolume(phantom());
+  fresh->setTransferFunction(tfFor("phantom-steps", *phantom()));
   Scene scene = centred(*phantom());
   RenderSettings st;
-  RenderResult a = renderer_->render(orbit(0.0, 0.0, 600.0, 64), scene, st);
-  RenderResult b = renderer_->render(orbit(90.0, 0.0, 600.0, 64), scene, st);  // another stack
-  renderer_->setTransferFunction(tfFor("grey-ramp", *phantom()));
-  RenderResult c = renderer_->render(orbit(0.0, 80.0, 600.0, 64), scene, st);  // the third stack
+  RenderResult a = fresh->render(orbit(0.0, 0.0, 600.0, 64), scene, st);
+  RenderResult b = fresh->render(orbit(90.0, 0.0, 600.0, 64), scene, st);  // another stack
+  fresh->setTransferFunction(tfFor("grey-ramp", *phantom()));  // a new TF is no new upload
+  RenderResult c = fresh->render(orbit(0.0, 80.0, 600.0, 64), scene, st);  // the third stack
   EXPECT_EQ(base->volumeUploads(), 1);
   EXPECT_GT(sumAbs(a.image), 0.0);
   EXPECT_GT(sumAbs(b.image), 0.0);
@@ -336,10 +392,11 @@ TEST_F(Slices2d, SliceCountAndInterpolation) {
   double coarseInterp = compare("slices 32 interpolated", view, scene, st).diff.rmse;
   st.sliceInterpolation = false;
   double coarseNearest = compare("slices 32 nearest", view, scene, st).diff.rmse;
-  EXPECT_LE(fineRmse, autoRmse * 1.2);
+  // Measured rmse: 256 slices 0.0050, 128 (auto) 0.0079, 32 interpolated
+  // 0.032, 32 nearest-layer 0.046.
+  EXPECT_LT(fineRmse, autoRmse);
   EXPECT_LT(autoRmse, coarseInterp);
-  // 32 slices over 64 layers: nearest takes every 2nd layer as it is.
-  EXPECT_GT(coarseNearest, 0.0);
+  EXPECT_GT(coarseNearest, 1.2 * coarseInterp);
 }
 
 TEST_F(Slices2d, OpacityCorrectionReducesTheErrorAtAnObliqueAngle) {
@@ -351,29 +408,97 @@ TEST_F(Slices2d, OpacityCorrectionReducesTheErrorAtAnObliqueAngle) {
   auto on = compare("opacity-correction on", view, scene, st);
   st.opacityCorrection = false;
   auto off = compare("opacity-correction off", view, scene, st);
-  EXPECT_GT(off.diff.rmse, 3.0 * on.diff.rmse);
+  // Measured rmse 0.0093 (on) and 0.079 (off): without correction each
+  // slice adds the opacity of a 1 mm step where the ray crosses 1.9 mm.
+  EXPECT_GT(off.diff.rmse, 4.0 * on.diff.rmse);
 }
 
-TEST_F(Slices2d, StackSwitchingNear45Degrees) {
+// A smooth test volume: a Gaussian blob (sigma 30 mm) with a gentle
+// modulation, 64^3 voxels of 3.125 mm; its pictures change little with the
+// view, so that a jump in the picture is the method's.
+std::shared_ptr<const Volume> smoothBlob() {
+  static auto v = [] {
+    Volume b;
+    b.dims = glm::ivec3(64);
+    b.spacingMm = glm::dvec3(200.0 / 64);
+    b.values.resize(b.voxelCount());
+    for (int z = 0; z < 64; ++z)
+      for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) {
+          glm::dvec3 p = (glm::dvec3(x, y, z) + 0.5) / 64.0 - 0.5;
+          double g = std::exp(-glm::dot(p, p) / (2.0 * 0.15 * 0.15));
+          b.values[b.index(x, y, z)] = static_cast<float>(g * (0.75 + 0.25 * std::cos(12.0 * p.x) * std::cos(9.6 * p.y)));
+        }
+    b.updateRange();
+    return std::make_shared<const Volume>(std::move(b));
+  }();
+  return v;
+}
+
+// The documented failure (DESIGN.md, Accuracy and stability): the stack
+// changes at 45 degrees and the picture jumps.
+TEST_F(Slices2d, StackSwitchingNear45DegreesMakesThePictureJump) {
+  TransferFunction ramp;
+  ramp.points = {{0.0, {0.0, 0.0, 0.0, 0.0}}, {1.0, {1.0, 0.9, 0.8, 0.05}}};
+  use(smoothBlob(), ramp);
+  Scene scene = centred(*smoothBlob());
+  RenderSettings st;
+  st.slices = 32;                  // classic slicing: a layer per slice ...
+  st.sliceInterpolation = false;   // ... taken as it is (every 2nd layer)
+  auto m = [&](double az) { return renderer_->render(orbit(az, 0.0, 600.0, 64), scene, st).image; };
+  auto r = [&](double az) { return reference_->render(orbit(az, 0.0, 600.0, 64), scene, st).image; };
+  double same = compareImages(m(40.0), m(42.0)).rmse, switched = compareImages(m(44.0), m(46.0)).rmse;
+  double refSame = compareImages(r(40.0), r(42.0)).rmse, refSwitched = compareImages(r(44.0), r(46.0)).rmse;
+  std::printf("[slices2d] blob: rmse 40 vs 42 %.5f, 44 vs 46 %.5f (reference %.5f, %.5f)\n", same, switched, refSame,
+              refSwitched);
+  // Measured 0.0005 (40 vs 42) against 0.0064 (44 vs 46); the reference
+  // moves by 0.0005 in both. The jump is small in absolute terms on smooth
+  // data (2 of 255 levels rms), but an order of magnitude above the motion.
+  EXPECT_GT(switched, 5.0 * same);
+  EXPECT_LT(refSwitched, 1.5 * refSame);
+  // With the default slicing (2 interpolated slices per voxel) the same jump
+  // is below the motion: the knobs that hide it.
+  st = RenderSettings();
+  double defaultSwitched = compareImages(m(44.0), m(46.0)).rmse;
+  EXPECT_LT(defaultSwitched, 2.0 * refSwitched);
+}
+
+TEST_F(Slices2d, StackSwitchingErrorPeaksNear45Degrees) {
+  // Phantom, 32 interpolated slices: the step along the ray is
+  // delta / |cos|, largest where the view is diagonal to two stacks.
+  // Measured rmse 0.026 (0), 0.028 (15), 0.036 (30), 0.046 (45), 0.037 (60),
+  // 0.033 (75), 0.030 (90 degrees).
   use(phantom(), tfFor("phantom-steps", *phantom()));
   Scene scene = centred(*phantom());
   RenderSettings st;
-  st.slices = 32;  // coarse slices: the stack's sampling pattern shows
-  auto at = [&](double az) { return renderer_->render(orbit(az, 0.0, 600.0, 64), scene, st).image; };
-  double sameStack = compareImages(at(40.0), at(42.0)).rmse;
-  double switched = compareImages(at(44.0), at(46.0)).rmse;
-  std::printf("[slices2d] rmse 40 vs 42: %.5f, 44 vs 46: %.5f\n", sameStack, switched);
-  EXPECT_GT(switched, 2.0 * sameStack);
-
+  st.slices = 32;
   double errors[7];
   const double angles[7] = {0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0};
   for (int i = 0; i < 7; ++i)
-    errors[i] = compare("switching az " + std::to_string(int(angles[i])), orbit(angles[i], 0.0, 600.0, 64), scene, st)
+    errors[i] = compare("phantom az " + std::to_string(int(angles[i])), orbit(angles[i], 0.0, 600.0, 64), scene, st)
                     .diff.rmse;
-  for (int i = 0; i < 7; ++i)
+  for (int i = 0; i < 7; ++i) {
     if (i != 3) {
       EXPECT_GT(errors[3], errors[i]) << "azimuth " << angles[i];
     }
+  }
+
+  // The CT head's voxels are 1.9 x 1.9 x 3 mm: the default slicing puts 2
+  // slices per voxel of the stack's axis, so the stacks sample differently
+  // and the error steps where the stack changes (elevation 45 degrees,
+  // from the y stack to the slice-axis stack). Measured rmse 0.0151 (40),
+  // 0.0162 (44), 0.0370 (46), 0.0330 (50).
+  auto ct = ctHead();
+  use(ct, tfFor("ct-skin-bone", *ct));
+  Scene head = headScene();
+  st = RenderSettings();
+  auto err = [&](double el) {
+    return compare("ct elevation " + std::to_string(int(el)), orbit(0.0, el, 650.0, 64), head, st).diff.rmse;
+  };
+  double e40 = err(40.0), e44 = err(44.0), e46 = err(46.0);
+  EXPECT_LT(e44, 1.25 * e40);
+  EXPECT_GT(e46, 1.8 * e44);
 }
 
 }  // namespace
+

@@ -87,11 +87,13 @@ Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) {
   return s;
 }
 
-// The CT head upright, face towards +z: volume x -> world x, volume y
-// (posterior) -> world -z, volume z (superior) -> world y.
+// The CT head upright, face towards +z (the viewer of an orbit view at
+// azimuth 0): volume y (anterior in this file) -> world z, volume z
+// (superior) -> world y, volume x -> world -x (a rotation).
 Scene headScene(const Volume& v) {
   glm::dmat4 r(1.0);
-  r[1] = glm::dvec4(0.0, 0.0, -1.0, 0.0);
+  r[0] = glm::dvec4(-1.0, 0.0, 0.0, 0.0);
+  r[1] = glm::dvec4(0.0, 0.0, 1.0, 0.0);
   r[2] = glm::dvec4(0.0, 1.0, 0.0, 0.0);
   return centred(v, r);
 }
@@ -496,4 +498,117 @@ TEST(Slices3d, BadSettingsAreRefused) {
   EXPECT_NO_THROW(r.render(view, centred(*vol), s, {}));
 }
 
+}  // namespace
+
+namespace {
+TEST(Slices3d, DISABLED_Explore) {
+  auto vol = phantom();
+  auto tf = tfFor(*vol, "phantom-steps");
+  MatrixView view = orbit(64, 30.0, 20.0, 500.0);
+  RenderSettings rs;
+  auto ref0 = reference(vol, tf, view, centred(*vol), rs);
+  rs.stepMm = 0.1;
+  rs.earlyTermination = 1.0;
+  auto ref = reference(vol, tf, view, centred(*vol), rs);
+  { auto d = compareImages(ref0.image, ref.image); std::printf("reference default vs fine: max %.4f rmse %.5f\n", d.maxAbs, d.rmse); }
+  for (SliceGeometry g : kGeometries)
+    for (int n : {0, 100, 200, 400, 800, 1600}) {
+      RenderSettings s = with(g);
+      s.slices = n;
+      s.earlyTermination = 1.0;
+      auto a = slicesFor(vol, tf).render(view, centred(*vol), s, {});
+      auto d = compareImages(a.image, ref.image);
+      std::printf("%s slices %d: max %.4f rmse %.5f\n", geometryName(g), n, d.maxAbs, d.rmse);
+    }
+  for (RenderMode m : {RenderMode::MaximumIntensity, RenderMode::AverageIntensity}) {
+    RenderSettings s = with(SliceGeometry::Planes, m);
+    auto a = slicesFor(vol, tf).render(view, centred(*vol), s, {});
+    auto e = reference(vol, tf, view, centred(*vol), s);
+    int alphaMismatch = 0, big = 0;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) {
+        auto p = a.image.at(x, y), q = e.image.at(x, y);
+        if (p.a != q.a) { ++alphaMismatch; std::printf("  alpha mismatch %d,%d: %.3f vs %.3f (grey %.3f vs %.3f)\n", x, y, p.a, q.a, p.r, q.r); }
+        else if (std::abs(p.r - q.r) > 0.05) { ++big; if (big < 10) std::printf("  grey %d,%d: %.4f vs %.4f\n", x, y, p.r, q.r); }
+      }
+    std::printf("%s: alpha mismatches %d, big grey %d\n", renderModeName(m).c_str(), alphaMismatch, big);
+  }
+}
+}  // namespace
+namespace {
+TEST(Slices3d, DISABLED_Orient) {
+  auto vol = ctHead();
+  auto tf = tfFor(*vol, "ct-skin-bone");
+  auto& r = slicesFor(vol, tf);
+  auto out = test::outputDir("slices3d-orient");
+  struct V { const char* n; double az, el; } vs[] = {{"front", 0, 0}, {"side", 90, 0}, {"top", 0, 89.9}, {"threequarter", 30, 10}};
+  for (auto v : vs) {
+    RenderSettings s;
+    s.shading = true;
+    auto a = r.render(orbit(256, v.az, v.el, 700.0), headScene(*vol), s, {});
+    writeImage(out / (std::string(v.n) + ".png"), overBackground(a.image, glm::vec3(0.0f)));
+    auto b = r.render(orbit(256, v.az, v.el, 700.0), centred(*vol), s, {});
+    writeImage(out / (std::string(v.n) + "-raw.png"), overBackground(b.image, glm::vec3(0.0f)));
+  }
+}
+}  // namespace
+namespace {
+TEST(Slices3d, DISABLED_Wide) {
+  auto vol = phantom();
+  auto tf = tfFor(*vol, "phantom-steps");
+  for (double dist : {180.0, 200.0}) {
+  MatrixView close = orbit(64, 25.0, 15.0, dist, 100.0);
+  glm::dvec3 axis = glm::normalize(close.ray(32, 32).direction);
+  RenderSettings rs;
+  auto ref = reference(vol, tf, close, centred(*vol), rs);
+  for (int slices : {0, 64, 128}) for (bool corr : {true, false}) {
+    for (SliceGeometry g : kGeometries) {
+      RenderSettings s = with(g);
+      s.slices = slices;
+      s.opacityCorrection = corr;
+      auto a = slicesFor(vol, tf).render(close, centred(*vol), s, {});
+      double se[2] = {0, 0}; int n[2] = {0, 0};
+      for (int y = 0; y < 64; ++y) for (int x = 0; x < 64; ++x) {
+        double c = glm::dot(glm::normalize(close.ray(x + 0.5, y + 0.5).direction), axis);
+        int k = c < std::cos(glm::radians(25.0));
+        for (int ch = 0; ch < 4; ++ch) { double dd = a.image.at(x, y)[ch] - ref.image.at(x, y)[ch]; se[k] += dd * dd; }
+        n[k] += 4;
+      }
+      std::printf("dist %.0f slices %d corr %d %s: inner rmse %.5f outer rmse %.5f (outer px %d)\n", dist, slices, corr, geometryName(g), std::sqrt(se[0] / n[0]), std::sqrt(se[1] / n[1]), n[1] / 4);
+    }
+  }
+  }
+}
+}  // namespace
+namespace {
+TEST(Slices3d, DISABLED_Wide2) {
+  auto vol = phantom();
+  for (double dist : {180.0, 200.0, 300.0}) {
+    MatrixView close = orbit(64, 25.0, 15.0, dist, 100.0);
+    glm::dvec3 c = close.centreOfProjection();
+    double rmin = std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z)}) - 100.0, rmax = 0, dmin = 1e9, dmax = -1e9;
+    glm::dvec3 n = glm::normalize(-c);
+    for (int i = 0; i < 8; ++i) {
+      glm::dvec3 p((i & 1) ? 100 : -100, (i & 2) ? 100 : -100, (i & 4) ? 100 : -100);
+      rmax = std::max(rmax, glm::length(p - c));
+      dmin = std::min(dmin, glm::dot(p - c, n));
+      dmax = std::max(dmax, glm::dot(p - c, n));
+    }
+    double step = 1.5;
+    int shells = int(std::round((rmax - rmin) / step)), planes = int(std::round((dmax - dmin) / step));
+    auto tf = tfFor(*vol, "phantom-steps");
+    tf.referenceStepMm = (rmax - rmin) / shells;
+    RenderSettings rs;
+    auto ref = reference(vol, tf, close, centred(*vol), rs);
+    for (bool corr : {true, false})
+      for (SliceGeometry g : kGeometries) {
+        RenderSettings s = with(g);
+        s.slices = g == SliceGeometry::Shells ? shells : planes;
+        s.opacityCorrection = corr;
+        auto a = slicesFor(vol, tf).render(close, centred(*vol), s, {});
+        auto d = compareImages(a.image, ref.image);
+        std::printf("dist %.0f corr %d %s (%d, spacing %.3f, ref %.3f): max %.4f rmse %.5f\n", dist, corr, geometryName(g), s.slices, g == SliceGeometry::Shells ? (rmax - rmin) / shells : (dmax - dmin) / planes, tf.referenceStepMm, d.maxAbs, d.rmse);
+      }
+  }
+}
 }  // namespace

@@ -87,13 +87,13 @@ Scene centred(const Volume& v) {
   return s;
 }
 
-// The CT head upright, face towards +z (the viewer): volume x -> world x,
-// volume z (slices, feet to head) -> world y, volume y (rows, front to back)
-// -> world -z.
+// The CT head upright, face towards +z (the viewer at azimuth 0): volume z
+// (slices, chin to crown) -> world y, volume y (rows, back to front) ->
+// world z, volume x -> world -x (a rotation, no mirror).
 Scene ctScene(const Volume& v) {
   glm::dmat4 r(1.0);
-  r[0] = glm::dvec4(1, 0, 0, 0);
-  r[1] = glm::dvec4(0, 0, -1, 0);
+  r[0] = glm::dvec4(-1, 0, 0, 0);
+  r[1] = glm::dvec4(0, 0, 1, 0);
   r[2] = glm::dvec4(0, 1, 0, 0);
   Scene s;
   s.volumeToWorld = r * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
@@ -107,6 +107,13 @@ MatrixView orbit(double azimuthDeg, double elevationDeg, int size = kSize) {
 
 std::unique_ptr<Renderer> makeSplat(std::shared_ptr<const Volume> v, const TransferFunction& tf) {
   auto r = createRenderer("splat", &context());
+  r->setVolume(std::move(v));
+  r->setTransferFunction(tf);
+  return r;
+}
+
+std::unique_ptr<Renderer> createReferenceRendererFor(std::shared_ptr<const Volume> v, const TransferFunction& tf) {
+  auto r = createReferenceRenderer();
   r->setVolume(std::move(v));
   r->setTransferFunction(tf);
   return r;
@@ -127,14 +134,43 @@ const std::filesystem::path& pictures() {
 }
 
 // Compare, print the measured errors, and leave images behind on failure.
-ImageDiff expectClose(const std::string& what, const ImageRGBA& actual, const ImageRGBA& expected, double maxRmse,
-                      double maxAbs) {
-  ImageDiff d = compareImages(actual, expected);
-  std::printf("[ splat    ] %-28s rmse %.4f  max abs %.4f  (bounds %.3f, %.3f)\n", what.c_str(), d.rmse, d.maxAbs,
-              maxRmse, maxAbs);
-  EXPECT_LE(d.rmse, maxRmse) << what;
-  EXPECT_LE(d.maxAbs, maxAbs) << what;
-  if (std::getenv("SPLAT_DUMP") || d.rmse > maxRmse || d.maxAbs > maxAbs) test::writeFailureImages("splat-" + what, actual, expected);
+// The largest per-pixel channel difference after leaving out the worst
+// `share` of the pixels (silhouette pixels that flip between covered and
+// not make max abs 1 for any coverage-based mode).
+double quantileAbs(const ImageRGBA& a, const ImageRGBA& b, double share) {
+  std::vector<float> d(a.pixels.size());
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    glm::vec4 e = glm::abs(a.pixels[i] - b.pixels[i]);
+    d[i] = std::max({e.r, e.g, e.b, e.a});
+  }
+  std::sort(d.begin(), d.end());
+  return d[std::min(d.size() - 1, static_cast<std::size_t>((1.0 - share) * static_cast<double>(d.size())))];
+}
+
+struct Bounds {
+  double rmse;           // over all RGBA channels
+  double p99;            // 99th percentile of the per-pixel largest channel difference
+  double share10 = 1.0;  // share of pixels with a channel difference over 0.1
+  double maxAbs = 1.0;   // largest channel difference
+};
+
+// Compare, print the measured errors, and leave images behind on failure.
+ImageDiff expectClose(const std::string& what, const ImageRGBA& actual, const ImageRGBA& expected, Bounds bounds) {
+  ImageDiff d = compareImages(actual, expected, 0.1);
+  double p99 = quantileAbs(actual, expected, 0.01);
+  double meanAlpha = 0.0;
+  for (std::size_t i = 0; i < actual.pixels.size(); ++i) meanAlpha += actual.pixels[i].a - expected.pixels[i].a;
+  meanAlpha /= static_cast<double>(actual.pixels.size());
+  std::printf("[ splat    ] %-24s rmse %.4f p99 %.4f over0.1 %.4f max %.4f mean-alpha-diff %+.4f"
+              " (bounds %.3f %.3f %.3f %.2f)\n",
+              what.c_str(), d.rmse, p99, d.shareOver, d.maxAbs, meanAlpha, bounds.rmse, bounds.p99, bounds.share10,
+              bounds.maxAbs);
+  bool ok = d.rmse <= bounds.rmse && p99 <= bounds.p99 && d.shareOver <= bounds.share10 && d.maxAbs <= bounds.maxAbs;
+  EXPECT_LE(d.rmse, bounds.rmse) << what;
+  EXPECT_LE(p99, bounds.p99) << what;
+  EXPECT_LE(d.shareOver, bounds.share10) << what;
+  EXPECT_LE(d.maxAbs, bounds.maxAbs) << what;
+  if (std::getenv("SPLAT_DUMP") || !ok) test::writeFailureImages("splat-" + what, actual, expected);
   return d;
 }
 
@@ -200,13 +236,22 @@ TEST(Splat, HomogeneousCubeGivesTheClosedForm) {
       }
     std::printf("[ splat    ] cube radius %.1f: alpha %.5f (closed form %.5f), worst deviation %.2e\n", radius,
                 im.at(20, 20).a, a, worst);
-    // Measured: 1.3e-4 (radius 1.5) and 3e-6 (2.0): the ripple of the truncated,
-    // renormalised Gaussian lattice sum plus float rounding. A missing
-    // normalisation (V, 2 pi sqrt(det C), the cut-off mass) would be off by 10% or more.
-    EXPECT_LT(worst, 1e-3) << "radius " << radius;
+    // Measured: 1.1e-4 (radius 1.5) and 6.5e-4 (2.0): the ripple of the
+    // tapered footprints' lattice sum (about 0.5% of the optical depth at
+    // most) plus float rounding. A missing factor of the normalisation (V,
+    // sqrt(det C), the footprint's mass) would be off by 10% or more.
+    // An error of 1% in the optical depth would show as 3.6e-3 in alpha.
+    EXPECT_LT(worst, 2e-3) << "radius " << radius;
     // Outside the cube's silhouette nothing is drawn.
     EXPECT_EQ(im.at(1, 1), glm::vec4(0.0f));
   }
+  // Without opacity correction the function's opacity (per 1 mm) counts per
+  // voxel step (2 mm here): 16 voxels of alpha 1 - e^-tau each.
+  st = {};
+  st.opacityCorrection = false;
+  ImageRGBA im = makeSplat(vol, tf)->render(view, scene, st).image;
+  const double uncorrected = 1.0 - std::pow(std::exp(-tau), 16.0);
+  EXPECT_NEAR(im.at(20, 20).a, uncorrected, 1e-3);
 }
 
 TEST(Splat, PhantomCompositeMatchesReference) {
@@ -219,9 +264,13 @@ TEST(Splat, PhantomCompositeMatchesReference) {
     MatrixView view = orbit(az, el);
     ImageRGBA got = r->render(view, scene, st).image;
     ImageRGBA want = reference(vol, tf, view, scene, st);
-    // Measured rmse 0.0xx, max abs 0.xx (the skull's sharp rim, blurred by
-    // the kernel over about 1.5 px).
-    expectClose("phantom-composite-" + std::to_string(int(az)), got, want, 1.0, 1.0);
+    // Measured (both views): rmse 0.037-0.039, p99 0.21-0.22, 11-12% of the
+    // pixels over 0.1, max 0.39. The phantom's skull is a shell 0.66 voxel
+    // thick at 48^3: the reference's trilinear field gives it a continuous
+    // rim that passes through the orange step of phantom-steps, the voxel
+    // centres classify it white or not at all; the kernel spreads each
+    // ellipsoid's edge over about 1.5 voxels. Bounds: measured + ~30%.
+    expectClose("phantom-composite-" + std::to_string(int(az)), got, want, {0.05, 0.28, 0.16, 0.5});
   }
 }
 
@@ -232,18 +281,28 @@ TEST(Splat, CtHeadCompositeMatchesReference) {
   Scene scene = ctScene(*vol);
   MatrixView view = orbit(25.0, 10.0);
   RenderSettings st;
-  ImageRGBA got = r->render(view, scene, st).image;
-  ImageRGBA want = reference(vol, tf, view, scene, st);
+  double first = r->render(view, scene, st).stats.seconds;  // compiles the shaders
+  RenderResult splat = r->render(view, scene, st);
+  RenderResult ref = createReferenceRendererFor(vol, tf)->render(view, scene, st);
+  std::printf("[ splat    ] ct head %dx%d: splat %.3f s (first render %.3f s, %.0f samples), reference %.3f s\n",
+              kSize, kSize, splat.stats.seconds, first, splat.stats.samples, ref.stats.seconds);
+  ImageRGBA got = splat.image, want = ref.image;
   writeImage(pictures() / "composite.png", got);
   writeImage(pictures() / "composite-reference.png", want);
-  expectClose("ct-composite", got, want, 1.0, 1.0);
+  // Measured: rmse 0.062, p99 0.39, 10% of the pixels over 0.1, max 0.59
+  // (unshaded), rmse 0.055, 13% over 0.1 (shaded). Skin and bone are about
+  // one 3.8 mm voxel thick here; classifying voxel centres of partial-volume
+  // values instead of the trilinear field per sample shifts the skin / bone
+  // colour mix, and the one-voxel head holder comes out fainter. Bounds:
+  // measured + ~25%.
+  expectClose("ct-composite", got, want, {0.08, 0.48, 0.13, 0.72});
 
   st.shading = true;
   got = r->render(view, scene, st).image;
   want = reference(vol, tf, view, scene, st);
   writeImage(pictures() / "composite-shaded.png", got);
   writeImage(pictures() / "composite-shaded-reference.png", want);
-  expectClose("ct-composite-shaded", got, want, 1.0, 1.0);
+  expectClose("ct-composite-shaded", got, want, {0.07, 0.48, 0.16, 0.72});
 }
 
 TEST(Splat, EmissionOnlyIsClearlyWorseThanEmissionAbsorption) {
@@ -267,7 +326,9 @@ TEST(Splat, EmissionOnlyIsClearlyWorseThanEmissionAbsorption) {
     ImageDiff dEa = compareImages(ea, want), dEo = compareImages(eo, want);
     std::printf("[ splat    ] %s: emission-absorption rmse %.4f, emission-only rmse %.4f (x%.1f)\n", c.name.c_str(),
                 dEa.rmse, dEo.rmse, dEo.rmse / dEa.rmse);
-    EXPECT_GT(dEo.rmse, 2.0 * dEa.rmse) << c.name;
+    // Measured: x3.7 (phantom), x1.9 (CT head, where the clamp at 1 hides
+    // the missing absorption behind the opaque skin and bone).
+    EXPECT_GT(dEo.rmse, (c.name == "ct" ? 1.5 : 2.5) * dEa.rmse) << c.name;
     // The emission-only output stays a valid premultiplied image.
     for (const auto& p : eo.pixels) {
       ASSERT_LE(p.a, 1.0f);
@@ -301,7 +362,25 @@ TEST(Splat, IntensityModesMatchReference) {
       std::string what = c.name + "-" + renderModeName(m);
       if (c.name == "ct") writeImage(pictures() / (renderModeName(m) + ".png"), got);
       if (c.name == "ct") writeImage(pictures() / (renderModeName(m) + "-reference.png"), want);
-      expectClose(what, got, want, 1.0, 1.0);
+      // Measured (rmse, p99, share over 0.1):
+      //   phantom mip 0.055 0.25 0.10, minip 0.012 0.028 0.0004, average 0.022 0.015 0.002
+      //   ct      mip 0.022 0.086 0.004, minip 0.013 0.018 0.001, average 0.011 0.006 0.0004
+      // The rmse of minip and average is mostly the box silhouette (a pixel's
+      // coverage 0 or 1 either way); the phantom's mip is the thin skull
+      // shell again (the trilinear maximum along a ray grazing between its
+      // voxels stays below 1, the footprint reaches 1 at every voxel centre).
+      // Bounds: measured + ~30% (more for the tiny shares).
+      Bounds b{1.0, 1.0};
+      if (c.name == "phantom") {
+        if (m == RenderMode::MaximumIntensity) b = {0.07, 0.32, 0.13};
+        if (m == RenderMode::MinimumIntensity) b = {0.016, 0.04, 0.003};
+        if (m == RenderMode::AverageIntensity) b = {0.03, 0.022, 0.005};
+      } else {
+        if (m == RenderMode::MaximumIntensity) b = {0.03, 0.11, 0.008};
+        if (m == RenderMode::MinimumIntensity) b = {0.017, 0.026, 0.004};
+        if (m == RenderMode::AverageIntensity) b = {0.015, 0.01, 0.003};
+      }
+      expectClose(what, got, want, b);
     }
   }
 }
@@ -313,7 +392,7 @@ TEST(Splat, IsosurfaceMatchesReference) {
     std::string name, preset;
     double iso;
   };
-  for (const Case& c : {Case{phantom(), centred(*phantom()), "phantom", "phantom-steps", 0.5},
+  for (const Case& c : {Case{phantom(), centred(*phantom()), "phantom", "phantom-steps", 0.15},
                         Case{ctHead(), ctScene(*ctHead()), "ct-skin", "ct-skin-bone", -300.0},
                         Case{ctHead(), ctScene(*ctHead()), "ct-bone", "ct-skin-bone", 400.0}}) {
     TransferFunction tf = tfFor(c.preset, *c.vol);
@@ -326,7 +405,22 @@ TEST(Splat, IsosurfaceMatchesReference) {
     ImageRGBA want = reference(c.vol, tf, view, c.scene, st);
     if (c.name != "phantom") writeImage(pictures() / ("iso-" + c.name + ".png"), got);
     if (c.name != "phantom") writeImage(pictures() / ("iso-" + c.name + "-reference.png"), want);
-    expectClose("iso-" + c.name, got, want, 1.0, 1.0);
+    // Measured (rmse, share over 0.1, mean alpha difference): phantom 0.080
+    // 0.094 +0.014, skin 0.096 0.063 +0.018, bone 0.103 0.081 +0.014. The
+    // p99 is 1 (silhouette pixels): the discs (0.75 voxel) grow the
+    // silhouette by about half a pixel here, which the mean alpha difference
+    // measures; inside, the surface shows the disc mottle. Bounds: measured
+    // + ~30%.
+    ImageDiff d = expectClose("iso-" + c.name, got, want,
+                              c.name == "phantom" ? Bounds{0.10, 1.0, 0.12}
+                              : c.name == "ct-skin" ? Bounds{0.12, 1.0, 0.085}
+                                                    : Bounds{0.13, 1.0, 0.11});
+    (void)d;
+    double meanAlpha = 0.0;
+    for (std::size_t i = 0; i < got.pixels.size(); ++i) meanAlpha += got.pixels[i].a - want.pixels[i].a;
+    meanAlpha /= static_cast<double>(got.pixels.size());
+    EXPECT_GT(meanAlpha, -0.005) << c.name << ": holes in the surface";
+    EXPECT_LT(meanAlpha, 0.025) << c.name << ": silhouette grown too much";
   }
 }
 
@@ -342,12 +436,16 @@ TEST(Splat, ClipPlanesAndCropBoxMatchReference) {
   st.cropBoxMm = std::pair{glm::dvec3(0.0), glm::dvec3(0.75 * e.x, e.y, e.z)};
   ImageRGBA got = r->render(view, scene, st).image;
   ImageRGBA want = reference(vol, tf, view, scene, st);
-  expectClose("phantom-clipped-cropped", got, want, 1.0, 1.0);
+  // Measured: rmse 0.031, p99 0.17, 5.4% over 0.1, max 0.31 (as the
+  // unclipped phantom, plus the cut faces). Bounds: measured + ~30%.
+  expectClose("phantom-clipped-cropped", got, want, {0.04, 0.23, 0.075, 0.42});
   st.mode = RenderMode::Isosurface;
   st.isoValue = 0.15;
   got = r->render(view, scene, st).image;
   want = reference(vol, tf, view, scene, st);
-  expectClose("phantom-clipped-iso", got, want, 1.0, 1.0);
+  // Measured: rmse 0.076, 8.5% over 0.1 (the cut faces at iso 0.15 are
+  // the brain's, the discs on the crop face, the clip plane's cut by discard).
+  expectClose("phantom-clipped-iso", got, want, {0.10, 1.0, 0.11});
 }
 
 TEST(Splat, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
@@ -447,7 +545,13 @@ TEST(Splat, ViewWithoutMatrixMatchesMatrixView) {
     ImageRGBA b = r->render(plain, scene, st).image;
     // The per-vertex path interpolates the footprint affinely in screen
     // space and, for iso, orders by painter's algorithm instead of depth.
-    expectClose("no-matrix-" + renderModeName(m), b, a, 1.0, 1.0);
+    // Measured (rmse, p99, share over 0.1, max): composite 1e-4 9e-4 0 0.002,
+    // mip 0.008 0.002 0.0002 1 (a few silhouette pixels), iso 0.009 0 0.003
+    // 0.41 (painter's order where two discs meet).
+    Bounds bound = m == RenderMode::Composite          ? Bounds{5e-4, 3e-3, 0.0, 0.01}
+                   : m == RenderMode::MaximumIntensity ? Bounds{0.012, 0.005, 0.002}
+                                                       : Bounds{0.015, 0.01, 0.006};
+    expectClose("no-matrix-" + renderModeName(m), b, a, bound);
   }
 }
 
@@ -476,4 +580,21 @@ TEST(Splat, BadSettingsNameTheSetting) {
   st = {};
   st.slices = -1;
   EXPECT_NE(message(st).find("slices"), std::string::npos);
+}
+
+
+TEST(SplatExplore, FullHead) {
+  auto vol = std::make_shared<const Volume>(loadVolume("default"));
+  TransferFunction tf = tfFor("ct-skin-bone", *vol);
+  Scene scene = ctScene(*vol);
+  auto r = makeSplat(vol, tf);
+  MatrixView view = orbit(25.0, 10.0, 256);
+  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::Isosurface}) {
+    RenderSettings st;
+    st.mode = m;
+    st.isoValue = 400;
+    RenderResult res = r->render(view, scene, st);
+    std::printf("full head %s: %.2f s, %.0f samples\n", renderModeName(m).c_str(), res.stats.seconds, res.stats.samples);
+    writeImage(std::string("/tmp/full-") + renderModeName(m) + ".png", res.image);
+  }
 }

@@ -236,8 +236,14 @@ std::vector<SliceSpec> stack(int n, double step, glm::dvec3 rowCos = {1, 0, 0}, 
   return out;
 }
 
+std::string numbered(const char* prefix, std::size_t i) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%s%zu.dcm", prefix, i);
+  return name;
+}
+
 void writeAll(const fs::path& dir, const std::vector<SliceSpec>& slices) {
-  for (std::size_t i = 0; i < slices.size(); ++i) write(dir / ("s" + std::to_string(i) + ".dcm"), slices[i]);
+  for (std::size_t i = 0; i < slices.size(); ++i) write(dir / numbered("s", i), slices[i]);
 }
 
 std::string refusal(const std::vector<fs::path>& in) {
@@ -375,8 +381,8 @@ TEST(IoDicom, SeveralSeriesAreRefusedByName) {
   auto a = stack(2, 1.0);
   auto b = stack(3, 1.0);
   for (auto& s : b) s.seriesUid = "1.2.826.0.1.3680043.2.1125.1.2";
-  writeAll(dir / "", a);
-  for (std::size_t i = 0; i < b.size(); ++i) write(dir / ("t" + std::to_string(i) + ".dcm"), b[i]);
+  writeAll(dir, a);
+  for (std::size_t i = 0; i < b.size(); ++i) write(dir / numbered("t", i), b[i]);
   std::string m = refusal({dir});
   EXPECT_NE(m.find("2 DICOM series"), std::string::npos) << m;
   EXPECT_NE(m.find("1.2.826.0.1.3680043.2.1125.1.1 (2 files"), std::string::npos) << m;

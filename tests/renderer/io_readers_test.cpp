@@ -130,7 +130,8 @@ std::vector<unsigned char> niftiBytes(const NiftiSpec& s, const std::vector<unsi
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 4; ++c) put(280 + 16 * r + 4 * c, s.srow[r][c]);
   std::memcpy(h.data() + 344, "n+1\0", 4);
-  append(h, data);
+  h.resize(352 + data.size());
+  if (!data.empty()) std::memcpy(h.data() + 352, data.data(), data.size());
   return h;
 }
 
@@ -280,6 +281,47 @@ TEST(IoReaders, PydicomTruncatedIsRefused) {
     std::string m = e.what();
     EXPECT_EQ(m.rfind(f.string(), 0), 0u) << m;
     EXPECT_NE(m.find("truncated"), std::string::npos) << m;
+  }
+}
+
+TEST(IoReaders, PydicomOtherImages) {
+  fs::path dir = test::pydicomTestFiles();
+  if (!fs::exists(dir / "CT_small.dcm")) GTEST_SKIP() << dir << " not installed";
+  Volume ct = loadVolume((dir / "CT_small.dcm").string());  // CT, rescale to HU
+  EXPECT_EQ(ct.dims, glm::ivec3(128, 128, 1));
+  EXPECT_NE(ct.description.find("CT"), std::string::npos);
+  if (fs::exists(dir / "image_dfl.dcm")) {  // deflated explicit VR little endian
+    Volume v = loadVolume((dir / "image_dfl.dcm").string());
+    EXPECT_EQ(v.dims, glm::ivec3(512, 512, 1));
+  }
+  if (fs::exists(dir / "rtdose.dcm")) {  // 15 frames placed by GridFrameOffsetVector
+    Volume v = loadVolume((dir / "rtdose.dcm").string());
+    EXPECT_EQ(v.dims, glm::ivec3(10, 10, 15));
+    EXPECT_NEAR(v.spacingMm.z, 5.0, 1e-6);
+    EXPECT_EQ(v.storedType, VoxelType::UInt32);
+  }
+  if (fs::exists(dir / "rtdose_1frame.dcm")) {  // GDCM would abort on this one unguarded
+    Volume v = loadVolume((dir / "rtdose_1frame.dcm").string());
+    EXPECT_EQ(v.dims, glm::ivec3(10, 10, 1));
+  }
+  // Colour and 1-bit images are refused by name.
+  if (fs::exists(dir / "SC_rgb_rle.dcm")) {
+    try {
+      loadVolume((dir / "SC_rgb_rle.dcm").string());
+      ADD_FAILURE() << "RGB accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("greyscale"), std::string::npos) << e.what();
+    }
+  }
+  // A data set whose encoding disagrees with its transfer syntax is refused
+  // quickly (GDCM alone takes seconds and gigabytes on it).
+  if (fs::exists(dir / "SC_rgb_jpeg.dcm")) {
+    try {
+      loadVolume((dir / "SC_rgb_jpeg.dcm").string());
+      ADD_FAILURE() << "SC_rgb_jpeg.dcm accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("implicit VR"), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -83,7 +83,7 @@ constexpr std::size_t kMaxTfPoints = 64;
 
 const char* const kFragmentBody = R"(
 uniform sampler2D uRayOrigin;   // unit 3: world mm, GL rows
-uniform sampler2D uRayDir;      // unit 4: world mm per unit t
+uniform sampler2D uRayDir;      // unit 4: world mm per unit t; w: segment count (0: misses)
 uniform sampler3D uBrickRange;  // unit 5: min, max data value per brick (apron included)
 uniform sampler3D uBrickEmpty;  // unit 6: 1 where the brick has opacity
 uniform bool uUseBricks;
@@ -159,7 +159,9 @@ void main() {
   if (masked()) discard;
   ivec2 px = ivec2(gl_FragCoord.xy);
   vec3 oW = texelFetch(uRayOrigin, px, 0).xyz;
-  vec3 dW = texelFetch(uRayDir, px, 0).xyz;
+  vec4 dirAndCount = texelFetch(uRayDir, px, 0);
+  vec3 dW = dirAndCount.xyz;
+  if (!uQuantize && dirAndCount.w < 0.5) discard;  // misses the clipped box (double precision)
   float mmPerT = length(dW);
   if (!(mmPerT > 0.0)) discard;
   vec3 o = (uWorldToVolume * vec4(oW, 1.0)).xyz;
@@ -201,8 +203,13 @@ void main() {
     mmPerT = length(mat3(uVolumeToWorld) * d);
   }
 
+  // The segment count comes from the CPU (the reference's rule on the
+  // double-precision length): ceil() of a float length would differ from
+  // it where L / step lies within float error of an integer, moving every
+  // sample of such a ray by up to half a step. The 8-bit setup counts its
+  // own (quantised) length.
   float lengthMm = (t1 - t0) * mmPerT;
-  int n = max(int(ceil(lengthMm / uStep - 1e-5)), 1);
+  int n = uQuantize ? max(int(ceil(lengthMm / uStep - 1e-5)), 1) : int(dirAndCount.w + 0.5);
   float dt = (t1 - t0) / float(n);
   float h = dt * mmPerT;
   vec3 towardsEye = -dW;
@@ -388,7 +395,7 @@ class RaycastRenderer final : public GlVolumeRenderer {
                                  kMaxStepsPerRay, " (use a larger step)"));
     if (!(boxSize.x > 0.0 && boxSize.y > 0.0 && boxSize.z > 0.0)) return 0.0;  // crop box empty
 
-    uploadRays(*f.view, f.width, f.height);
+    uploadRays(f, step);
     bool useBricks = s.emptySpaceSkipping &&
                      (s.mode == RenderMode::Composite || s.mode == RenderMode::Isosurface);
     if (useBricks) {
@@ -488,33 +495,73 @@ class RaycastRenderer final : public GlVolumeRenderer {
     return 2.0 * span / kTfTableCells;
   }
 
-  void uploadRays(const View& view, int w, int h) {
-    std::vector<glm::vec3> origins(static_cast<std::size_t>(w) * h), directions(origins.size());
+  // The rays through the pixel centres (world mm), and per ray the number
+  // of segments the reference would use: N = ceil(L / step) for the length
+  // L (mm) of the ray inside the cropped box and the clip planes, 0 where
+  // it misses them. Cut exactly as ReferenceRenderer.cpp does, in double.
+  void uploadRays(const FrameSetup& f, double step) {
+    const View& view = *f.view;
+    const int w = f.width, h = f.height;
+    const auto& planes = f.settings->clipPlanes;
+    std::vector<glm::vec3> origins(static_cast<std::size_t>(w) * h);
+    std::vector<glm::vec4> directions(origins.size());
     for (int y = 0; y < h; ++y) {
       std::size_t row = static_cast<std::size_t>(h - 1 - y) * w;  // GL: bottom row first
       for (int x = 0; x < w; ++x) {
         Ray r = view.ray(x + 0.5, y + 0.5);
+        double count = 0.0, mmPerT = glm::length(r.direction);
+        glm::dvec3 o(f.worldToVolume * glm::dvec4(r.origin, 1.0)), d(f.worldToVolume * glm::dvec4(r.direction, 0.0));
+        double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+        bool hit = mmPerT > 0.0 && std::isfinite(mmPerT);
+        for (int a = 0; a < 3 && hit; ++a) {
+          if (d[a] == 0.0) {
+            hit = o[a] >= f.boxMinVol[a] && o[a] <= f.boxMaxVol[a];
+            continue;
+          }
+          double ta = (f.boxMinVol[a] - o[a]) / d[a], tb = (f.boxMaxVol[a] - o[a]) / d[a];
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta);
+          t1 = std::min(t1, tb);
+        }
+        for (std::size_t i = 0; i < planes.size() && hit; ++i) {
+          glm::dvec3 nrm(planes[i]);
+          double at0 = glm::dot(nrm, r.origin) + planes[i].w, slope = glm::dot(nrm, r.direction);
+          if (slope == 0.0) hit = at0 >= 0.0;
+          else if (slope > 0.0) t0 = std::max(t0, -at0 / slope);
+          else t1 = std::min(t1, -at0 / slope);
+        }
+        if (hit && t0 < t1 && std::isfinite(t1))
+          count = std::max(std::ceil((t1 - t0) * mmPerT / step - 1e-9), 1.0);
         origins[row + x] = glm::vec3(r.origin);
-        directions[row + x] = glm::vec3(r.direction);
+        directions[row + x] = glm::vec4(glm::vec3(r.direction), static_cast<float>(count));
       }
     }
     bool resize = raySize_ != glm::ivec2(w, h);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-    for (auto [tex, data] : {std::pair{originTexture_, &origins}, std::pair{directionTexture_, &directions}}) {
-      glActiveTexture(GL_TEXTURE3);
-      glBindTexture(GL_TEXTURE_2D, tex);
-      if (resize) {
-        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, w, h, 0, GL_RGB, GL_FLOAT, data->data());
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-      } else {
-        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_FLOAT, data->data());
-      }
+    glActiveTexture(GL_TEXTURE3);
+    glBindTexture(GL_TEXTURE_2D, originTexture_);
+    if (resize) {
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, w, h, 0, GL_RGB, GL_FLOAT, origins.data());
+      setNearest2D();
+    } else {
+      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_FLOAT, origins.data());
+    }
+    glBindTexture(GL_TEXTURE_2D, directionTexture_);
+    if (resize) {
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w, h, 0, GL_RGBA, GL_FLOAT, directions.data());
+      setNearest2D();
+    } else {
+      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, directions.data());
     }
     glActiveTexture(GL_TEXTURE0);
     raySize_ = glm::ivec2(w, h);
+  }
+
+  static void setNearest2D() {
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   }
 
   // Min / max data value per brick, over the brick and a one-voxel apron.

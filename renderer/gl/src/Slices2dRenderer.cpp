@@ -18,17 +18,23 @@
 //
 // Slices. settings.slices slices (0 = two per voxel along the stack axis,
 // i.e. spacing / 2) spread over the stack's extent: slice spacing
-// delta = extent / slices; the crop box's range along the axis is filled
-// with ceil(range / delta) slices at equal spacing delta' <= delta, at the
-// midpoints (i + 0.5) delta' (the midpoint rule, as the reference's
-// segments). A slice at layer coordinate u = position / spacing - 0.5
-// samples layers floor(u) and floor(u) + 1 bilinearly and mixes them
-// linearly (settings.sliceInterpolation; this is trilinear reconstruction),
-// or takes the nearest layer (interpolation off). Layers clamp to the edge.
-// Each slice is a quad over the crop box's rectangle, in world coordinates
-// through drawWorldTriangles (the view's matrix, or View::project with the
-// quad tessellated 16 x 16 for views without one); clip planes and the crop
-// box are also tested per fragment (inside()).
+// delta = extent / slices; the crop box's range along the axis is cut into
+// ceil(range / delta) cells of equal spacing delta' <= delta. Composite
+// draws a slice at each cell's midpoint (the midpoint rule, like the
+// reference's segments); the other modes draw a slice at each cell end
+// (the end ones a hair inside the box), like the reference's segment ends,
+// so that cut faces are sampled where they are. A slice at layer
+// coordinate u = position / spacing - 0.5 samples layers floor(u) and
+// floor(u) + 1 bilinearly and mixes them linearly
+// (settings.sliceInterpolation; this is trilinear reconstruction), or takes
+// the nearest layer (interpolation off). Layers clamp to the edge. Each
+// slice is a quad over the crop box's rectangle, in world coordinates
+// through drawWorldTriangles; clip planes and the crop box are tested per
+// fragment (inside()). Views without a matrix: vertices go through
+// View::project, the quads cut into cells of at most 8 pixels on the screen
+// (so that outlines follow the projection), and each fragment's point is
+// its pixel's View::ray cut with the slice's plane (exact, whatever the
+// projection model; the rays are uploaded as a texture).
 //
 // Compositing: front to back with the premultiplied 'under' blend,
 // glBlendFuncSeparate(ONE_MINUS_DST_ALPHA, ONE, ONE_MINUS_DST_ALPHA, ONE).
@@ -40,31 +46,37 @@
 // the volume frame (delta' / |cos angle| for a rigid scene); for matrix
 // views the ray is the direction from the centre of projection to the
 // fragment's world point (parallel views: the view direction), for views
-// without a matrix the per-pixel View::ray, uploaded as a texture. With
-// settings.opacityCorrection off the TF opacity is used as it is, as if the
-// step were the reference step (the classic artefact).
+// without a matrix the pixel's View::ray. With settings.opacityCorrection
+// off the TF opacity is used as it is, as if the step were the reference
+// step (the classic artefact).
 //
 // Modes (outputs as in Renderer.h):
 //  - composite: as above; shading (settings.shading) with the gradient of
-//    the stack reconstruction (central differences, one spacing per axis).
+//    the stack reconstruction (central differences, one spacing per axis;
+//    interpolated between layers whatever sliceInterpolation says).
 //  - mip: GL_MAX blending of (g, g, g, 1) fragments, g = grey of the value.
 //  - minip: GL_MIN on RGB, GL_MAX on alpha (coverage) into a float
 //    accumulation target cleared to (1, 1, 1, 0), then a resolve pass.
 //  - average: additive blending of ((v - min) / (max - min), 1) into R, G of
 //    the accumulation target; the resolve divides (equal weights: every
 //    slice stands for the same length of a given ray).
+//    For these three the four box faces along the stack axis are drawn as
+//    well (sampled through the stack at the fragment's point): a ray through
+//    a corner of the box that passes between two slices still gets its
+//    entry and exit samples, so coverage matches the reference.
 //  - iso: front to back, 'under' blend, fragments of alpha 1 only where the
-//    value is >= isoValue: the first slice at or above the iso value wins.
-//    The hit is refined by linear interpolation towards the previous
-//    slice's point on the same ray (where that point is inside the box and
-//    below the iso value), and shaded there; colour tf(isoValue). The hit is
-//    still found by slice sampling: a surface thinner than the slice step
-//    along the ray can be missed, and a hit can be a slice late.
+//    value is >= isoValue: the first slice at or above the iso value wins
+//    (a ray entering the box at or above it hits at the first slice, on the
+//    box face). The hit is refined by linear interpolation towards the
+//    previous slice's point on the same ray (where that point is inside the
+//    box and below the iso value), and shaded there; colour tf(isoValue).
+//    The hit is still found by slice sampling: a surface thinner than the
+//    slice step along the ray can be missed, and a hit can be a slice late.
 // Depth images are not produced. settings.earlyTermination is ignored (all
-// slices are drawn). RenderStats.samples counts reconstructed values
-// (each one or two bilinear fetches): rasterised, unclipped slice fragments
-// (occlusion queries) times one, plus 6 per gradient and 1 per iso
-// refinement where the fragment does that work.
+// slices are drawn). RenderStats.samples counts reconstructed values (each
+// one or two bilinear fetches): fragments that sample (occlusion queries;
+// clipped and masked ones do not) times one, plus 6 per gradient and 1 per
+// iso refinement where the fragment does that work.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -83,7 +95,8 @@ namespace {
 constexpr int kStackUnit = 4;
 constexpr int kRayUnit = 5;
 constexpr int kAccumUnit = 6;
-constexpr int kTessellationNoMatrix = 16;
+constexpr double kMaxCellPixels = 8.0;  // views without a matrix: tessellation cell size
+constexpr int kMaxCells = 64;           // per quad edge
 
 const char* const kSliceVertexShader = R"(#version 330 core
 layout(location = 0) in vec4 aClip;
@@ -100,7 +113,8 @@ void main() {
 
 const char* const kSliceFragment = R"(
 uniform sampler2DArray uStack;   // unit 4
-uniform sampler2D uRays;         // unit 5: per-pixel world ray directions (views without a matrix)
+uniform sampler2D uRays;         // unit 5: per-pixel world rays (views without a matrix):
+                                 // row 2y direction, row 2y + 1 origin
 uniform vec2 uStackValueMap;     // data value = texel * x + y
 uniform int uAxis;               // stack axis 0, 1, 2
 uniform int uLayers;             // layers in the stack
@@ -114,7 +128,9 @@ uniform bool uShading;
 uniform float uIsoValue;
 uniform vec3 uIsoColour;
 in vec3 vWorld;
-flat in vec4 vExtra;             // x: layer coordinate of the slice
+// x: layer coordinate of a slice; y: the axis of the fragment's plane; z: the
+// plane's position (volume mm); w: 1 for a box side face (not a slice).
+flat in vec4 vExtra;
 out vec4 fragColor;
 
 vec2 inPlane(vec3 p) {
@@ -140,18 +156,27 @@ vec3 stackGradientWorld(vec3 pVol) {
                 valueAt(pVol + vec3(0, 0, h.z)) - valueAt(pVol - vec3(0, 0, h.z))) / (2.0 * h);
   return transpose(mat3(uWorldToVolume)) * g;
 }
-vec3 rayDirection() {
-  if (uRayModel == 0) return normalize(vWorld - uEye);
-  if (uRayModel == 1) return uRayDir;
-  return normalize(texelFetch(uRays, ivec2(gl_FragCoord.xy), 0).xyz);
-}
 
 void main() {
   if (masked()) discard;
-  if (!inside(vWorld)) discard;
+  // The fragment's ray and its world point: interpolated for matrix views
+  // (perspective-correct), the pixel's ray cut with the plane otherwise.
+  vec3 world = vWorld, dir;
+  if (uRayModel == 2) {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    dir = normalize(texelFetch(uRays, ivec2(px.x, 2 * px.y), 0).xyz);
+    vec3 origin = texelFetch(uRays, ivec2(px.x, 2 * px.y + 1), 0).xyz;
+    int pa = int(vExtra.y + 0.5);
+    vec3 oV = (uWorldToVolume * vec4(origin, 1.0)).xyz, dV = mat3(uWorldToVolume) * dir;
+    if (abs(dV[pa]) < 1e-9) discard;
+    world = origin + dir * ((vExtra.z - oV[pa]) / dV[pa]);
+  } else {
+    dir = uRayModel == 0 ? normalize(vWorld - uEye) : uRayDir;
+  }
+  if (!inside(world)) discard;
   if (uMode == 5) { fragColor = vec4(0.0); return; }
-  vec3 pVol = (uWorldToVolume * vec4(vWorld, 1.0)).xyz;
-  float u = vExtra.x;
+  vec3 pVol = (uWorldToVolume * vec4(world, 1.0)).xyz;
+  float u = vExtra.w > 0.5 ? layerCoord(pVol) : vExtra.x;
   float v = stackValue(inPlane(pVol), u, uSliceInterp);
   if (uMode == 1 || uMode == 2) {
     float g = greyOf(v);
@@ -163,14 +188,13 @@ void main() {
     fragColor = vec4(span > 0.0 ? (v - uDataRange.x) / span : 0.0, 1.0, 0.0, 1.0);
     return;
   }
-  vec3 dir = rayDirection();
   vec3 dVol = mat3(uWorldToVolume) * dir;          // volume mm per world mm along the ray
   float along = max(abs(dVol[uAxis]), 1e-6);
   float stepWorld = uSliceSpacing / along;         // world mm between consecutive slices
   if (uMode == 4) {
     if (v < uIsoValue) discard;
     vec3 hit = pVol;
-    vec3 prevWorld = vWorld - dir * stepWorld;
+    vec3 prevWorld = world - dir * stepWorld;
     if (inside(prevWorld)) {
       vec3 pPrev = (uWorldToVolume * vec4(prevWorld, 1.0)).xyz;
       float uPrev = u - sign(dVol[uAxis]) * uSliceSpacing / uSpacing[uAxis];
@@ -360,8 +384,16 @@ double Slices2dRenderer::draw(const FrameSetup& f) {
   const int fullSlices = s.slices > 0 ? s.slices : 2 * vol.dims[axis];
   const double delta = extent / fullSlices;
   const double range = hi[axis] - lo[axis];
-  const int count = std::max(1, static_cast<int>(std::ceil(range / delta - 1e-9)));
-  const double sliceSpacing = range / count;
+  const int cells = std::max(1, static_cast<int>(std::ceil(range / delta - 1e-9)));
+  const double sliceSpacing = range / cells;
+  // Composite: the midpoints of the cells (the midpoint rule, each slice
+  // standing for one cell). The other modes take the cell ends too, like the
+  // reference's segment ends, so that every ray crossing the box meets a
+  // slice (coverage) and cut faces are sampled where they are; the end
+  // slices sit a hair inside the box so that inside() keeps them.
+  const int mode = modeIndex(s.mode);
+  const bool ends = mode != 0;
+  const int count = ends ? cells + 1 : cells;
 
   // Front to back: by distance along the axis from the eye (parallel views:
   // along the view direction).
@@ -369,28 +401,44 @@ double Slices2dRenderer::draw(const FrameSetup& f) {
   std::iota(order.begin(), order.end(), 0);
   const glm::dvec3 eyeVol(f.worldToVolume * glm::dvec4(f.view->centreOfProjection(), 1.0));
   const double dirAxis = glm::dvec3(f.worldToVolume * glm::dvec4(parallelDir, 0.0))[axis];
-  auto position = [&](int i) { return lo[axis] + (i + 0.5) * sliceSpacing; };
+  const double hair = 1e-3 * sliceSpacing;
+  auto position = [&](int i) {
+    if (!ends) return lo[axis] + (i + 0.5) * sliceSpacing;
+    return std::clamp(lo[axis] + i * sliceSpacing, lo[axis] + hair, hi[axis] - hair);
+  };
   std::sort(order.begin(), order.end(), [&](int i, int j) {
     if (parallel) return dirAxis >= 0.0 ? i < j : i > j;
     return std::abs(position(i) - eyeVol[axis]) < std::abs(position(j) - eyeVol[axis]);
   });
 
-  // Quads over the crop rectangle, tessellated where the view has no matrix.
+  // Quads in world coordinates. Views without a matrix project each vertex
+  // (no perspective-correct interpolation): their quads are cut into cells
+  // of at most kMaxCellPixels on the screen so that the outlines follow the
+  // projection; the fragment's point itself is exact (its ray cut with the
+  // plane).
   const auto viewMatrix = f.view->matrix();
-  const int tess = viewMatrix ? 1 : kTessellationNoMatrix;
   std::vector<WorldVertex> verts;
-  verts.reserve(static_cast<std::size_t>(count) * 6 * tess * tess);
-  for (int rank = 0; rank < count; ++rank) {
-    const int i = order[rank];
-    const double p = position(i);
-    const float u = static_cast<float>(p / spacing - 0.5);
-    const glm::vec4 extra(u, static_cast<float>(rank), 0.0f, 0.0f);
-    auto corner = [&](int ib, int ic) {
+  // The quad of plane `pa` = `pos` over the box's extent in the other two axes.
+  auto addQuad = [&](int pa, double pos, const glm::vec4& extra) {
+    const int qb = pa == 0 ? 1 : 0, qc = pa == 2 ? 1 : 2;
+    auto point = [&](double fb, double fc) {
       glm::dvec3 q;
-      q[axis] = p;
-      q[b] = lo[b] + (hi[b] - lo[b]) * ib / tess;
-      q[c] = lo[c] + (hi[c] - lo[c]) * ic / tess;
-      return WorldVertex{glm::vec3(f.volumeToWorld * glm::dvec4(q, 1.0)), extra};
+      q[pa] = pos;
+      q[qb] = lo[qb] + (hi[qb] - lo[qb]) * fb;
+      q[qc] = lo[qc] + (hi[qc] - lo[qc]) * fc;
+      return glm::dvec3(f.volumeToWorld * glm::dvec4(q, 1.0));
+    };
+    int tess = 1;
+    if (!viewMatrix) {
+      glm::dvec2 s00(f.view->project(point(0, 0))), s10(f.view->project(point(1, 0))),
+          s01(f.view->project(point(0, 1))), s11(f.view->project(point(1, 1)));
+      double edge = std::max({glm::length(s10 - s00), glm::length(s01 - s00), glm::length(s11 - s10),
+                              glm::length(s11 - s01)});
+      tess = std::isfinite(edge) ? std::clamp(static_cast<int>(std::ceil(edge / kMaxCellPixels)), 1, kMaxCells)
+                                 : kMaxCells;
+    }
+    auto corner = [&](int ib, int ic) {
+      return WorldVertex{glm::vec3(point(static_cast<double>(ib) / tess, static_cast<double>(ic) / tess)), extra};
     };
     for (int ic = 0; ic < tess; ++ic)
       for (int ib = 0; ib < tess; ++ib) {
@@ -398,30 +446,47 @@ double Slices2dRenderer::draw(const FrameSetup& f) {
                     v11 = corner(ib + 1, ic + 1);
         verts.insert(verts.end(), {v00, v10, v11, v00, v11, v01});
       }
+  };
+  for (int rank = 0; rank < count; ++rank) {
+    const double p = position(order[rank]);
+    addQuad(axis, p, glm::vec4(static_cast<float>(p / spacing - 0.5), static_cast<float>(axis), static_cast<float>(p),
+                               0.0f));
+  }
+  // MIP, minIP, average: the four box faces along the axis as well (order
+  // does not matter there), so that rays through a corner of the box that
+  // pass between two slices still get their entry and exit samples.
+  if (mode >= 1 && mode <= 3) {
+    for (int pa : {b, c}) {
+      const double h = 1e-3 * vol.spacingMm[pa];
+      for (double pos : {lo[pa] + h, hi[pa] - h})
+        addQuad(pa, pos, glm::vec4(0.0f, static_cast<float>(pa), static_cast<float>(pos), 1.0f));
+    }
   }
 
-  // Per-pixel rays for views without a matrix (GL rows bottom first).
+  // Per-pixel rays for views without a matrix (GL rows bottom first): row
+  // 2 y direction, row 2 y + 1 origin.
   int rayModel = parallel ? 1 : 0;
   if (!viewMatrix) {
     rayModel = 2;
-    std::vector<glm::vec4> rays(static_cast<std::size_t>(f.width) * f.height);
+    std::vector<glm::vec4> rays(static_cast<std::size_t>(f.width) * f.height * 2);
     for (int y = 0; y < f.height; ++y)
       for (int x = 0; x < f.width; ++x) {
-        glm::dvec3 d = f.view->ray(x + 0.5, y + 0.5).direction;
-        double len = glm::length(d);
-        rays[static_cast<std::size_t>(f.height - 1 - y) * f.width + x] =
-            glm::vec4(glm::vec3(len > 0.0 ? d / len : glm::dvec3(0.0, 0.0, -1.0)), 0.0f);
+        Ray r = f.view->ray(x + 0.5, y + 0.5);
+        double len = glm::length(r.direction);
+        std::size_t row = static_cast<std::size_t>(f.height - 1 - y) * 2;
+        rays[row * f.width + x] =
+            glm::vec4(glm::vec3(len > 0.0 ? r.direction / len : glm::dvec3(0.0, 0.0, -1.0)), 0.0f);
+        rays[(row + 1) * f.width + x] = glm::vec4(glm::vec3(r.origin), 1.0f);
       }
     if (!rayTexture_) glGenTextures(1, &rayTexture_);
     glActiveTexture(GL_TEXTURE0 + kRayUnit);
     glBindTexture(GL_TEXTURE_2D, rayTexture_);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, f.width, f.height, 0, GL_RGBA, GL_FLOAT, rays.data());
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, f.width, 2 * f.height, 0, GL_RGBA, GL_FLOAT, rays.data());
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glActiveTexture(GL_TEXTURE0);
   }
 
-  const int mode = modeIndex(s.mode);
   GLint baseTarget = 0;
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &baseTarget);
   const bool accumulate = mode == 2 || mode == 3;

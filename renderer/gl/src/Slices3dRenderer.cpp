@@ -40,14 +40,18 @@
 //    cannot stop a pixel, so every surface is composited (the image differs
 //    from one that stops at 0.99 by at most 1 - earlyTermination).
 //  - mip: GL_MAX of (g, g, g, 1) straight into the target (alpha 1 = the ray
-//    met the box). minip: GL_MAX of (1 - g, ., ., 1) into a scratch target,
+//    met the box); each fragment takes the extremum of three samples spread
+//    over its slab (at -1/3, 0, 1/3 of the step along the ray). minip: GL_MAX of (1 - g, ., ., 1) into a scratch target,
 //    resolved to g. average: additive (w g, w) with w the step length along
 //    the ray into the scratch target, resolved to sum(w g) / sum(w).
-//  - iso: front to back 'under' blending of opaque hits. A fragment at or
-//    above isoValue whose predecessor on the ray (one step back) is outside
-//    or below it bisects between the two (12 steps) and shades the crossing
-//    (or the entry point: a cut face); fragments behind a hit write nothing.
-//    A surface thinner than a slab can be missed.
+//  - iso: front to back 'under' blending of opaque hits. Each fragment
+//    answers for the ray from the previous surface (one step back along the
+//    ray) to itself: unless the previous surface's point is already a hit
+//    (then this fragment is hidden and writes nothing), it samples that
+//    stretch at 1/3, 2/3 and 3/3, bisects the first hit against the sample
+//    before it (10 steps; the predicate is "inside and value >= isoValue",
+//    so a cut face is found at the entry) and shades the crossing. A
+//    surface thinner than a third of the step can be missed.
 // Views with a matrix are drawn with GL_DEPTH_CLAMP, so the near and far
 // planes do not cut the volume (the reference has no near/far either);
 // perspective rays start at C, so planes behind it are skipped; orthographic
@@ -57,9 +61,10 @@
 //
 // RenderStats.samples: fragments that reached the blending stage (a
 // GL_SAMPLES_PASSED query: inside the box, the clip planes and the mask),
-// one volume sample each, plus 6 per fragment for the gradient when shading
-// (an upper bound: fragments of zero opacity skip it); iso: 2 per fragment
-// plus 18 per pixel (the bisection and the gradient of the hit).
+// one volume sample each (mip, minip: 3), plus 6 per fragment for the gradient when shading
+// (an upper bound: fragments of zero opacity skip it); iso: 4 per fragment
+// (here, one step back, two in between) plus 16 per pixel (the bisection and
+// the gradient of about one hit per pixel).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -98,13 +103,14 @@ uniform int uMode;          // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
 uniform int uGeometry;      // 0 planes, 1 shells
 uniform vec3 uCentre;       // centre of projection: the shells' centre
 uniform vec3 uPlaneNormal;  // planes: unit normal, away from the viewer
-uniform float uSpacing;     // mm between consecutive surfaces, along n or radially
+uniform float uSurfaceSpacing;  // mm between consecutive surfaces, along n or radially
 uniform int uRayMode;       // 0 perspective from uEye, 1 parallel uRayDir from the plane through uEye, 2 per vertex
 uniform vec3 uEye;
 uniform vec3 uRayDir;
 uniform bool uShading;
 uniform float uIsoValue;
 uniform vec3 uIsoColour;
+uniform bool uFaces;        // drawing the box's faces (mip, minip, average: coverage)
 
 vec3 rayDirection() {
   vec3 d = uRayMode == 0 ? vWorld - uEye : (uRayMode == 1 ? uRayDir : vExtra.xyz);
@@ -119,14 +125,14 @@ float stepAlongRay(vec3 d) {
     float l = length(r);
     n = l > 0.0 ? r / l : d;
   }
-  return uSpacing / max(abs(dot(d, n)), 1e-3);
+  return uSurfaceSpacing / max(abs(dot(d, n)), 1e-3);
 }
 vec3 toVolume(vec3 pWorld) { return (uWorldToVolume * vec4(pWorld, 1.0)).xyz; }
 bool isoHit(vec3 pWorld) { return inside(pWorld) && sampleValue(toVolume(pWorld)) >= uIsoValue; }
 
 void main() {
   if (masked()) discard;
-  if (!inside(vWorld)) discard;
+  if (uFaces ? !insidePlanes(vWorld) : !inside(vWorld)) discard;  // faces lie on the box by construction
   if (uRayMode == 1 && dot(vWorld - uEye, uRayDir) < 0.0) discard;  // before the rays' start
   vec3 pVol = toVolume(vWorld);
   float v = sampleValue(pVol);
@@ -139,20 +145,41 @@ void main() {
     vec3 rgb = c.rgb;
     if (uShading) rgb = shade(rgb, gradientWorld(pVol), -d);
     fragColor = vec4(rgb * a, a);
-  } else if (uMode == 1) {
-    float g = greyOf(v);
-    fragColor = vec4(g, g, g, 1.0);
-  } else if (uMode == 2) {
-    float g = 1.0 - greyOf(v);
+  } else if (uMode == 1 || uMode == 2) {
+    // The extremum over three samples spread over this surface's slab
+    // (offsets -1/3, 0, 1/3 of the step along the ray): a peak between two
+    // surfaces is missed by at most a sixth of the step, not half of it.
+    float s = uMode == 1 ? 1.0 : -1.0;
+    float best = s * v;
+    if (!uFaces) {
+      for (int k = -1; k <= 1; k += 2) {
+        vec3 q = vWorld + d * (float(k) * stepMm / 3.0);
+        if (inside(q)) best = max(best, s * sampleValue(toVolume(q)));
+      }
+    }
+    float g = uMode == 1 ? greyOf(best) : 1.0 - greyOf(-best);
     fragColor = vec4(g, g, g, 1.0);
   } else if (uMode == 3) {
-    fragColor = vec4(greyOf(v) * stepMm, stepMm, 0.0, 1.0);
+    float w = uFaces ? 1e-6 * stepMm : stepMm;  // faces: a fallback for rays that meet no slice
+    fragColor = vec4(greyOf(v) * w, w, 0.0, 1.0);
   } else {
-    if (v < uIsoValue) { fragColor = vec4(0.0); return; }
-    vec3 a = vWorld - d * stepMm;  // the previous surface on this ray
-    if (isoHit(a)) { fragColor = vec4(0.0); return; }  // it hit already: this one is hidden
-    vec3 b = vWorld;
-    for (int i = 0; i < 12; ++i) {
+    // This surface answers for the ray from the previous surface (one step
+    // back) to here, sampled at three points; the first hit is bisected.
+    vec3 prev = vWorld - d * stepMm;
+    if (isoHit(prev)) { fragColor = vec4(0.0); return; }  // a hit there already: this one is hidden
+    vec3 a = prev, b = vWorld;
+    bool found = false;
+    for (int j = 1; j <= 3 && !found; ++j) {
+      vec3 q = j == 3 ? vWorld : prev + d * (stepMm * float(j) / 3.0);
+      if (j == 3 ? v >= uIsoValue : isoHit(q)) {
+        b = q;
+        found = true;
+      } else {
+        a = q;
+      }
+    }
+    if (!found) { fragColor = vec4(0.0); return; }
+    for (int i = 0; i < 10; ++i) {
       vec3 m = 0.5 * (a + b);
       if (isoHit(m)) b = m; else a = m;
     }
@@ -399,6 +426,7 @@ class Slices3dRenderer final : public GlVolumeRenderer {
   void setSliceUniforms(GLuint prog, const FrameSetup& f, const Frame& fr, int geometry) const;
   void drawPlanes(const FrameSetup& f, Frame& fr, const Box& box);
   void drawShells(const FrameSetup& f, Frame& fr, const Box& box);
+  void drawFaces(const FrameSetup& f, const Frame& fr, const Box& box);
 
   GLuint shellVao_ = 0, shellVbo_ = 0, query_ = 0;
   std::optional<Framebuffer> scratch_;
@@ -436,13 +464,36 @@ void Slices3dRenderer::setSliceUniforms(GLuint prog, const FrameSetup& f, const 
   glUniform3fv(loc("uEye"), 1, &eye[0]);
   glUniform3fv(loc("uPlaneNormal"), 1, &normal[0]);
   glUniform3fv(loc("uRayDir"), 1, &rayDir[0]);
-  glUniform1f(loc("uSpacing"), static_cast<float>(fr.spacing));
+  glUniform1f(loc("uSurfaceSpacing"), static_cast<float>(fr.spacing));
   glUniform1i(loc("uRayMode"), fr.rays == RayModel::Perspective ? 0 : (fr.rays == RayModel::Parallel ? 1 : 2));
   glUniform1i(loc("uShading"), s.shading ? 1 : 0);
   glUniform1f(loc("uIsoValue"), static_cast<float>(s.isoValue));
   const Volume& vol = volume();
   glm::vec3 iso(glm::dvec3(transferFunction().resolved(vol.minValue, vol.maxValue).evaluate(s.isoValue)));
   glUniform3fv(loc("uIsoColour"), 1, &iso[0]);
+  glUniform1i(loc("uFaces"), 0);
+}
+
+void Slices3dRenderer::drawFaces(const FrameSetup& f, const Frame& fr, const Box& box) {
+  static constexpr int kFaces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                                       {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  setSliceUniforms(prog, f, fr, 0);
+  glUniform1i(glGetUniformLocation(prog, "uFaces"), 1);
+  std::vector<WorldVertex> vertices;
+  ProjectedTessellator tess(*f.view, vertices);
+  for (const auto& q : kFaces) {
+    for (int t = 0; t < 2; ++t) {
+      const glm::dvec3& a = box.corners[q[0]];
+      const glm::dvec3& b = box.corners[q[1 + t]];
+      const glm::dvec3& c = box.corners[q[2 + t]];
+      if (fr.rays == RayModel::PerVertex)
+        tess.triangle(a, b, c);
+      else
+        for (const glm::dvec3* p : {&a, &b, &c}) vertices.push_back({glm::vec3(*p)});
+    }
+  }
+  drawWorldTriangles(vertices, f);
 }
 
 void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box) {
@@ -602,6 +653,11 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
     drawShells(f, fr, box);
   else
     drawPlanes(f, fr, box);
+  // mip, minip, average: the box's faces as well, so that a ray that crosses
+  // the box between two surfaces (near its silhouette) still counts as covered.
+  if (s.mode == RenderMode::MaximumIntensity || s.mode == RenderMode::MinimumIntensity ||
+      s.mode == RenderMode::AverageIntensity)
+    drawFaces(f, fr, box);
   glEndQuery(GL_SAMPLES_PASSED);
   glDisable(GL_DEPTH_CLAMP);
   glBlendEquation(GL_FUNC_ADD);
@@ -624,8 +680,9 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
   GLuint64 passed = 0;
   glGetQueryObjectui64v(query_, GL_QUERY_RESULT, &passed);
   double fragments = static_cast<double>(passed);
-  if (s.mode == RenderMode::Isosurface) return 2.0 * fragments + 18.0 * f.width * f.height;
+  if (s.mode == RenderMode::Isosurface) return 4.0 * fragments + 16.0 * std::min(fragments, double(f.width) * f.height);
   if (s.mode == RenderMode::Composite && s.shading) return 7.0 * fragments;
+  if (s.mode == RenderMode::MaximumIntensity || s.mode == RenderMode::MinimumIntensity) return 3.0 * fragments;
   return fragments;
 }
 

@@ -6,29 +6,36 @@
 // kernel with sigma = settings.splatRadiusVoxels / 2 voxel spacings along
 // each volume axis; in the world frame its covariance is
 //   Sigma = sigma^2 M M^T,   M = A diag(spacing),  A = linear part of volumeToWorld,
-// and it is normalised to unit integral, so that sum_i V g(x - x_i) = 1 in a
-// homogeneous region (V = |det M|, the world volume of a voxel cell; the
-// Gaussian lattice sum is flat to ~1e-4 at the default sigma = 0.75). The
-// extinction field is then tau(x) = sum_i tau_i V g(x - x_i). A ray along
-// the unit direction d through the plane point y (the plane through x_i
-// perpendicular to d) collects the optical depth
+// normalised to unit integral, so that sum_i V g(x - x_i) = 1 in a
+// homogeneous region (V = |det M|, the world volume of a voxel cell). The
+// extinction field is tau(x) = sum_i tau_i V g(x - x_i). A ray along the
+// unit direction d through the point y of the plane through x_i
+// perpendicular to d collects the optical depth
 //   int tau dt = sum_i tau_i V G_i(y),
-// where G_i, the 3D kernel integrated along d, is the 2D Gaussian of
-// covariance C = P Sigma P^T (P: orthogonal projection onto the plane; the
-// marginal of a Gaussian), normalised to unit integral over the plane:
-//   G(y) = exp(-q^2 / 2) / (2 pi sqrt(det C)),  q^2 = y^T C^-1 y.
-// The footprint is cut off at settings.splatRadiusVoxels = 2 sigma, i.e. at
-// q = 2, which keeps 1 - e^-2 = 86.5% of its mass; dividing by that keeps
-// the integral right, so a homogeneous region gets its exact extinction.
-// Hence each splat's fragment has optical depth kappa_i exp(-q^2 / 2) with
-//   kappa_i = tau_i V / (2 pi sqrt(det C) (1 - e^-2)),
-//   alpha   = 1 - exp(-kappa_i exp(-q^2 / 2)).
+// where G_i, the 3D kernel integrated along d (the marginal of a Gaussian),
+// is the 2D Gaussian of covariance C = P Sigma P^T (P: orthogonal
+// projection onto the plane), of unit integral over the plane:
+//   G(y) ~ exp(-q^2 / 2),  q^2 = y^T C^-1 y.
+// Cut-off at settings.splatRadiusVoxels = 2 sigma, i.e. q = 2: a hard cut
+// there leaves a step of e^-2 = 13.5% of the peak at the rim, and the sum of
+// such footprints over the voxel lattice ripples by +8% / -16% at the
+// default radius 1.5 (computed for the square lattice of an axis-aligned
+// view). The footprint is therefore tapered to zero at the cut-off,
+//   f(q) = exp(-q^2 / 2) (1 - q^2 / 4),  q <= 2,
+// which leaves the lattice sum flat to about 1% (radius 1.5; 0.5% at 2) and
+// is still a Gaussian of the stated sigma near its centre. Its integral over
+// the plane is pi (1 + e^-2) sqrt(det C), so a homogeneous region gets its
+// exact extinction when each fragment of splat i has optical depth
+//   kappa_i f(q),   kappa_i = tau_i V / (pi (1 + e^-2) sqrt(det C)),
+//   alpha = 1 - exp(-kappa_i f(q)).
 // For an axis-aligned view of cubic voxels of spacing h this is the
-// textbook alpha = 1 - exp(-tau s f(r)) with s = h, the voxel spacing along
-// the view direction, and f(r) = h^2 G(r) the footprint whose integral over
-// the plane is one voxel cross-section h^2 (sum over a column of voxels of
-// tau s f integrates to tau times the path length). In general the "spacing
-// along the ray" is s_ray = V sigma^2 / sqrt(det C) (sigma in voxel units).
+// textbook alpha = 1 - exp(-tau s f_n(r)) with s = h, the voxel spacing
+// along the view direction, and f_n = h^2 G the footprint normalised to an
+// integral of one voxel cross-section h^2: summed over a column of voxels,
+// tau s f_n integrates to tau times the path length. In general the voxel
+// spacing along the ray is s_ray = V sigma^2 / sqrt(det C) (sigma in voxel
+// units). HomogeneousCubeGivesTheClosedForm in tests/gl/splat_test.cpp
+// checks C (1 - exp(-tau L)) to 1e-3.
 // Opacity correction: tau_i = -ln(1 - alpha_i) / referenceStep is the
 // corrected form; with settings.opacityCorrection off, the transfer
 // function's opacity is taken as the opacity of one voxel step s_ray
@@ -36,14 +43,16 @@
 //
 // Approximations (why splatting is loose against the reference):
 //  - post-classification at the voxel centres only: colour and opacity are
-//    classified per voxel and then blurred by the kernel, where the
-//    reference classifies the trilinear field per sample (sharp transfer
-//    function steps become soft edges about one kernel wide);
+//    classified once per voxel and then spread by the kernel (between voxel
+//    centres this is in effect pre-classification), where the reference
+//    classifies the trilinear field at every sample: sharp transfer-function
+//    steps and thin structures come out differently, about a kernel wide;
 //  - each splat is composited as one sheet (no overlap in depth), sorted
 //    by its centre's distance from the centre of projection;
-//  - shading (settings.shading, iso) uses the gradient at the voxel centre
-//    (central differences of the neighbouring voxels, which is the trilinear
-//    field's central difference there) and the view direction to the voxel.
+//  - composite shading (settings.shading) uses the gradient at the voxel
+//    centre (central differences of the neighbouring voxels, which is the
+//    trilinear field's central difference there) and the view direction to
+//    the voxel.
 //
 // Geometry: the quad lies in the plane through the voxel centre
 // perpendicular to the ray from the viewer to it (perspective: from the
@@ -52,9 +61,10 @@
 // axes along the eigenvectors of C, spanning q in [-2, 2]^2; its corners
 // carry the footprint coordinate in units of the eigen-sigmas, so q^2 is
 // the dot product of the interpolated coordinate with itself (exact for
-// matrix views, whose interpolation is perspective-correct). Per-splat data
-// (colour and kappa, or the grey value and weight) sit in a texture buffer
-// indexed by an extra vertex attribute.
+// matrix views, whose interpolation is perspective-correct; affine in screen
+// space for views without a matrix). Per-splat data (colour and kappa, or
+// grey values and weights) sit in a texture buffer indexed by an extra
+// vertex attribute. Drawn through drawWorldTriangles in batches.
 //
 // Clipping: voxels whose centre is outside the crop box, the volume box or
 // a clip plane are skipped, and fragments whose quad point is outside are
@@ -68,34 +78,47 @@
 //    (glBlendFunc(GL_ONE, GL_ONE)) with no absorption between them: colour
 //    sum C alpha, alpha sum alpha, both clamped to [0, 1] in a resolve pass.
 //  - mip / minip: every voxel inside (not only opaque ones), GL_MAX / GL_MIN
-//    blending of its grey value weighted by a flat-topped footprint: weight
-//    1 out to 0.75 voxel (about the largest distance from any ray to the
-//    nearest projected voxel centre, so a homogeneous region keeps its
-//    value), Gaussian beyond, to 0 at the cut-off (mip: g w; minip:
-//    1 - (1 - g) w). Coverage (alpha 1) is the union of the splats'
-//    footprints, each cut to the box by inside(): the silhouette of the
-//    (cropped, clipped) box to within a pixel or so.
+//    blending of its grey value g weighted by the footprint towards a floor
+//    b, the darkest (mip; minip: brightest) grey of its 3x3x3
+//    neighbourhood: b + (g - b) f(q). A homogeneous region thus keeps its
+//    value between voxel centres (a plain g f(q) would darken by up to 36%
+//    there), and an isolated bright voxel makes a bump about as wide as the
+//    trilinear field's. Coverage (alpha 1) is the union of the footprints,
+//    each cut to the box by inside(): the silhouette of the (cropped,
+//    clipped) box to about a pixel.
 //  - average: every voxel inside, additive float accumulation of g V G and
 //    V G, resolved as their ratio: the kernel-weighted mean of the voxel
-//    values along the ray, which is the ray average of the reconstructed
-//    field (the denominator is the path length, as above).
-//  - iso: voxels next to the isosurface (a 6-neighbour on the other side of
-//    isoValue, i.e. within about one voxel of the surface, where
-//    |v - iso| <= |grad . spacing|), moved to the surface by one Newton step
-//    along the gradient (at most one voxel), drawn as opaque discs of
-//    radius min(splatRadiusVoxels, 1 voxel) with colour tf(isoValue) shaded
-//    by the voxel gradient, nearest first through the depth test (views
-//    without a matrix: back-to-front painter's order). Voxels at or above
-//    the iso value next to the cut by the box, crop box or a clip plane are
-//    the cut faces. Approximate: the surface is right to about half a
-//    voxel, silhouettes are dilated by up to the disc radius.
+//    values along the ray, i.e. the ray average of the reconstructed field
+//    (the denominator is the path length, as above).
+//  - iso: the voxels next to the isosurface (a 6-neighbour on the other
+//    side of isoValue, i.e. |v - iso| within about one voxel's worth of
+//    gradient), each moved onto the trilinear isosurface by Newton steps
+//    along the gradient (at most one voxel in all), drawn as opaque discs of
+//    radius 0.75 voxel (the largest gap between surface points of an
+//    axis-aligned surface is 0.71 voxel; capped at the cut-off) with colour
+//    tf(isoValue) shaded with the trilinear gradient at that point, nearest
+//    first through the depth test (views without a matrix: back-to-front
+//    painter's order). Voxels at or above the iso value next to the cut by
+//    the box or crop box or a clip plane are the cut faces (their discs on
+//    the box / crop face). Approximate: the surface position is right to a
+//    fraction of a voxel, silhouettes grow by up to the disc radius, and
+//    discs show as a fine mottle where neighbouring surface points shade
+//    differently.
+//
+// Settings that do not apply to splatting: stepMm (no ray steps: the
+// kernel integrates along the ray), earlyTermination (back to front),
+// emptySpaceSkipping and brickSize (transparent voxels are culled instead),
+// jitter, quantizeRaySetup8bit, slices, sliceGeometry, shellTessellation,
+// sliceInterpolation.
 //
 // RenderStats.samples: volume values read on the CPU per render, i.e. every
-// voxel examined (inside the crop box) plus 6 per gradient (shading, iso)
-// and 6 per iso neighbour test.
+// voxel examined (inside the crop box), plus 26 per mip / minip voxel
+// (its neighbourhood), 6 per shaded voxel (gradient) and, for iso, 6 per
+// neighbour test and 7 per Newton step and 6 for the final gradient.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <numeric>
 #include <optional>
@@ -108,12 +131,13 @@ namespace slitview::gl {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// Footprint mass kept inside q <= 2 (the cut-off at 2 sigma).
-const double kKeptMass = 1.0 - std::exp(-2.0);
-// mip / minip: the footprint is flat out to this distance in voxels.
-constexpr double kFlatRadiusVoxels = 0.75;
+// Integral of the tapered footprint exp(-q^2/2) (1 - q^2/4), q <= 2, over
+// the plane, in units of sqrt(det C): pi (1 + e^-2).
+const double kFootprintMass = kPi * (1.0 + std::exp(-2.0));
 // iso: disc radius in voxels (at most the cut-off).
-constexpr double kIsoDiscRadiusVoxels = 1.0;
+constexpr double kIsoDiscRadiusVoxels = 0.75;
+// iso: Newton steps onto the trilinear isosurface.
+constexpr int kIsoNewtonSteps = 3;
 // Splats per draw call (bounds the vertex arrays; indices stay exact in float).
 constexpr std::size_t kBatch = 32768;
 
@@ -124,10 +148,9 @@ const char* const kSplatFragment = R"(
 in vec3 vWorld;
 in vec4 vExtra;   // xy: footprint coordinate (eigen-sigma units), z: splat index in the batch
 out vec4 fragColor;
-uniform samplerBuffer uSplats;  // unit 3: per splat (rgb, kappa) or (grey, -, -, weight)
+uniform samplerBuffer uSplats;  // unit 3: per splat data, see drawSplats
 uniform int uIndexBase;
 uniform int uSplatMode;
-uniform float uFlatQ2;          // mip / minip: flat top out to this q^2
 uniform float uDiscQ2;          // iso: disc radius^2
 void main() {
   if (masked()) discard;
@@ -135,16 +158,14 @@ void main() {
   if (q2 > 4.0) discard;
   if (!inside(vWorld)) discard;
   vec4 d = texelFetch(uSplats, uIndexBase + int(vExtra.z + 0.5));
-  float g = exp(-0.5 * q2);
+  float g = exp(-0.5 * q2) * (1.0 - 0.25 * q2);  // the tapered footprint, peak 1
   if (uSplatMode <= 1) {
     float a = 1.0 - exp(-d.w * g);
     fragColor = vec4(d.rgb * a, a);
-  } else if (uSplatMode == 2) {
-    float w = min(1.0, exp(-0.5 * (q2 - uFlatQ2)));
-    fragColor = vec4(vec3(d.r * w), 1.0);
-  } else if (uSplatMode == 3) {
-    float w = min(1.0, exp(-0.5 * (q2 - uFlatQ2)));
-    fragColor = vec4(vec3(1.0 - (1.0 - d.r) * w), 1.0);
+  } else if (uSplatMode == 2) {          // d.r: grey, d.g: neighbourhood minimum
+    fragColor = vec4(vec3(d.g + (d.r - d.g) * g), 1.0);
+  } else if (uSplatMode == 3) {          // d.r: grey, d.g: neighbourhood maximum
+    fragColor = vec4(vec3(d.g - (d.g - d.r) * g), 1.0);
   } else if (uSplatMode == 4) {
     float w = d.w * g;
     fragColor = vec4(d.r * w, w, 0.0, 1.0);
@@ -237,7 +258,7 @@ struct Splat {
 // The quad of one splat: half-axes (2 eigen-sigmas) and the footprint normaliser.
 struct Footprint {
   glm::dvec3 a1, a2;      // world half-axes of the quad (q = 2 at their ends)
-  double norm;            // 1 / (2 pi sqrt(det C) (1 - e^-2))
+  double norm;            // 1 / (pi (1 + e^-2) sqrt(det C)): unit integral
   double sRay;            // V sigma^2 / sqrt(det C): the voxel spacing along the ray
 };
 
@@ -260,7 +281,7 @@ Footprint footprintFor(const glm::dvec3& d, const glm::dmat3& sigma, double voxe
   f.a1 = 2.0 * std::sqrt(l1) * E1;
   f.a2 = 2.0 * std::sqrt(l2) * E2;
   double sqrtDet = std::sqrt(l1 * l2);
-  f.norm = 1.0 / (2.0 * kPi * sqrtDet * kKeptMass);
+  f.norm = 1.0 / (kFootprintMass * sqrtDet);
   f.sRay = voxelVolume * sigmaVox * sigmaVox / sqrtDet;
   return f;
 }
@@ -355,6 +376,16 @@ double SplatRenderer::draw(const FrameSetup& f) {
                       (valueAt(x, y + 1, z) - valueAt(x, y - 1, z)) / (2.0 * sp.y),
                       (valueAt(x, y, z + 1) - valueAt(x, y, z - 1)) / (2.0 * sp.z));
   };
+  // Central differences of the trilinear field at a volume-frame point (as the reference).
+  auto trilinearGradient = [&](const glm::dvec3& p) {
+    glm::dvec3 g;
+    for (int a = 0; a < 3; ++a) {
+      glm::dvec3 e(0.0);
+      e[a] = sp[a];
+      g[a] = (vol.sampleTrilinear(p + e) - vol.sampleTrilinear(p - e)) / (2.0 * sp[a]);
+    }
+    return g;
+  };
   // The Phong model of Renderer.h with the viewer direction towardsEye.
   auto shade = [&](const glm::dvec3& rgb, const glm::dvec3& gVol, const glm::dvec3& towardsEye) {
     glm::dvec3 gw = normalToWorld * gVol;
@@ -403,37 +434,64 @@ double SplatRenderer::draw(const FrameSetup& f) {
           s.centre = centreWorld(x, y, z);
           if (!keptByPlanes(s.centre)) continue;
           s.scale = 1.0;
-          s.data = glm::vec4(static_cast<float>(grey(v)), 0.0f, 0.0f, 0.0f);
+          double g = grey(v), bound = g;
+          if (mode != RenderMode::AverageIntensity) {
+            // mip: the floor the footprint falls off to, the darkest of the
+            // 3x3x3 neighbourhood (minip: the brightest), so that a
+            // homogeneous region keeps its value between voxel centres and
+            // an isolated voxel makes a bump about as wide as the trilinear tent.
+            bool isMax = mode == RenderMode::MaximumIntensity;
+            for (int k = -1; k <= 1; ++k)
+              for (int j = -1; j <= 1; ++j)
+                for (int i = -1; i <= 1; ++i) {
+                  double n = grey(valueAt(x + i, y + j, z + k));
+                  bound = isMax ? std::min(bound, n) : std::max(bound, n);
+                }
+            samples += 26.0;
+          }
+          s.data = glm::vec4(static_cast<float>(g), static_cast<float>(bound), 0.0f, 0.0f);
         } else {
           s.centre = centreWorld(x, y, z);
           if (!keptByPlanes(s.centre)) continue;
           double level = st.isoValue;
           bool above = v >= level;
-          bool crossing = false, cut = false;
+          bool crossing = false;
+          int cutAxis = -1, cutSide = 0;  // a neighbour outside the region, v >= iso: a cut face
           const int nb[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-          for (const auto& o : nb) {
-            int xx = x + o[0], yy = y + o[1], zz = z + o[2];
+          for (int o = 0; o < 6; ++o) {
+            int xx = x + nb[o][0], yy = y + nb[o][1], zz = z + nb[o][2];
             if (!regionHas(xx, yy, zz)) {
-              cut = cut || above;
+              if (above && cutAxis < 0) cutAxis = o / 2, cutSide = nb[o][0] + nb[o][1] + nb[o][2];
               continue;
             }
             if ((vol.at(xx, yy, zz) >= level) != above) crossing = true;
           }
           samples += 6.0;
-          if (!crossing && !cut) continue;
-          glm::dvec3 g = gradientVol(x, y, z);
-          samples += 6.0;
+          if (!crossing && cutAxis < 0) continue;
+          glm::dvec3 pv((x + 0.5) * sp.x, (y + 0.5) * sp.y, (z + 0.5) * sp.z);
           if (crossing) {
-            // One Newton step to the surface, at most one voxel.
-            double g2 = glm::dot(g, g);
-            if (g2 > 0.0) {
-              glm::dvec3 stepVol = -(v - level) * g / g2;
-              double len = glm::length(stepVol), maxLen = std::max({sp.x, sp.y, sp.z});
-              if (len > maxLen) stepVol *= maxLen / len;
-              glm::dvec3 pv((x + 0.5) * sp.x, (y + 0.5) * sp.y, (z + 0.5) * sp.z);
-              s.centre = glm::dvec3(v2w * glm::dvec4(pv + stepVol, 1.0));
+            // Newton steps onto the trilinear isosurface, at most one voxel in all.
+            glm::dvec3 start = pv;
+            double maxLen = std::max({sp.x, sp.y, sp.z});
+            for (int it = 0; it < kIsoNewtonSteps; ++it) {
+              double f0 = vol.sampleTrilinear(pv) - level;
+              glm::dvec3 g = trilinearGradient(pv);
+              samples += 7.0;
+              double g2 = glm::dot(g, g);
+              if (!(g2 > 0.0)) break;
+              pv -= f0 * g / g2;
+              glm::dvec3 moved = pv - start;
+              double len = glm::length(moved);
+              if (len > maxLen) pv = start + moved * (maxLen / len);
             }
+          } else {
+            // A cut face of the box or crop box: the disc on that face.
+            double face = cutSide > 0 ? f.boxMaxVol[cutAxis] : f.boxMinVol[cutAxis];
+            pv[cutAxis] = std::clamp(face, pv[cutAxis] - sp[cutAxis], pv[cutAxis] + sp[cutAxis]);
           }
+          s.centre = glm::dvec3(v2w * glm::dvec4(pv, 1.0));
+          glm::dvec3 g = trilinearGradient(pv);
+          samples += 6.0;
           glm::dvec3 rgb = shade(glm::dvec3(tf.evaluate(level)), g, -rays.directionTo(s.centre));
           s.scale = 1.0;
           s.data = glm::vec4(glm::vec3(rgb), 1.0f);
@@ -495,8 +553,6 @@ double SplatRenderer::draw(const FrameSetup& f) {
   setCommonUniforms(prog, f);
   glUniform1i(glGetUniformLocation(prog, "uSplats"), 3);
   glUniform1i(glGetUniformLocation(prog, "uSplatMode"), splatMode);
-  double flatQ = kFlatRadiusVoxels / sigmaVox;
-  glUniform1f(glGetUniformLocation(prog, "uFlatQ2"), static_cast<float>(flatQ * flatQ));
   double discQ = std::min(2.0, kIsoDiscRadiusVoxels / sigmaVox);
   glUniform1f(glGetUniformLocation(prog, "uDiscQ2"), static_cast<float>(discQ * discQ));
   drawSplats(prog, splats, f, rays, sigma, voxelVolume, sigmaVox, splatMode == kModeAverage);

@@ -1,0 +1,137 @@
+#include "slitview/multiview/Quilt.h"
+
+#include <cmath>
+#include <cstdio>
+#include <regex>
+
+#include "slitview/renderer/Error.h"
+
+namespace slitview::multiview {
+
+QuiltLayout quiltLayout(int views) {
+  if (views < 1) throw SettingsError(concat("quilt: ", views, " views; need at least one"));
+  int best = 1;  // rows of the most nearly square factorisation, rows <= cols
+  for (int r = 1; static_cast<long long>(r) * r <= views; ++r)
+    if (views % r == 0) best = r;
+  QuiltLayout exact{views / best, best};
+  if (exact.cols <= 3 * exact.rows) return exact;
+  int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(views))));
+  while (static_cast<long long>(cols - 1) * (cols - 1) >= views) --cols;  // guard rounding
+  while (static_cast<long long>(cols) * cols < views) ++cols;
+  int rows = (views + cols - 1) / cols;
+  return {cols, rows};
+}
+
+std::string formatQuiltAspect(double aspect) {
+  if (!(std::isfinite(aspect) && aspect > 0.0))
+    throw SettingsError(concat("quilt: aspect ", aspect, " must be positive"));
+  int decimals = 2;
+  for (int d = 0; d <= 4; ++d) {
+    double scale = std::pow(10.0, d);
+    if (std::abs(std::round(aspect * scale) / scale - aspect) < 1e-9 * std::max(1.0, aspect)) {
+      decimals = d;
+      break;
+    }
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, aspect);
+  return buf;
+}
+
+std::string quiltFileName(const std::string& name, const QuiltLayout& layout, double aspect,
+                          const std::string& extension) {
+  return concat(name, "_qs", layout.cols, "x", layout.rows, "a", formatQuiltAspect(aspect), extension);
+}
+
+std::optional<QuiltName> parseQuiltName(const std::string& fileName) {
+  std::string base = std::filesystem::path(fileName).filename().string();
+  static const std::regex re(R"(qs(\d{1,6})x(\d{1,6})a(\d+(?:\.\d+)?))");
+  std::optional<std::smatch> last;
+  for (auto it = std::sregex_iterator(base.begin(), base.end(), re); it != std::sregex_iterator(); ++it) last = *it;
+  if (!last) return std::nullopt;
+  QuiltName q;
+  q.layout.cols = std::stoi((*last)[1].str());
+  q.layout.rows = std::stoi((*last)[2].str());
+  q.aspect = std::stod((*last)[3].str());
+  if (q.layout.cols < 1 || q.layout.rows < 1 || !(q.aspect > 0.0) || !std::isfinite(q.aspect)) return std::nullopt;
+  return q;
+}
+
+namespace {
+
+// Top-left pixel of tile t (view 0 bottom-left, left to right, then up).
+std::pair<int, int> tileOrigin(const QuiltLayout& layout, int t, int tileW, int tileH) {
+  int col = t % layout.cols;
+  int rowFromBottom = t / layout.cols;
+  return {col * tileW, (layout.rows - 1 - rowFromBottom) * tileH};
+}
+
+}  // namespace
+
+ImageRGBA assembleQuilt(const std::vector<ImageRGBA>& views, const QuiltLayout& layout) {
+  if (views.empty()) throw SettingsError("quilt: no views");
+  if (layout.cols < 1 || layout.rows < 1 || layout.tiles() < static_cast<int>(views.size()))
+    throw SettingsError(concat("quilt: layout ", layout.cols, "x", layout.rows, " holds fewer than ", views.size(),
+                               " views"));
+  const int tw = views[0].width, th = views[0].height;
+  if (tw < 1 || th < 1) throw SettingsError("quilt: views must not be empty");
+  for (std::size_t v = 0; v < views.size(); ++v)
+    if (views[v].width != tw || views[v].height != th)
+      throw SettingsError(concat("quilt: view ", v, " is ", views[v].width, "x", views[v].height, ", view 0 is ", tw,
+                                 "x", th, "; all views must have one size"));
+  ImageRGBA q(tw * layout.cols, th * layout.rows);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    auto [ox, oy] = tileOrigin(layout, static_cast<int>(v), tw, th);
+    for (int y = 0; y < th; ++y)
+      for (int x = 0; x < tw; ++x) q.at(ox + x, oy + y) = views[v].at(x, y);
+  }
+  return q;
+}
+
+std::vector<ImageRGBA> splitQuilt(const ImageRGBA& quilt, const QuiltLayout& layout, int views) {
+  if (layout.cols < 1 || layout.rows < 1) throw SettingsError("quilt: layout must have at least one tile");
+  if (views < 1 || views > layout.tiles())
+    throw SettingsError(concat("quilt: ", views, " views do not fit a ", layout.cols, "x", layout.rows, " layout"));
+  if (quilt.width % layout.cols != 0 || quilt.height % layout.rows != 0 || quilt.width == 0 || quilt.height == 0)
+    throw SettingsError(concat("quilt: image ", quilt.width, "x", quilt.height, " is not divisible into ", layout.cols,
+                               "x", layout.rows, " tiles"));
+  const int tw = quilt.width / layout.cols, th = quilt.height / layout.rows;
+  std::vector<ImageRGBA> out;
+  out.reserve(static_cast<std::size_t>(views));
+  for (int v = 0; v < views; ++v) {
+    auto [ox, oy] = tileOrigin(layout, v, tw, th);
+    ImageRGBA t(tw, th);
+    for (int y = 0; y < th; ++y)
+      for (int x = 0; x < tw; ++x) t.at(x, y) = quilt.at(ox + x, oy + y);
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+std::filesystem::path writeQuilt(const std::filesystem::path& dir, const std::string& name,
+                                 const std::vector<ImageRGBA>& views, std::optional<QuiltLayout> layout) {
+  if (views.empty()) throw SettingsError("quilt: no views");
+  QuiltLayout l = layout ? *layout : quiltLayout(static_cast<int>(views.size()));
+  ImageRGBA q = assembleQuilt(views, l);
+  double aspect = static_cast<double>(views[0].width) / views[0].height;
+  std::filesystem::path file = dir / quiltFileName(name, l, aspect);
+  writeImage(file, q);
+  return file;
+}
+
+std::vector<ImageRGBA> readQuilt(const std::filesystem::path& file, int views) {
+  auto qn = parseQuiltName(file.string());
+  if (!qn)
+    throw InputError(concat(file.string(), ": not a quilt file name: expected NAME_qs{cols}x{rows}a{aspect}.png, "
+                                           "e.g. quilt_qs8x6a0.75.png"));
+  ImageRGBA img = readImage(file);
+  const QuiltLayout& l = qn->layout;
+  if (img.width % l.cols != 0 || img.height % l.rows != 0 || img.width < l.cols || img.height < l.rows)
+    throw InputError(concat(file.string(), ": image ", img.width, "x", img.height, " is not divisible into the ",
+                            l.cols, "x", l.rows, " tiles its name declares"));
+  if (views < 0 || views > l.tiles())
+    throw InputError(concat(file.string(), ": ", views, " views asked for, the quilt holds ", l.tiles()));
+  return splitQuilt(img, l, views == 0 ? l.tiles() : views);
+}
+
+}  // namespace slitview::multiview
