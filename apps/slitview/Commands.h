@@ -21,6 +21,8 @@ enum ExitCode { kOk = 0, kCheckFailed = 1, kUsage = 2, kBadInput = 3, kInternal 
 // Each registers its subcommand and sets `action` to run when it is chosen.
 void addInfoCommand(CLI::App& app, Action& action);
 void addRenderCommand(CLI::App& app, Action& action);
+void addSimulateCommand(CLI::App& app, Action& action);      // CmdSimulate.cpp
+void addCheckTearingCommand(CLI::App& app, Action& action);  // CmdCheckTearing.cpp
 
 // VOLUME and the raw-file options, shared by every command that loads a volume.
 struct VolumeArgs {

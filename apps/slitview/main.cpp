@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   app::Action action;
   app::addInfoCommand(app, action);
   app::addRenderCommand(app, action);
+  app::addSimulateCommand(app, action);
+  app::addCheckTearingCommand(app, action);
 
   try {
     app.parse(argc, argv);

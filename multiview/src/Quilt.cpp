@@ -2,7 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
-#include <regex>
+#include <cstdlib>
 
 #include "slitview/renderer/Error.h"
 
@@ -43,18 +43,50 @@ std::string quiltFileName(const std::string& name, const QuiltLayout& layout, do
   return concat(name, "_qs", layout.cols, "x", layout.rows, "a", formatQuiltAspect(aspect), extension);
 }
 
-std::optional<QuiltName> parseQuiltName(const std::string& fileName) {
-  std::string base = std::filesystem::path(fileName).filename().string();
-  static const std::regex re(R"(qs(\d{1,6})x(\d{1,6})a(\d+(?:\.\d+)?))");
-  std::optional<std::smatch> last;
-  for (auto it = std::sregex_iterator(base.begin(), base.end(), re); it != std::sregex_iterator(); ++it) last = *it;
-  if (!last) return std::nullopt;
+namespace {
+
+// Parses "qs{c}x{r}a{aspect}" starting at `pos` (at the 'q').
+std::optional<QuiltName> parseQuiltTagAt(const std::string& s, std::size_t pos) {
+  auto digits = [&](std::size_t& i, std::string& out) {
+    std::size_t start = i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+    out = s.substr(start, i - start);
+    return !out.empty() && out.size() <= 6;
+  };
+  std::size_t i = pos + 2;
+  std::string c, r, a, frac;
+  if (!digits(i, c) || i >= s.size() || s[i] != 'x') return std::nullopt;
+  ++i;
+  if (!digits(i, r) || i >= s.size() || s[i] != 'a') return std::nullopt;
+  ++i;
+  std::size_t aStart = i;
+  while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+  if (i == aStart) return std::nullopt;
+  if (i + 1 < s.size() && s[i] == '.' && s[i + 1] >= '0' && s[i + 1] <= '9') {
+    ++i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+  }
+  a = s.substr(aStart, i - aStart);
   QuiltName q;
-  q.layout.cols = std::stoi((*last)[1].str());
-  q.layout.rows = std::stoi((*last)[2].str());
-  q.aspect = std::stod((*last)[3].str());
+  q.layout.cols = std::stoi(c);
+  q.layout.rows = std::stoi(r);
+  q.aspect = std::strtod(a.c_str(), nullptr);
   if (q.layout.cols < 1 || q.layout.rows < 1 || !(q.aspect > 0.0) || !std::isfinite(q.aspect)) return std::nullopt;
   return q;
+}
+
+}  // namespace
+
+std::optional<QuiltName> parseQuiltName(const std::string& fileName) {
+  std::string base = std::filesystem::path(fileName).filename().string();
+  // The last well-formed tag wins.
+  std::size_t pos = base.rfind("qs");
+  while (pos != std::string::npos) {
+    if (auto q = parseQuiltTagAt(base, pos)) return q;
+    if (pos == 0) break;
+    pos = base.rfind("qs", pos - 1);
+  }
+  return std::nullopt;
 }
 
 namespace {

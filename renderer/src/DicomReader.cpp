@@ -18,7 +18,6 @@
 // GDCM cannot decode is refused by name; truncated files are refused.
 // Geometry: direction columns = row cosine, column cosine, slice normal;
 // origin = position of the first slice; frame LPS.
-#include <gdcmAttribute.h>
 #include <gdcmDataSet.h>
 #include <gdcmImage.h>
 #include <gdcmImageReader.h>
@@ -107,22 +106,30 @@ std::vector<double> nums(const gdcm::DataSet& ds, const gdcm::Tag& t) {
   return out;
 }
 
-template <std::uint16_t G, std::uint16_t E>
-std::optional<int> usValue(const gdcm::DataSet& ds) {
-  if (!ds.FindDataElement(gdcm::Tag(G, E)) || ds.GetDataElement(gdcm::Tag(G, E)).IsEmpty()) return std::nullopt;
-  gdcm::Attribute<G, E> a;
-  a.SetFromDataSet(ds);
-  return static_cast<int>(a.GetValue());
+// An unsigned short (US) value. Read by hand: gdcm::Attribute asserts (and
+// so aborts) on an element with an unexpected VR. GDCM holds binary values
+// in host byte order.
+std::optional<int> usValue(const gdcm::DataSet& ds, const gdcm::Tag& t) {
+  if (!ds.FindDataElement(t)) return std::nullopt;
+  const gdcm::ByteValue* bv = ds.GetDataElement(t).GetByteValue();
+  if (!bv || !bv->GetPointer() || bv->GetLength() < 2) return std::nullopt;
+  std::uint16_t v;
+  std::memcpy(&v, bv->GetPointer(), 2);
+  return static_cast<int>(v);
 }
 
 // Copies of the item data sets of a sequence (empty when absent).
 std::vector<gdcm::DataSet> items(const gdcm::DataSet& ds, const gdcm::Tag& t) {
   std::vector<gdcm::DataSet> out;
   if (!ds.FindDataElement(t)) return out;
-  gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(t).GetValueAsSQ();
-  if (!sq) return out;
-  for (gdcm::SequenceOfItems::SizeType i = 1; i <= sq->GetNumberOfItems(); ++i)
-    out.push_back(sq->GetItem(i).GetNestedDataSet());
+  try {
+    gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(t).GetValueAsSQ();
+    if (!sq) return out;
+    for (gdcm::SequenceOfItems::SizeType i = 1; i <= sq->GetNumberOfItems(); ++i)
+      out.push_back(sq->GetItem(i).GetNestedDataSet());
+  } catch (const std::exception&) {
+    out.clear();  // not a readable sequence: as if absent
+  }
   return out;
 }
 
@@ -408,6 +415,42 @@ bool looksLikeDicom(const fs::path& p, bool& hasPreamble) {
 
 double sliceSlopeOr(const std::vector<double>& v, double fallback) { return v.size() == 1 ? v[0] : fallback; }
 
+// The image pixel attributes must be sane US values before GDCM builds an
+// image from them: its image code asserts (aborts) on unexpected VRs.
+void checkImageAttributes(const gdcm::DataSet& ds, const std::string& what) {
+  struct Want {
+    std::uint16_t e;
+    const char* name;
+  };
+  const Want wanted[] = {{0x0002, "SamplesPerPixel"}, {0x0010, "Rows"},     {0x0011, "Columns"},
+                         {0x0100, "BitsAllocated"},   {0x0101, "BitsStored"}, {0x0102, "HighBit"},
+                         {0x0103, "PixelRepresentation"}};
+  std::map<std::uint16_t, int> v;
+  for (const auto& w : wanted) {
+    const gdcm::Tag t(0x0028, w.e);
+    if (!ds.FindDataElement(t)) continue;
+    const gdcm::DataElement& de = ds.GetDataElement(t);
+    const gdcm::VR vr = de.GetVR();
+    const gdcm::ByteValue* bv = de.GetByteValue();
+    if (!(vr == gdcm::VR::US || vr == gdcm::VR::SS || vr == gdcm::VR::US_SS || vr == gdcm::VR::UN ||
+          vr == gdcm::VR::INVALID) ||
+        !bv || bv->GetLength() != 2)
+      throw InputError(concat(what, ": ", w.name, " is not one US value (VR ", gdcm::VR::GetVRString(vr), ", ",
+                              bv ? static_cast<std::uint32_t>(bv->GetLength()) : 0u, " bytes): malformed file"));
+    v[w.e] = *usValue(ds, t);
+  }
+  if (!v.count(0x0100)) throw InputError(concat(what, ": BitsAllocated is missing"));
+  const int allocated = v[0x0100];
+  const int stored = v.count(0x0101) ? v[0x0101] : allocated;
+  const int high = v.count(0x0102) ? v[0x0102] : stored - 1;
+  if (!(allocated == 1 || allocated == 12 || allocated % 8 == 0) || allocated > 64 || stored < 1 || stored > allocated || high < stored - 1 ||
+      high >= allocated || (v.count(0x0103) && v[0x0103] > 1))
+    throw InputError(concat(what, ": inconsistent pixel description (BitsAllocated ", allocated, ", BitsStored ", stored,
+                            ", HighBit ", high, ")"));
+  if (v[0x0010] < 1 || v[0x0011] < 1)
+    throw InputError(concat(what, ": image size ", v[0x0011], "x", v[0x0010], " is empty"));
+}
+
 // Reads the header of one file. Returns nullopt for files to skip (in a
 // folder: not DICOM, or not an image); throws for explicit files.
 std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
@@ -438,18 +481,20 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
     return std::nullopt;
   }
   const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
-  auto rows = usValue<0x0028, 0x0010>(ds);
-  auto cols = usValue<0x0028, 0x0011>(ds);
+  auto rows = usValue(ds, gdcm::Tag(0x0028, 0x0010));
+  auto cols = usValue(ds, gdcm::Tag(0x0028, 0x0011));
   if (!rows || !cols) {
     if (explicitFile) throw InputError(concat(what, ": DICOM file is not an image (no Rows / Columns)"));
     return std::nullopt;
   }
 
+  checkImageAttributes(ds, what);
+
   FileInfo f;
   f.path = p;
   f.rows = *rows;
   f.cols = *cols;
-  f.samples = usValue<0x0028, 0x0002>(ds).value_or(1);
+  f.samples = usValue(ds, gdcm::Tag(0x0028, 0x0002)).value_or(1);
   f.seriesUid = str(ds, gdcm::Tag(0x0020, 0x000e));
   f.modality = str(ds, gdcm::Tag(0x0008, 0x0060));
   f.seriesDescription = str(ds, gdcm::Tag(0x0008, 0x103e));

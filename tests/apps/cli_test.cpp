@@ -122,9 +122,10 @@ TEST(Cli, RenderWritesImageAndRecord) {
 
 TEST(Cli, RenderRefusesBadSettings) {
   auto out = slitview::test::outputDir("cli_render_bad");
-  auto base = std::vector<std::string>{"render", "phantom:shepp-logan:16", "--method", "reference", "--out", out.string()};
+  auto base = std::vector<std::string>{"render", "phantom:shepp-logan:16", "--out", out.string()};
   auto with = [&](std::vector<std::string> extra) {
     auto args = base;
+    if (extra[0] != "--method") args.insert(args.end(), {"--method", "reference"});
     args.insert(args.end(), extra.begin(), extra.end());
     return runSlitview(args);
   };

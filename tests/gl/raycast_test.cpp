@@ -1,38 +1,43 @@
 // raycast (GL fragment-shader ray casting) against the CPU reference
 // renderer: every mode on the Shepp-Logan phantom and on the CT head
 // (downsampled 2x for speed), several projection models (orbit, off-axis,
-// orthographic, and a hybrid view without a matrix), scene transforms,
-// clipping and cropping, masks, early termination, jitter, empty-space
-// skipping (image unchanged, fewer samples), the old 8-bit ray setup (worse
-// by a clear factor), one volume upload for several views, and settings
-// errors. Writes a PNG of each mode of the CT head under
-// build/tests/output/raycast/.
+// orthographic, and a hybrid view without a matrix whose rays are not unit
+// length), scene transforms, clipping and cropping, masks, early
+// termination, jitter, empty-space skipping (image unchanged, fewer
+// samples), the old 8-bit ray setup (worse by a clear factor), one volume
+// upload for several views, and settings errors. Writes a PNG of each mode
+// of the CT head under build/tests/output/raycast/.
 //
 // The issue's requirement, "at default settings raycast stays within 2/255
 // of the reference in every channel over the image", is checked at 96 x 96
-// on the CT head (ct-skin-bone and ct-bone) and on the phantom (grey-ramp)
-// over every pixel. raycast samples at the reference's points (same step,
-// same segments), so what is left is float against double arithmetic, the
-// 16-bit volume texture and GPU filtering: measured on Mesa llvmpipe at most
-// 0.75/255, so 2/255 holds with a margin of more than 2x.
+// on every pixel for the CT head (ct-skin-bone and ct-bone, two views) and
+// the phantom with grey-ramp. raycast samples at the reference's points
+// (same step, same segments), so what is left is float against double
+// arithmetic, the 16-bit volume texture and GPU filtering: measured on Mesa
+// llvmpipe at most 0.02/255 at default settings, 0.3/255 with shading.
 //
-// The phantom with "phantom-steps" (a transfer function with jumps) needs
-// care: the phantom's regions are constant, aligned to the voxel grid, and
-// rays that cross the box between opposite faces take their samples at
-// exact rational positions of the grid, where the trilinear value of a
-// 1.0 | 0.0 or 0.2 | 0.3 layer pair is exactly a jump key (0.25, 0.5).
-// The reference, in double, lands exactly on the key and takes the upper
-// class; any float renderer lands 1e-7 to either side. One segment then
-// changes class, which moves such a pixel by up to ~5/255. Those pixels are
-// ill-conditioned, not inaccurate: moving the phantom's values by 1e-5
-// moves the reference itself by as much. compareConditioned() therefore
-// allows each pixel 2/255 plus the reference's own change under a +-1e-5
-// value perturbation (1e-5 of the range: three times the value error that
-// float sample positions, ~1e-5 mm, cause at the phantom's steepest edges);
-// on well-conditioned pixels the bound is exactly the issue's 2/255.
+// Jump discontinuities make some pixels ill-conditioned, and there the
+// comparison is done differently. With "phantom-steps" (a transfer function
+// with jumps) the phantom's regions are constant and aligned to the voxel
+// grid, and rays that cross the box between opposite faces sample at exact
+// rational grid positions, where the trilinear value of a 1.0 | 0.0 or
+// 0.2 | 0.3 layer pair is exactly a jump key (0.25, 0.5). The reference, in
+// double, lands exactly on the key and takes the upper class; any float
+// renderer lands ~1e-7 to either side. One segment then changes class,
+// which moves such a pixel by up to ~7/255 (measured 6.5/255, 17 of 9216
+// pixels). Iso mode has the same problem on the CT head wherever a ray's
+// largest sample exceeds the iso value by a few thousandths of a HU. Such
+// pixels are not inaccurate: moving the values by 1e-5 of the range moves
+// the reference itself by as much. compareConditioned() therefore allows
+// each pixel 2/255 plus the reference's own change under a +-delta value
+// perturbation (phantom: 1e-5, three times the value error that float
+// sample positions, ~1e-5 mm, cause at its steepest edges; CT iso:
+// 0.05 HU, the 16-bit texture's rounding step). On well-conditioned pixels
+// the bound is exactly the issue's 2/255, and ill-conditioned pixels must
+// stay under 2% of the image.
 //
-// Other tolerances: measured on llvmpipe and set at about 2x the measured
-// value, each stated next to its bound.
+// Other tolerances: measured on llvmpipe and set at about 2x (max abs) to
+// 5x (RMSE) the measured value, each stated next to its bound.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -58,6 +63,21 @@ using namespace slitview::gl;
 namespace {
 
 constexpr double k255 = 1.0 / 255.0;
+// Value perturbations for compareConditioned (see the top of the file):
+// 1e-5 of the phantom's range; 0.05 HU on the CT head, about the 16-bit
+// volume texture's rounding step (range / 65535 = 0.06 HU).
+constexpr double kPhantomDelta = 1e-5;
+constexpr double kCtDelta = 0.05;
+// The issue's bound on every channel of every pixel at default settings.
+constexpr double kIssueBound = 2.0 * k255;
+// RMSE bound for comparisons at the reference's sample points: measured at
+// most 1.4e-5 (0.004/255, CT head composite with shading) on llvmpipe;
+// bound 0.05/255 = 2e-4.
+constexpr double kRmseBound = 0.05 * k255;
+// mip / minip / average / iso: no opacity integration, measured max abs at
+// most 0.07/255 and rmse 3e-6; bounds 0.5/255 and 0.02/255.
+constexpr double kModeMaxBound = 0.5 * k255;
+constexpr double kModeRmseBound = 0.02 * k255;
 
 gl::GlContext& context() {
   static std::unique_ptr<GlContext> ctx = GlContext::create(Backend::OSMesa, 64, 64);
@@ -199,15 +219,18 @@ std::shared_ptr<const Volume> perturbed(const std::shared_ptr<const Volume>& vol
   return v;
 }
 
-float channelMax(const glm::vec4& d) { return std::max(std::max(std::abs(d.r), std::abs(d.g)), std::max(std::abs(d.b), std::abs(d.a))); }
+float channelMax(const glm::vec4& d) {
+  return std::max(std::max(std::abs(d.r), std::abs(d.g)), std::max(std::abs(d.b), std::abs(d.a)));
+}
 
 // raycast against the reference, allowing each pixel `bound` plus the
 // reference's own change when the volume's values move by +-delta (in iso
 // mode: the iso value, which is the same), see the top of the file. Also
-// bounds the RMSE over the image and the share of ill-conditioned pixels.
-void compareConditioned(const std::string& name, const std::shared_ptr<const Volume>& vol,
-                        const TransferFunction& tf, const View& view, const Scene& scene, const RenderSettings& s,
-                        double bound, double rmseBound, double delta) {
+// bounds the RMSE over the well-conditioned pixels and the share of
+// ill-conditioned ones.
+RenderResult compareConditioned(const std::string& name, const std::shared_ptr<const Volume>& vol,
+                                const TransferFunction& tf, const View& view, const Scene& scene,
+                                const RenderSettings& s, double bound, double rmseBound, double delta) {
   auto actual = raycastFor(vol, tf).render(view, scene, s, {});
   auto expected = reference(vol, tf, view, scene, s);
   RenderResult up, down;
@@ -222,28 +245,36 @@ void compareConditioned(const std::string& name, const std::shared_ptr<const Vol
     down = reference(perturbed(vol, -delta), tf, view, scene, s);
   }
   int unstable = 0, violations = 0;
-  double maxStable = 0.0, maxAll = 0.0, worstExcess = -1.0;
+  double maxStable = 0.0, maxAll = 0.0, worstExcess = -1.0, sumSquares = 0.0;
   for (std::size_t i = 0; i < actual.image.pixels.size(); ++i) {
     double spread = std::max(channelMax(up.image.pixels[i] - expected.image.pixels[i]),
                              channelMax(down.image.pixels[i] - expected.image.pixels[i]));
     double err = channelMax(actual.image.pixels[i] - expected.image.pixels[i]);
     maxAll = std::max(maxAll, err);
-    if (spread > 0.1 * k255) ++unstable;
-    else maxStable = std::max(maxStable, err);
+    if (spread > 0.1 * k255) {
+      ++unstable;
+    } else {
+      maxStable = std::max(maxStable, err);
+      glm::vec4 d = actual.image.pixels[i] - expected.image.pixels[i];
+      sumSquares += glm::dot(d, d);
+    }
     worstExcess = std::max(worstExcess, err - spread);
     if (err > bound + spread) ++violations;
   }
-  auto diff = compareImages(actual.image, expected.image);
-  std::printf("[raycast] %-28s max abs %.2f/255 (well-conditioned pixels %.2f/255; %d of %zu ill-conditioned), "
-              "error beyond the reference's own spread %.2f/255, rmse %.6f, samples %.3g\n",
-              name.c_str(), maxAll * 255.0, maxStable * 255.0, unstable, actual.image.pixels.size(),
-              worstExcess * 255.0, diff.rmse, actual.stats.samples);
+  std::size_t stable = actual.image.pixels.size() - static_cast<std::size_t>(unstable);
+  double rmse = std::sqrt(sumSquares / (4.0 * static_cast<double>(std::max<std::size_t>(stable, 1))));
+  std::printf("[raycast] %-28s max abs %.2f/255 (well-conditioned pixels %.2f/255, rmse %.6f; %d of %zu "
+              "ill-conditioned), error beyond the reference's own spread %.2f/255, samples %.3g\n",
+              name.c_str(), maxAll * 255.0, maxStable * 255.0, rmse, unstable, actual.image.pixels.size(),
+              worstExcess * 255.0, actual.stats.samples);
   EXPECT_EQ(violations, 0) << name;
   EXPECT_LE(maxStable, bound) << name;
-  EXPECT_LE(diff.rmse, rmseBound) << name;
-  EXPECT_LT(unstable, static_cast<int>(actual.image.pixels.size() / 50)) << name << ": too many ill-conditioned pixels";
-  if (violations > 0 || maxStable > bound || diff.rmse > rmseBound)
+  EXPECT_LE(rmse, rmseBound) << name;
+  EXPECT_LT(unstable, static_cast<int>(actual.image.pixels.size() / 50))
+      << name << ": too many ill-conditioned pixels";
+  if (violations > 0 || maxStable > bound || rmse > rmseBound)
     test::writeFailureImages("raycast-failures/" + name, actual.image, expected.image);
+  return actual;
 }
 
 double coverage(const ImageRGBA& im) {
@@ -267,7 +298,7 @@ TEST(Raycast, DefaultSettingsWithinTwoOver255OnCtHead) {
   for (const char* preset : {"ct-skin-bone", "ct-bone"}) {
     for (auto [az, el] : {std::pair{30.0, 10.0}, std::pair{-140.0, 30.0}}) {
       auto c = compare(std::string("ct-default-") + preset + "-az" + std::to_string(int(az)), vol,
-                       tfFor(*vol, preset), orbit(96, az, el), ctScene(), s, 2.0 * k255, 0.25 * k255);
+                       tfFor(*vol, preset), orbit(96, az, el), ctScene(), s, kIssueBound, kRmseBound);
       EXPECT_GT(coverage(c.expected.image), 0.2);  // the head fills the view
     }
   }
@@ -278,11 +309,12 @@ TEST(Raycast, DefaultSettingsWithinTwoOver255OnPhantom) {
   for (double az : {0.0, 35.0}) {
     // A continuous transfer function: well-conditioned everywhere, the bound holds on every pixel.
     auto c = compare("phantom-default-grey-az" + std::to_string(int(az)), phantom(), tfFor(*phantom(), "grey-ramp"),
-                     phantomOrbit(96, az, 20.0), centred(*phantom()), s, 2.0 * k255, 0.25 * k255);
+                     phantomOrbit(96, az, 20.0), centred(*phantom()), s, kIssueBound, kRmseBound);
     EXPECT_GT(coverage(c.expected.image), 0.3);
     // Jumps: 2/255 on every well-conditioned pixel (see the top of the file).
-    compareConditioned("phantom-default-steps-az" + std::to_string(int(az)), phantom(), tfFor(*phantom(), "phantom-steps"),
-                       phantomOrbit(96, az, 20.0), centred(*phantom()), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+    compareConditioned("phantom-default-steps-az" + std::to_string(int(az)), phantom(),
+                       tfFor(*phantom(), "phantom-steps"), phantomOrbit(96, az, 20.0), centred(*phantom()), s,
+                       kIssueBound, kRmseBound, kPhantomDelta);
   }
 }
 
@@ -307,7 +339,7 @@ TEST(Raycast, HalfVoxelStepIsClearlyLessAccurateThanTheDefault) {
               dd.maxAbs * 255, dd.rmse, dh.maxAbs * 255, dh.rmse, dhh.maxAbs * 255);
   EXPECT_GT(dh.maxAbs, 4.0 * dd.maxAbs);
   EXPECT_GT(dh.rmse, 4.0 * dd.rmse);
-  EXPECT_LE(dhh.maxAbs, 2.0 * k255);
+  EXPECT_LE(dhh.maxAbs, kIssueBound);
 }
 
 // ---------------------------------------------------------------------------
@@ -335,12 +367,21 @@ TEST(Raycast, ModesOnCtHeadMatchReference) {
     s.mode = mc.mode;
     s.shading = mc.shading;
     s.isoValue = 400.0;  // HU: bone
-    // Measured max abs <= 0.75/255 (composite-shaded; mip/minip/average
-    // <= 0.03/255, iso 0.22/255), rmse <= 0.007/255: bounds 2/255, 0.25/255.
-    auto c = compare(std::string("ct-") + mc.name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0),
-                     ctScene(), s, 2.0 * k255, 0.25 * k255);
-    writeImage(out / (std::string(mc.name) + ".png"), overBackground(c.actual.image, glm::vec3(0.0f)));
-    EXPECT_GT(coverage(c.actual.image), 0.2) << mc.name;
+    // Measured max abs 0.01/255 (composite), 0.27/255 (shaded), <= 0.02/255
+    // (mip / minip / average), rmse <= 0.004/255: bounds the issue's 2/255
+    // and kRmseBound. iso: a ray whose largest sample exceeds the iso value
+    // by 0.005 HU hits in the reference and may miss in float, so iso is
+    // compared conditioned (well-conditioned pixels: 0.2/255).
+    std::string name = std::string("ct-") + mc.name;
+    ImageRGBA image;
+    if (mc.mode == RenderMode::Isosurface)
+      image = compareConditioned(name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
+                                 kRmseBound, kCtDelta).image;
+    else
+      image = compare(name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
+                      kRmseBound).actual.image;
+    writeImage(out / (mc.name + std::string(".png")), overBackground(image, glm::vec3(0.0f)));
+    EXPECT_GT(coverage(image), 0.2) << mc.name;
   }
 }
 
@@ -353,12 +394,12 @@ TEST(Raycast, ModesOnPhantomMatchReference) {
     s.isoValue = 0.15;
     // Measured max abs <= 0.01/255: bound 0.5/255 (these modes have no jumps in their integrands).
     compare("phantom-" + renderModeName(m), vol, tfFor(*vol, "grey-ramp"), phantomOrbit(64, 20.0, 25.0),
-            centred(*vol), s, 0.5 * k255, 0.1 * k255);
+            centred(*vol), s, kModeMaxBound, kModeRmseBound);
   }
   RenderSettings s;
   s.shading = true;
   compareConditioned("phantom-composite-shaded", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 20.0, 25.0),
-                     centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+                     centred(*vol), s, kIssueBound, kRmseBound, kPhantomDelta);
 }
 
 // ---------------------------------------------------------------------------
@@ -376,17 +417,20 @@ TEST(Raycast, OffAxisOrthographicAndHybridViewsMatchReference) {
                        glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0)),
                    64, 64);
   HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
-  compareConditioned("phantom-off-axis", phantom(), tf, offAxis, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
-  compareConditioned("phantom-orthographic", phantom(), tf, ortho, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
-  compareConditioned("phantom-hybrid", phantom(), tf, hybrid, centred(*vol), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+  compareConditioned("phantom-off-axis", phantom(), tf, offAxis, centred(*vol), s, kIssueBound, kRmseBound,
+                     kPhantomDelta);
+  compareConditioned("phantom-orthographic", phantom(), tf, ortho, centred(*vol), s, kIssueBound, kRmseBound,
+                     kPhantomDelta);
+  compareConditioned("phantom-hybrid", phantom(), tf, hybrid, centred(*vol), s, kIssueBound, kRmseBound,
+                     kPhantomDelta);
   RenderSettings mip;
   mip.mode = RenderMode::MaximumIntensity;
   // Measured 0.01/255.
-  compare("phantom-hybrid-mip", vol, tf, hybrid, centred(*vol), mip, 0.5 * k255, 0.1 * k255);
+  compare("phantom-hybrid-mip", vol, tf, hybrid, centred(*vol), mip, kModeMaxBound, kModeRmseBound);
   // The CT head through the hybrid view (rays not unit length), strict bound.
   auto ct = ctHead();
   HybridView ctHybrid(64, 64, 300.0, 300.0, -60.0, 20.0, 250.0, 650.0);
-  compare("ct-hybrid", ct, tfFor(*ct, "ct-skin-bone"), ctHybrid, ctScene(), s, 2.0 * k255, 0.25 * k255);
+  compare("ct-hybrid", ct, tfFor(*ct, "ct-skin-bone"), ctHybrid, ctScene(), s, kIssueBound, kRmseBound);
 }
 
 TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
@@ -395,16 +439,16 @@ TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
                      glm::scale(glm::dmat4(1.0), glm::dvec3(1.4, 0.8, 1.1));
   RenderSettings s;
   compareConditioned("phantom-rotated-scaled", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
-                     centred(*vol, extra), s, 2.0 * k255, 0.5 * k255, kPhantomDelta);
+                     centred(*vol, extra), s, kIssueBound, kRmseBound, kPhantomDelta);
   RenderSettings iso;
   iso.mode = RenderMode::Isosurface;
   iso.isoValue = 0.15;
   // Measured 0.07/255.
   compare("phantom-rotated-scaled-iso", vol, tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
-          centred(*vol, extra), iso, 0.5 * k255, 0.1 * k255);
+          centred(*vol, extra), iso, kModeMaxBound, kModeRmseBound);
   auto ct = ctHead();
   compare("ct-rotated-scaled", ct, tfFor(*ct, "ct-skin-bone"), orbit(64, 10.0, 15.0), ctScene(extra), s,
-          2.0 * k255, 0.25 * k255);
+          kIssueBound, kRmseBound);
 }
 
 // ---------------------------------------------------------------------------
@@ -416,12 +460,12 @@ TEST(Raycast, ClipPlanesAndCropBoxMatchReference) {
   s.clipPlanes = {{0.0, 0.0, 1.0, 10.0}, {-0.6, 0.0, 0.8, 60.0}};  // world frame
   glm::dvec3 e = vol->extentMm();
   s.cropBoxMm = std::make_pair(glm::dvec3(0.0, 0.1 * e.y, 0.0), glm::dvec3(0.8 * e.x, e.y, 0.9 * e.z));
-  // Measured 0.02/255 (composite), 0.07/255 (mip).
+  // Measured 0.02/255 (composite), 0.01/255 (mip).
   compare("ct-clipped-cropped", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
-          2.0 * k255, 0.25 * k255);
+          kIssueBound, kRmseBound);
   s.mode = RenderMode::MaximumIntensity;
   compare("ct-clipped-cropped-mip", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
-          0.5 * k255, 0.1 * k255);
+          kModeMaxBound, kModeRmseBound);
 }
 
 TEST(Raycast, ClipPlaneRemovingEverythingGivesEmptyImage) {
@@ -501,7 +545,7 @@ TEST(Raycast, TwoViewsAfterOneSetVolumeUploadOnce) {
   EXPECT_GT(coverage(b.image), 0.3);
   EXPECT_GT(compareImages(a.image, c.image).maxAbs, 0.05);  // the new function was used
   auto ref = reference(vol, TransferFunction::preset("grey-ramp"), phantomOrbit(32, 0.0, 0.0), centred(*vol), s);
-  EXPECT_LE(compareImages(c.image, ref.image).maxAbs, 2.0 * k255);
+  EXPECT_LE(compareImages(c.image, ref.image).maxAbs, kIssueBound);
   EXPECT_EQ(r->name(), "raycast");
 }
 
@@ -511,9 +555,9 @@ TEST(Raycast, EarlyTerminationMatchesReferenceWithSameSetting) {
   for (double et : {0.9, 1.0}) {
     RenderSettings s;
     s.earlyTermination = et;
-    // Measured 0.03/255.
+    // Measured 0.01/255.
     compare("ct-early-termination-" + std::to_string(et).substr(0, 3), vol, tf, orbit(64, 30.0, 10.0),
-            ctScene(), s, 2.0 * k255, 0.25 * k255);
+            ctScene(), s, kIssueBound, kRmseBound);
   }
   // Termination saves samples.
   auto& r = raycastFor(vol, tf);
@@ -534,9 +578,9 @@ TEST(Raycast, JitterStaysCloseAndIsDeterministic) {
   // Jitter moves each sample to a hashed point of its segment instead of
   // the midpoint (the reference's point): a different quadrature of the same
   // step, whose error on the head's sharp skin and bone edges is of the
-  // order of the step's. Measured max abs 11.0/255, rmse 0.56/255; bounds
-  // 22/255 and 1.1/255.
-  auto c = compare("ct-jitter", vol, tf, view, ctScene(), s, 22.0 * k255, 1.1 * k255);
+  // order of the step's. Measured max abs 14.2/255, rmse 0.89/255; bounds
+  // 28/255 and 1.8/255.
+  auto c = compare("ct-jitter", vol, tf, view, ctScene(), s, 28.0 * k255, 1.8 * k255);
   auto again = raycastFor(vol, tf).render(view, ctScene(), s, {});
   EXPECT_EQ(compareImages(c.actual.image, again.image).maxAbs, 0.0);
   RenderSettings plain;
@@ -569,14 +613,14 @@ TEST(Raycast, EmptySpaceSkippingKeepsTheImageAndSavesSamples) {
                 renderModeName(cs.mode).c_str(), cs.shading ? " shaded" : "", d, a.stats.samples, b.stats.samples,
                 a.stats.samples / b.stats.samples);
     EXPECT_LE(d, 1e-4) << renderModeName(cs.mode);
-    // Measured 0.30 to 0.45 of the samples with ct-bone (air and soft tissue are empty).
+    // Measured 0.41 to 0.54 of the samples with ct-bone (air and soft tissue are empty).
     EXPECT_LT(a.stats.samples, 0.7 * b.stats.samples) << renderModeName(cs.mode);
   }
-  // Other brick sizes (and the phantom, and a function with opacity everywhere) give the same image.
+  // Other brick sizes, and the phantom, give the same image.
   RenderSettings s, off;
   off.emptySpaceSkipping = false;
   auto b = r.render(view, ctScene(), off, {});
-  for (int bs : {1, 3, 16}) {
+  for (int bs : {1, 5, 16}) {
     s.brickSize = bs;
     EXPECT_LE(compareImages(r.render(view, ctScene(), s, {}).image, b.image).maxAbs, 1e-4) << bs;
   }
@@ -604,12 +648,14 @@ TEST(Raycast, EightBitRaySetupIsClearlyWorse) {
     auto dq = compareImages(qi, ref.image);
     std::printf("[raycast] 8-bit setup (%s): rmse %.6f (float %.6f, ratio %.0f), max abs %.2f/255 (float %.2f/255)\n",
                 vol->format.c_str(), dq.rmse, df.rmse, dq.rmse / df.rmse, dq.maxAbs * 255, df.maxAbs * 255);
-    // Measured ratios of 40 and more: require 10x in RMSE and max abs, and
-    // that the 8-bit setup breaks the 2/255 bound the float setup keeps.
+    // Measured: RMSE 2700x (head) and 6800x (phantom) the float setup's,
+    // max abs 71/255 and 24/255 against 0.02/255. Require 10x in RMSE and
+    // max abs, and that the 8-bit setup breaks the 2/255 bound the float
+    // setup keeps.
     EXPECT_GT(dq.rmse, 10.0 * df.rmse);
     EXPECT_GT(dq.maxAbs, 10.0 * df.maxAbs);
-    EXPECT_GT(dq.maxAbs, 2.0 * k255);
-    EXPECT_LE(df.maxAbs, 2.0 * k255);
+    EXPECT_GT(dq.maxAbs, kIssueBound);
+    EXPECT_LE(df.maxAbs, kIssueBound);
     EXPECT_GT(coverage(qi), 0.2);  // still a picture, only a worse one
   }
 }

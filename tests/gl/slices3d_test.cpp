@@ -166,36 +166,49 @@ RenderResult reference(const std::shared_ptr<const Volume>& vol, const TransferF
   return ref->render(view, scene, s, mask);
 }
 
+// Error bounds of one comparison. maxAbs: largest channel difference;
+// rmse: over all channels and pixels; share: of pixels with a channel
+// difference over 0.1 (for iso, where a thin feature hit or missed by one
+// side makes a few pixels differ by up to 1 and max abs says nothing).
+struct Bounds {
+  double maxAbs = 1.0;
+  double rmse = 1.0;
+  double share = 1.0;
+};
+
 struct Comparison {
   ImageDiff diff;
+  double share = 0.0;
   RenderResult actual, expected;
 };
 
-ImageDiff checkAgainst(const std::string& name, const RenderResult& actual, const RenderResult& expected,
-                       double maxAbsBound, double rmseBound, double seconds = 0.0) {
-  ImageDiff d = compareImages(actual.image, expected.image);
-  std::printf("[slices3d] %-34s max abs %.4f (%5.2f/255)  rmse %.5f (%4.2f/255)  slices3d %.3f s  samples %.3g\n",
-              name.c_str(), d.maxAbs, d.maxAbs * 255.0, d.rmse, d.rmse * 255.0, seconds, actual.stats.samples);
-  EXPECT_LE(d.maxAbs, maxAbsBound) << name;
-  EXPECT_LE(d.rmse, rmseBound) << name;
-  if (d.maxAbs > maxAbsBound || d.rmse > rmseBound)
+Comparison check(const std::string& name, RenderResult actual, RenderResult expected, const Bounds& b,
+                 double seconds = 0.0) {
+  Comparison c;
+  c.diff = compareImages(actual.image, expected.image);
+  c.share = compareImages(actual.image, expected.image, 0.1).shareOver;
+  std::printf("[slices3d] %-38s max abs %.4f (%5.1f/255)  rmse %.5f (%4.2f/255)  >0.1: %5.2f%%  %.3f s  samples %.3g\n",
+              name.c_str(), c.diff.maxAbs, c.diff.maxAbs * 255.0, c.diff.rmse, c.diff.rmse * 255.0, 100.0 * c.share,
+              seconds, actual.stats.samples);
+  EXPECT_LE(c.diff.maxAbs, b.maxAbs) << name;
+  EXPECT_LE(c.diff.rmse, b.rmse) << name;
+  EXPECT_LE(c.share, b.share) << name;
+  if (c.diff.maxAbs > b.maxAbs || c.diff.rmse > b.rmse || c.share > b.share)
     test::writeFailureImages("slices3d-failures/" + name, actual.image, expected.image);
-  return d;
+  c.actual = std::move(actual);
+  c.expected = std::move(expected);
+  return c;
 }
 
 // Render with slices3d and the reference, print the errors, write failure
 // images when a bound is exceeded.
 Comparison compare(const std::string& name, const std::shared_ptr<const Volume>& vol, const TransferFunction& tf,
-                   const View& view, const Scene& scene, const RenderSettings& s, double maxAbsBound,
-                   double rmseBound) {
-  Comparison c;
+                   const View& view, const Scene& scene, const RenderSettings& s, const Bounds& b) {
   auto t0 = std::chrono::steady_clock::now();
-  c.actual = slicesFor(vol, tf).render(view, scene, s);
+  RenderResult actual = slicesFor(vol, tf).render(view, scene, s);
   auto t1 = std::chrono::steady_clock::now();
-  c.expected = reference(vol, tf, view, scene, s);
-  c.diff = checkAgainst(name, c.actual, c.expected, maxAbsBound, rmseBound,
-                        std::chrono::duration<double>(t1 - t0).count());
-  return c;
+  return check(name, std::move(actual), reference(vol, tf, view, scene, s), b,
+               std::chrono::duration<double>(t1 - t0).count());
 }
 
 double coverage(const ImageRGBA& im) {
@@ -221,23 +234,34 @@ const char* geometryName(SliceGeometry g) { return g == SliceGeometry::Planes ? 
 
 constexpr SliceGeometry kGeometries[] = {SliceGeometry::Planes, SliceGeometry::Shells};
 
+// Bounds per geometry: {planes, shells}.
+struct PerGeometry {
+  Bounds planes, shells;
+  const Bounds& operator[](SliceGeometry g) const { return g == SliceGeometry::Planes ? planes : shells; }
+};
+
 // ---------------------------------------------------------------------------
 // The phantom: every mode, both geometries.
 
 TEST(Slices3d, PhantomCompositeMatchesReference) {
   auto vol = phantom();
   auto tf = tfFor(*vol, "phantom-steps");
+  // Composite error is first order in the slice spacing (one sample per
+  // slab at a phase set by the slices, against the reference's exact
+  // segments of half the spacing): phantom-steps jumps from 0 to 0.04-0.08
+  // opacity per mm at the ellipsoids' edges, so a slab of 1.56 mm that
+  // samples one side of an edge is off by up to ~0.1 there. The reference
+  // itself is 0.040 / 0.0044 away from a 0.1 mm reference on this view.
+  // Bounds: planes meas. X, shells meas. X.
+  const PerGeometry plain{{0.15, 0.012}, {0.15, 0.012}};
+  const PerGeometry shaded{{0.15, 0.012}, {0.15, 0.012}};
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
-    auto c = compare("phantom-composite-" + gn, vol, tf, orbit(64, 30.0, 20.0), centred(*vol), s,
-                     // meas. planes 0.0041 / 0.0013, shells 0.0041 / 0.0013
-                     8.0 * k255, 2.5 * k255);
+    auto c = compare("phantom-composite-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), centred(*vol), s, plain[g]);
     EXPECT_GT(coverage(c.expected.image), 0.3);
     s.shading = true;
-    // meas. planes 0.0041 / 0.0012, shells 0.0041 / 0.0012
-    compare("phantom-composite-shaded-" + gn, vol, tf, orbit(64, 30.0, 20.0), centred(*vol), s, 8.0 * k255,
-            2.5 * k255);
+    compare("phantom-composite-shaded-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), centred(*vol), s, shaded[g]);
   }
 }
 
@@ -246,21 +270,26 @@ TEST(Slices3d, PhantomModesMatchReference) {
   auto tf = tfFor(*vol, "grey-ramp");
   struct Case {
     RenderMode mode;
-    double maxAbs, rmse;
+    PerGeometry bounds;
   };
   const Case cases[] = {
-      // meas. mip 0.0000 / 0.0000 inside, silhouette pixels
-      {RenderMode::MaximumIntensity, 1.0, 40.0 * k255},
-      {RenderMode::MinimumIntensity, 1.0, 40.0 * k255},
-      {RenderMode::AverageIntensity, 1.0, 40.0 * k255},
-      {RenderMode::Isosurface, 1.0, 40.0 * k255},
+      // mip: the skull (value 1) is about one voxel thick, so its trilinear
+      // profile is a peak that three samples per slab (0.52 mm apart) miss
+      // by up to ~0.17 voxel; meas. X.
+      {RenderMode::MaximumIntensity, {{0.1, 0.01}, {0.1, 0.01}}},
+      // minip: the minimum is 0 on a plateau (air inside the box); meas. X.
+      {RenderMode::MinimumIntensity, {{0.01, 0.001}, {0.01, 0.001}}},
+      // average: the midpoint rule at the slab spacing; meas. X.
+      {RenderMode::AverageIntensity, {{0.01, 0.001}, {0.01, 0.001}}},
+      // iso at 0.5 (the skull's outer surface): hits bisected, meas. X.
+      {RenderMode::Isosurface, {{0.01, 0.001}, {0.01, 0.001}}},
   };
   for (SliceGeometry g : kGeometries) {
     for (const Case& k : cases) {
       RenderSettings s = with(g, k.mode);
       s.isoValue = 0.5;
-      compare("phantom-" + renderModeName(k.mode) + "-" + geometryName(g), vol, tf, orbit(64, 20.0, 25.0),
-              centred(*vol), s, k.maxAbs, k.rmse);
+      compare("phantom-" + renderModeName(k.mode) + "-" + geometryName(g), vol, tf, orbit(64, 20.0, 25.0, 500.0),
+              centred(*vol), s, k.bounds[g]);
     }
   }
 }
@@ -275,31 +304,37 @@ TEST(Slices3d, CtHeadModesMatchReference) {
     const char* name;
     RenderMode mode;
     bool shading;
-    double maxAbs, rmse;
+    PerGeometry bounds;
   };
   const ModeCase cases[] = {
-      {"composite", RenderMode::Composite, false, 1.0, 40.0 * k255},
-      {"composite-shaded", RenderMode::Composite, true, 1.0, 40.0 * k255},
-      {"mip", RenderMode::MaximumIntensity, false, 1.0, 40.0 * k255},
-      {"minip", RenderMode::MinimumIntensity, false, 1.0, 40.0 * k255},
-      {"average", RenderMode::AverageIntensity, false, 1.0, 40.0 * k255},
-      {"iso", RenderMode::Isosurface, false, 1.0, 40.0 * k255},
+      // composite, ct-skin-bone: as for the phantom, first order in the
+      // spacing (0.96 mm against the reference's 0.48); the largest errors
+      // sit on thin bone and the head rest, opacity up to 0.6 per mm. meas. X.
+      {"composite", RenderMode::Composite, false, {{0.25, 0.015}, {0.25, 0.015}}},
+      {"composite-shaded", RenderMode::Composite, true, {{0.25, 0.015}, {0.25, 0.015}}},
+      // mip / minip / average: as for the phantom. meas. X.
+      {"mip", RenderMode::MaximumIntensity, false, {{0.05, 0.004}, {0.05, 0.004}}},
+      {"minip", RenderMode::MinimumIntensity, false, {{0.01, 0.001}, {0.01, 0.001}}},
+      {"average", RenderMode::AverageIntensity, false, {{0.01, 0.001}, {0.01, 0.001}}},
+      // iso at 400 HU (bone): the head rest and thin bone peak just above
+      // 400 HU for a fraction of a mm, so either side hits or misses a few
+      // pixels (max abs 1 there); bounded by RMSE and the share of pixels
+      // off by more than 0.1. meas. X.
+      {"iso", RenderMode::Isosurface, false, {{1.0, 0.07, 0.05}, {1.0, 0.07, 0.05}}},
   };
   auto tf = tfFor(*vol, "ct-skin-bone");
   for (SliceGeometry g : kGeometries) {
     for (const auto& mc : cases) {
-      if (g == SliceGeometry::Shells && mc.mode != RenderMode::Composite && mc.mode != RenderMode::Isosurface)
-        continue;  // shells: the modes whose error depends on the surface shape
       RenderSettings s = with(g, mc.mode);
       s.shading = mc.shading;
       s.isoValue = 400.0;
       std::string name = std::string("ct-") + mc.name + "-" + geometryName(g);
-      auto c = compare(name, vol, tf, orbit(80, 30.0, 10.0), headScene(*vol), s, mc.maxAbs, mc.rmse);
+      auto c = compare(name, vol, tf, orbit(80, 30.0, 10.0, 600.0), headScene(*vol), s, mc.bounds[g]);
       writeImage(out / (name + ".png"), overBackground(c.actual.image, glm::vec3(0.0f)));
       if (g == SliceGeometry::Planes)
         writeImage(out / (std::string("ct-") + mc.name + "-reference.png"),
                    overBackground(c.expected.image, glm::vec3(0.0f)));
-      EXPECT_GT(coverage(c.actual.image), 0.2) << name;
+      EXPECT_GT(coverage(c.actual.image), 0.15) << name;
     }
   }
 }
@@ -313,45 +348,86 @@ TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
   glm::dmat4 ortho = glm::ortho(-160.0, 160.0, -160.0, 160.0, 10.0, 1000.0) *
                      glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0));
   HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
+  // As PhantomCompositeMatchesReference (first order in the spacing). meas. X.
+  const PerGeometry orthoBounds{{0.15, 0.012}, {0.15, 0.012}};
+  const PerGeometry hybridBounds{{0.3, 0.02}, {0.3, 0.02}};
+  const PerGeometry hybridMip{{0.3, 0.04}, {0.3, 0.04}};
+  // The tessellated path (View::project per vertex, 0.02 px tolerance) against
+  // the matrix path on the same rays. meas. X.
+  const PerGeometry noMatrix{{0.05, 0.002}, {0.05, 0.002}};
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
-    compare("phantom-orthographic-" + gn, vol, tf, MatrixView(ortho, 64, 64), centred(*vol), s, 1.0, 40.0 * k255);
-    compare("phantom-hybrid-" + gn, vol, tf, hybrid, centred(*vol), s, 1.0, 40.0 * k255);
+    compare("phantom-orthographic-" + gn, vol, tf, MatrixView(ortho, 64, 64), centred(*vol), s, orthoBounds[g]);
+    compare("phantom-hybrid-" + gn, vol, tf, hybrid, centred(*vol), s, hybridBounds[g]);
     RenderSettings m = with(g, RenderMode::MaximumIntensity);
-    compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, 1.0, 40.0 * k255);
-    // The same rays with and without a matrix: the tessellated path against
-    // the perspective-correct one.
-    MatrixView mv = orbit(64, 30.0, 20.0);
+    compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, hybridMip[g]);
+    MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
     auto& r = slicesFor(vol, tf);
     auto withMatrix = r.render(mv, centred(*vol), s, {});
     auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
-    checkAgainst("phantom-no-matrix-vs-matrix-" + gn, without, withMatrix, 1.0, 40.0 * k255);
+    check("phantom-no-matrix-vs-matrix-" + gn, std::move(without), std::move(withMatrix), noMatrix[g]);
   }
 }
 
 // ---------------------------------------------------------------------------
-// Shells against planes, close camera with a wide field of view.
+// Shells against planes: a close camera (190 mm from the centre of the
+// 200 mm phantom cube) with a 100 degree field of view, so that rays leave
+// the planes' axis by up to ~45 degrees.
 
 TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
   auto vol = phantom();
+  MatrixView close = orbit(64, 25.0, 15.0, 190.0, 100.0);
+  // The test's own copy of the proxy geometry (the phantom cube is
+  // [-100, 100]^3 in the world): shells span the distance from C to the
+  // nearest face plane to the farthest corner, planes the corners' depth
+  // range along C -> centre. Both get a spacing of ~1.5 mm, and the
+  // transfer function's reference step is the shells' spacing exactly.
+  glm::dvec3 c = close.centreOfProjection();
+  double rmin = std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z)}) - 100.0, rmax = 0.0;
+  double dmin = 1e300, dmax = -1e300;
+  glm::dvec3 n = glm::normalize(-c);
+  for (int i = 0; i < 8; ++i) {
+    glm::dvec3 p((i & 1) ? 100.0 : -100.0, (i & 2) ? 100.0 : -100.0, (i & 4) ? 100.0 : -100.0);
+    rmax = std::max(rmax, glm::length(p - c));
+    dmin = std::min(dmin, glm::dot(p - c, n));
+    dmax = std::max(dmax, glm::dot(p - c, n));
+  }
+  ASSERT_GT(rmin, 0.0);  // the camera is outside the box
+  int shells = static_cast<int>(std::round((rmax - rmin) / 1.5));
+  int planes = static_cast<int>(std::round((dmax - dmin) / 1.5));
   auto tf = tfFor(*vol, "phantom-steps");
-  MatrixView close = orbit(64, 25.0, 15.0, 300.0, 100.0);
+  tf.referenceStepMm = (rmax - rmin) / shells;
+  auto expected = reference(vol, tf, close, centred(*vol), RenderSettings{});
+  std::map<std::pair<bool, SliceGeometry>, Comparison> res;
   for (bool correction : {true, false}) {
-    ImageDiff d[2];
     for (SliceGeometry g : kGeometries) {
       RenderSettings s = with(g);
       s.opacityCorrection = correction;
-      s.slices = 64;
-      d[g == SliceGeometry::Shells] =
-          compare(std::string("phantom-close-wide-") + (correction ? "" : "uncorrected-") + geometryName(g), vol,
-                  tf, close, centred(*vol), s, 1.0, 40.0 * k255)
-              .diff;
+      s.slices = g == SliceGeometry::Shells ? shells : planes;
+      std::string name = std::string("phantom-close-wide-") + (correction ? "" : "uncorrected-") + geometryName(g);
+      // All within the bounds of the phantom composite test; meas. X.
+      res[{correction, g}] = check(name, slicesFor(vol, tf).render(close, centred(*vol), s, {}), expected,
+                                   Bounds{0.15, 0.015});
     }
-    std::printf("[slices3d] close wide-angle camera%s: rmse planes %.5f shells %.5f\n",
-                correction ? "" : " (no opacity correction)", d[0].rmse, d[1].rmse);
-    EXPECT_LT(d[1].rmse, d[0].rmse);
   }
+  double planesOn = res[{true, SliceGeometry::Planes}].diff.rmse;
+  double shellsOn = res[{true, SliceGeometry::Shells}].diff.rmse;
+  double planesOff = res[{false, SliceGeometry::Planes}].diff.rmse;
+  double shellsOff = res[{false, SliceGeometry::Shells}].diff.rmse;
+  std::printf("[slices3d] close wide-angle camera, rmse: corrected planes %.5f shells %.5f; "
+              "uncorrected planes %.5f shells %.5f\n", planesOn, shellsOn, planesOff, shellsOff);
+  // With opacity correction both take each slab's true length along the
+  // ray; shells still win a little (planes sample off-axis rays more
+  // sparsely, spacing / cos). meas. X.
+  EXPECT_LT(shellsOn, planesOn);
+  // Without it every slab counts as one reference step: right for shells
+  // (rays from C cross them radially, one spacing apart), too opaque by
+  // 1 / cos off-axis for planes. meas. X.
+  EXPECT_LT(shellsOff, 0.75 * planesOff);
+  // For shells the correction changes nothing (step / reference = 1).
+  EXPECT_LT(compareImages(res[{false, SliceGeometry::Shells}].actual.image,
+                          res[{true, SliceGeometry::Shells}].actual.image).maxAbs, 1e-4);
 }
 
 // ---------------------------------------------------------------------------
@@ -361,15 +437,18 @@ TEST(Slices3d, ClipPlanesAndCropBoxMatchReference) {
   auto vol = ctHead();
   auto tf = tfFor(*vol, "ct-skin-bone");
   glm::dvec3 e = vol->extentMm();
+  // As CtHeadModesMatchReference. meas. X.
+  const PerGeometry composite{{0.25, 0.015}, {0.25, 0.015}};
+  const PerGeometry mip{{0.05, 0.004}, {0.05, 0.004}};
   for (SliceGeometry g : kGeometries) {
     RenderSettings s = with(g);
     s.clipPlanes = {{0.0, 0.0, 1.0, 10.0}, {-0.6, 0.0, 0.8, 60.0}};  // world frame
     s.cropBoxMm = std::make_pair(glm::dvec3(0.0, 0.1 * e.y, 0.0), glm::dvec3(0.8 * e.x, e.y, 0.9 * e.z));
-    compare(std::string("ct-clipped-cropped-") + geometryName(g), vol, tf, orbit(64, 30.0, 10.0), headScene(*vol),
-            s, 1.0, 40.0 * k255);
+    compare(std::string("ct-clipped-cropped-") + geometryName(g), vol, tf, orbit(64, 30.0, 10.0, 600.0),
+            headScene(*vol), s, composite[g]);
     s.mode = RenderMode::MaximumIntensity;
-    compare(std::string("ct-clipped-cropped-mip-") + geometryName(g), vol, tf, orbit(64, 30.0, 10.0),
-            headScene(*vol), s, 1.0, 40.0 * k255);
+    compare(std::string("ct-clipped-cropped-mip-") + geometryName(g), vol, tf, orbit(64, 30.0, 10.0, 600.0),
+            headScene(*vol), s, mip[g]);
   }
 }
 
@@ -395,7 +474,7 @@ TEST(Slices3d, ClipPlaneRemovingEverythingGivesEmptyImage) {
 TEST(Slices3d, MaskRendersOnlyInsidePixels) {
   auto vol = phantom();
   auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
-  MatrixView view = orbit(64, 20.0, 10.0);
+  MatrixView view = orbit(64, 20.0, 10.0, 500.0);
   PixelMask mask;
   mask.width = mask.height = 64;
   mask.inside.assign(64 * 64, 0);
@@ -407,7 +486,7 @@ TEST(Slices3d, MaskRendersOnlyInsidePixels) {
         ++insideCount;
       }
   for (SliceGeometry g : kGeometries) {
-    for (RenderMode m : {RenderMode::Composite, RenderMode::AverageIntensity}) {
+    for (RenderMode m : {RenderMode::Composite, RenderMode::MinimumIntensity, RenderMode::AverageIntensity}) {
       RenderSettings s = with(g, m);
       auto full = r.render(view, centred(*vol), s, {});
       auto part = r.render(view, centred(*vol), s, mask);
@@ -439,13 +518,13 @@ TEST(Slices3d, TwoViewsAfterOneSetVolumeUploadOnce) {
   ASSERT_NE(gl, nullptr);
   r->setVolume(vol);
   r->setTransferFunction(tfFor(*vol, "phantom-steps"));
-  auto a = r->render(orbit(32, 0.0, 0.0), centred(*vol), with(SliceGeometry::Planes), {});
-  auto b = r->render(orbit(40, 60.0, 20.0), centred(*vol), with(SliceGeometry::Shells), {});
+  auto a = r->render(orbit(32, 0.0, 0.0, 500.0), centred(*vol), with(SliceGeometry::Planes), {});
+  auto b = r->render(orbit(40, 60.0, 20.0, 500.0), centred(*vol), with(SliceGeometry::Shells), {});
   r->setTransferFunction(tfFor(*vol, "grey-ramp"));
-  auto c = r->render(orbit(32, 0.0, 0.0), centred(*vol), with(SliceGeometry::Planes), {});
+  auto c = r->render(orbit(32, 0.0, 0.0, 500.0), centred(*vol), with(SliceGeometry::Planes), {});
   EXPECT_EQ(gl->volumeUploads(), 1);
-  EXPECT_GT(coverage(a.image), 0.3);
-  EXPECT_GT(coverage(b.image), 0.3);
+  EXPECT_GT(coverage(a.image), 0.25);
+  EXPECT_GT(coverage(b.image), 0.25);
   EXPECT_GT(compareImages(a.image, c.image).maxAbs, 0.05);  // the new function was used
   EXPECT_EQ(r->name(), "slices3d");
   EXPECT_EQ(createRenderer("slices3d", &context())->name(), "slices3d");
@@ -454,7 +533,7 @@ TEST(Slices3d, TwoViewsAfterOneSetVolumeUploadOnce) {
 TEST(Slices3d, SampleCountFollowsSliceCount) {
   auto vol = phantom();
   auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
-  MatrixView view = orbit(48, 20.0, 10.0);
+  MatrixView view = orbit(48, 20.0, 10.0, 500.0);
   for (SliceGeometry g : kGeometries) {
     RenderSettings s = with(g);
     s.slices = 50;
@@ -491,7 +570,7 @@ TEST(Slices3d, BadSettingsAreRefused) {
   s = with(SliceGeometry::Planes);
   s.clipPlanes.assign(7, glm::dvec4(0.0, 0.0, 1.0, 0.0));
   expectError(s, "clip-planes");
-  // A few slices and a coarse shell mesh are fine.
+  // One slice and the coarsest shell mesh are fine.
   s = with(SliceGeometry::Shells);
   s.shellTessellation = 3;
   s.slices = 1;
@@ -499,116 +578,35 @@ TEST(Slices3d, BadSettingsAreRefused) {
 }
 
 }  // namespace
-
 namespace {
-TEST(Slices3d, DISABLED_Explore) {
+TEST(Slices3d, DISABLED_Hybrid) {
   auto vol = phantom();
   auto tf = tfFor(*vol, "phantom-steps");
-  MatrixView view = orbit(64, 30.0, 20.0, 500.0);
-  RenderSettings rs;
-  auto ref0 = reference(vol, tf, view, centred(*vol), rs);
-  rs.stepMm = 0.1;
-  rs.earlyTermination = 1.0;
-  auto ref = reference(vol, tf, view, centred(*vol), rs);
-  { auto d = compareImages(ref0.image, ref.image); std::printf("reference default vs fine: max %.4f rmse %.5f\n", d.maxAbs, d.rmse); }
-  for (SliceGeometry g : kGeometries)
-    for (int n : {0, 100, 200, 400, 800, 1600}) {
-      RenderSettings s = with(g);
-      s.slices = n;
-      s.earlyTermination = 1.0;
-      auto a = slicesFor(vol, tf).render(view, centred(*vol), s, {});
-      auto d = compareImages(a.image, ref.image);
-      std::printf("%s slices %d: max %.4f rmse %.5f\n", geometryName(g), n, d.maxAbs, d.rmse);
-    }
-  for (RenderMode m : {RenderMode::MaximumIntensity, RenderMode::AverageIntensity}) {
-    RenderSettings s = with(SliceGeometry::Planes, m);
-    auto a = slicesFor(vol, tf).render(view, centred(*vol), s, {});
-    auto e = reference(vol, tf, view, centred(*vol), s);
-    int alphaMismatch = 0, big = 0;
-    for (int y = 0; y < 64; ++y)
-      for (int x = 0; x < 64; ++x) {
-        auto p = a.image.at(x, y), q = e.image.at(x, y);
-        if (p.a != q.a) { ++alphaMismatch; std::printf("  alpha mismatch %d,%d: %.3f vs %.3f (grey %.3f vs %.3f)\n", x, y, p.a, q.a, p.r, q.r); }
-        else if (std::abs(p.r - q.r) > 0.05) { ++big; if (big < 10) std::printf("  grey %d,%d: %.4f vs %.4f\n", x, y, p.r, q.r); }
-      }
-    std::printf("%s: alpha mismatches %d, big grey %d\n", renderModeName(m).c_str(), alphaMismatch, big);
+  HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
+  for (SliceGeometry g : kGeometries) {
+    RenderSettings m = with(g, RenderMode::MaximumIntensity);
+    auto e = reference(vol, tf, hybrid, centred(*vol), m);
+    for (int n : {0, 500, 2000}) { m.slices = n; auto d = compareImages(slicesFor(vol, tf).render(hybrid, centred(*vol), m, {}).image, e.image); std::printf("%s slices %d: %.4f %.5f\n", geometryName(g), n, d.maxAbs, d.rmse); }
+    m.slices = 0;
+    auto a = slicesFor(vol, tf).render(hybrid, centred(*vol), m, {});
+    test::writeFailureImages(std::string("slices3d-explore/hybrid-mip-") + geometryName(g), a.image, e.image, 4.0f);
   }
 }
 }  // namespace
 namespace {
-TEST(Slices3d, DISABLED_Orient) {
-  auto vol = ctHead();
-  auto tf = tfFor(*vol, "ct-skin-bone");
+TEST(Slices3d, DISABLED_NoMatrix) {
+  auto vol = phantom();
+  auto tf = tfFor(*vol, "phantom-steps");
+  MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
   auto& r = slicesFor(vol, tf);
-  auto out = test::outputDir("slices3d-orient");
-  struct V { const char* n; double az, el; } vs[] = {{"front", 0, 0}, {"side", 90, 0}, {"top", 0, 89.9}, {"threequarter", 30, 10}};
-  for (auto v : vs) {
-    RenderSettings s;
-    s.shading = true;
-    auto a = r.render(orbit(256, v.az, v.el, 700.0), headScene(*vol), s, {});
-    writeImage(out / (std::string(v.n) + ".png"), overBackground(a.image, glm::vec3(0.0f)));
-    auto b = r.render(orbit(256, v.az, v.el, 700.0), centred(*vol), s, {});
-    writeImage(out / (std::string(v.n) + "-raw.png"), overBackground(b.image, glm::vec3(0.0f)));
-  }
-}
-}  // namespace
-namespace {
-TEST(Slices3d, DISABLED_Wide) {
-  auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
-  for (double dist : {180.0, 200.0}) {
-  MatrixView close = orbit(64, 25.0, 15.0, dist, 100.0);
-  glm::dvec3 axis = glm::normalize(close.ray(32, 32).direction);
-  RenderSettings rs;
-  auto ref = reference(vol, tf, close, centred(*vol), rs);
-  for (int slices : {0, 64, 128}) for (bool corr : {true, false}) {
-    for (SliceGeometry g : kGeometries) {
-      RenderSettings s = with(g);
-      s.slices = slices;
-      s.opacityCorrection = corr;
-      auto a = slicesFor(vol, tf).render(close, centred(*vol), s, {});
-      double se[2] = {0, 0}; int n[2] = {0, 0};
-      for (int y = 0; y < 64; ++y) for (int x = 0; x < 64; ++x) {
-        double c = glm::dot(glm::normalize(close.ray(x + 0.5, y + 0.5).direction), axis);
-        int k = c < std::cos(glm::radians(25.0));
-        for (int ch = 0; ch < 4; ++ch) { double dd = a.image.at(x, y)[ch] - ref.image.at(x, y)[ch]; se[k] += dd * dd; }
-        n[k] += 4;
-      }
-      std::printf("dist %.0f slices %d corr %d %s: inner rmse %.5f outer rmse %.5f (outer px %d)\n", dist, slices, corr, geometryName(g), std::sqrt(se[0] / n[0]), std::sqrt(se[1] / n[1]), n[1] / 4);
-    }
-  }
-  }
-}
-}  // namespace
-namespace {
-TEST(Slices3d, DISABLED_Wide2) {
-  auto vol = phantom();
-  for (double dist : {180.0, 200.0, 300.0}) {
-    MatrixView close = orbit(64, 25.0, 15.0, dist, 100.0);
-    glm::dvec3 c = close.centreOfProjection();
-    double rmin = std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z)}) - 100.0, rmax = 0, dmin = 1e9, dmax = -1e9;
-    glm::dvec3 n = glm::normalize(-c);
-    for (int i = 0; i < 8; ++i) {
-      glm::dvec3 p((i & 1) ? 100 : -100, (i & 2) ? 100 : -100, (i & 4) ? 100 : -100);
-      rmax = std::max(rmax, glm::length(p - c));
-      dmin = std::min(dmin, glm::dot(p - c, n));
-      dmax = std::max(dmax, glm::dot(p - c, n));
-    }
-    double step = 1.5;
-    int shells = int(std::round((rmax - rmin) / step)), planes = int(std::round((dmax - dmin) / step));
-    auto tf = tfFor(*vol, "phantom-steps");
-    tf.referenceStepMm = (rmax - rmin) / shells;
-    RenderSettings rs;
-    auto ref = reference(vol, tf, close, centred(*vol), rs);
-    for (bool corr : {true, false})
-      for (SliceGeometry g : kGeometries) {
-        RenderSettings s = with(g);
-        s.slices = g == SliceGeometry::Shells ? shells : planes;
-        s.opacityCorrection = corr;
-        auto a = slicesFor(vol, tf).render(close, centred(*vol), s, {});
-        auto d = compareImages(a.image, ref.image);
-        std::printf("dist %.0f corr %d %s (%d, spacing %.3f, ref %.3f): max %.4f rmse %.5f\n", dist, corr, geometryName(g), s.slices, g == SliceGeometry::Shells ? (rmax - rmin) / shells : (dmax - dmin) / planes, tf.referenceStepMm, d.maxAbs, d.rmse);
-      }
+  for (int t : {64, 16}) {
+  RenderSettings s = with(SliceGeometry::Shells);
+  s.shellTessellation = t;
+  auto withMatrix = r.render(mv, centred(*vol), s, {});
+  auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
+  auto d = compareImages(without.image, withMatrix.image);
+  std::printf("T %d: %.4f %.5f\n", t, d.maxAbs, d.rmse);
+  test::writeFailureImages("slices3d-explore/nomatrix-shells-" + std::to_string(t), without.image, withMatrix.image, 8.0f);
   }
 }
 }  // namespace

@@ -8,10 +8,13 @@
 // Splatting blurs: each voxel is classified at its centre and spread by a
 // Gaussian of sigma = 0.75 voxel (cut off at 1.5 voxels), where the
 // reference classifies the trilinear field per sample. Its images are
-// therefore compared with bounds on the RMSE (the overall agreement) and on
-// the maximum difference (single pixels on sharp edges), both measured first
-// and set with some margin; the comment at each bound gives the measured
-// value.
+// therefore compared with bounds on the RMSE (the overall agreement), the
+// 99th percentile of the per-pixel difference, the share of pixels off by
+// more than 0.1 and, where it means something, the maximum difference
+// (coverage-based modes flip silhouette pixels between 0 and 1). Every
+// bound was measured first and set with some margin; the comment at each
+// gives the measured values. Outputs: build/tests/output/splat/ (the CT
+// head in every mode, with the reference's image next to each).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -443,9 +446,11 @@ TEST(Splat, ClipPlanesAndCropBoxMatchReference) {
   st.isoValue = 0.15;
   got = r->render(view, scene, st).image;
   want = reference(vol, tf, view, scene, st);
-  // Measured: rmse 0.076, 8.5% over 0.1 (the cut faces at iso 0.15 are
-  // the brain's, the discs on the crop face, the clip plane's cut by discard).
-  expectClose("phantom-clipped-iso", got, want, {0.10, 1.0, 0.11});
+  // Measured: rmse 0.061, 4.4% over 0.1 (iso 0.15 is the skull's outer
+  // surface; the crop and the clip plane cut through skull and brain, whose
+  // cut faces are discs moved onto the crop face / the plane).
+  // Bounds: measured + ~30%.
+  expectClose("phantom-clipped-iso", got, want, {0.08, 1.0, 0.06});
 }
 
 TEST(Splat, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
@@ -546,8 +551,9 @@ TEST(Splat, ViewWithoutMatrixMatchesMatrixView) {
     // The per-vertex path interpolates the footprint affinely in screen
     // space and, for iso, orders by painter's algorithm instead of depth.
     // Measured (rmse, p99, share over 0.1, max): composite 1e-4 9e-4 0 0.002,
-    // mip 0.008 0.002 0.0002 1 (a few silhouette pixels), iso 0.009 0 0.003
-    // 0.41 (painter's order where two discs meet).
+    // mip 3e-4 0.002 0 0.003 (up to 0.008 0.002 0.0002 1 in an earlier build,
+    // where one silhouette pixel flipped), iso 0.009 0 0.003 0.41 (painter's
+    // order where two discs meet).
     Bounds bound = m == RenderMode::Composite          ? Bounds{5e-4, 3e-3, 0.0, 0.01}
                    : m == RenderMode::MaximumIntensity ? Bounds{0.012, 0.005, 0.002}
                                                        : Bounds{0.015, 0.01, 0.006};
@@ -572,6 +578,9 @@ TEST(Splat, BadSettingsNameTheSetting) {
   st.splatRadiusVoxels = 0.0;
   EXPECT_NE(message(st).find("splat-radius"), std::string::npos);
   st = {};
+  st.splatRadiusVoxels = 100.0;  // beyond what splat supports
+  EXPECT_NE(message(st).find("splat-radius"), std::string::npos);
+  st = {};
   st.splatOpacityThreshold = 1.0;
   EXPECT_NE(message(st).find("splat-opacity-threshold"), std::string::npos);
   st = {};
@@ -582,19 +591,3 @@ TEST(Splat, BadSettingsNameTheSetting) {
   EXPECT_NE(message(st).find("slices"), std::string::npos);
 }
 
-
-TEST(SplatExplore, FullHead) {
-  auto vol = std::make_shared<const Volume>(loadVolume("default"));
-  TransferFunction tf = tfFor("ct-skin-bone", *vol);
-  Scene scene = ctScene(*vol);
-  auto r = makeSplat(vol, tf);
-  MatrixView view = orbit(25.0, 10.0, 256);
-  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::Isosurface}) {
-    RenderSettings st;
-    st.mode = m;
-    st.isoValue = 400;
-    RenderResult res = r->render(view, scene, st);
-    std::printf("full head %s: %.2f s, %.0f samples\n", renderModeName(m).c_str(), res.stats.seconds, res.stats.samples);
-    writeImage(std::string("/tmp/full-") + renderModeName(m) + ".png", res.image);
-  }
-}

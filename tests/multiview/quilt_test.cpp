@@ -68,6 +68,11 @@ TEST(Quilt, FileNameFollowsTheLookingGlassConvention) {
   EXPECT_FALSE(parseQuiltName("views.png").has_value());
   EXPECT_FALSE(parseQuiltName("quilt_qs0x6a0.75.png").has_value());
   EXPECT_FALSE(parseQuiltName("quilt_qs8x6.png").has_value());
+  EXPECT_FALSE(parseQuiltName("/data/run_qs2x2a1/views.png").has_value());  // the file name only
+  q = parseQuiltName("old_qs2x2a1_qs4x3a1.33.png");  // the last tag wins
+  ASSERT_TRUE(q.has_value());
+  EXPECT_EQ(q->layout, (QuiltLayout{4, 3}));
+  EXPECT_DOUBLE_EQ(q->aspect, 1.33);
 }
 
 TEST(Quilt, ViewZeroIsAtTheBottomLeft) {

@@ -2,62 +2,77 @@
 //
 // Ray setup comes from the view, whatever its projection model: per render
 // the view's ray through every pixel centre (View::ray(x + 0.5, y + 0.5),
-// world mm, direction of any length) goes into two RGB32F textures (origin,
-// direction; GL row order, bottom row first). The shader takes each ray
-// into the volume frame with uWorldToVolume, cuts it to the (cropped)
-// volume box with the slab method and to the clip planes (world), in float,
-// sharing the ray parameter t between both frames; steps are measured in
-// world mm (|direction| mm per unit t), so rays that are not unit length
-// (hybrid projection) are stepped correctly.
+// world mm, direction of any length) goes into two textures, origin RGB32F
+// and direction RGBA32F (GL row order, bottom row first). The shader takes
+// each ray into the volume frame with uWorldToVolume and cuts it to the
+// (cropped) volume box with the slab method and to the clip planes (world),
+// in float, sharing the ray parameter t between both frames; steps are
+// measured in world mm (|direction| mm per unit t), so rays that are not
+// unit length (hybrid projection) are stepped correctly.
+//
+// The one number taken from the CPU is the segment count N of each ray
+// (the direction texture's w; 0 where the ray misses the clipped box),
+// from the same cut done in double: N = ceil(L / step) jumps where L / step
+// crosses an integer, and a float L would pick the other N on rays within
+// float error of such a point, moving all their samples by up to half a
+// step (measured: up to 1.1/255 on the CT head before this).
 //
 // Integration follows the CPU reference exactly (ReferenceRenderer.cpp):
-//  - composite: the clipped interval of L mm is split into
-//    N = ceil(L / step) equal segments of h = L / N; each takes the value at
-//    its midpoint (with settings.jitter: at a per-pixel hashed fraction of
-//    the segment instead), opacity correctOpacity(classify(v).a, h) (with
-//    opacity correction on this is exactly 1 - exp(-tau h)) and
-//    premultiplied colour C a, composited front to back; early termination
-//    once the accumulated alpha reaches settings.earlyTermination.
+//  - composite: the clipped interval of L mm is split into N equal
+//    segments of h = L / N; each takes the value at its midpoint (with
+//    settings.jitter: at a per-pixel hashed fraction of the segment
+//    instead), opacity correctOpacity(a, h) (with opacity correction on,
+//    exactly 1 - exp(-tau h)) and premultiplied colour C a, composited front
+//    to back; early termination once the accumulated alpha reaches
+//    settings.earlyTermination.
 //  - mip / minip: samples at the N + 1 segment ends, then golden-section
 //    refinement around the best one; average: midpoint rule.
 //  - iso: samples at the segment ends; the first one at or above the iso
 //    value brackets the hit, refined by bisection; a ray that enters at or
-//    above the iso value hits at the entry.
+//    above the iso value hits at the entry. Colour tf.evaluate(iso), shaded.
+// Classification (post-classification) evaluates the transfer function's
+// keys exactly in the shader, as TransferFunction::evaluate does, when it
+// has at most 64 keys (every preset); the base's 4096-entry table
+// (classify()) otherwise. The table smears a jump of a piecewise-constant
+// function (phantom-steps) over one cell, which alone cost up to 4/255.
 //
 // Default step (settings.stepMm == 0): a quarter of the smallest voxel
-// spacing in the world frame, i.e. half of defaultStepMm(), the same step
-// the reference uses. Then both sample at the same points and the images
-// differ only by float arithmetic, the 16-bit / float volume texture, the
-// 4096-entry transfer-function table and GPU filtering: the bound
-// of 2/255 per channel holds with a wide margin (see raycast_test.cpp for
-// the measured figures). At the half-voxel defaultStepMm the composite
-// images differ by the midpoint rule's O(h^2) error on sharp CT edges,
-// which comes close to the bound.
+// spacing in the world frame, i.e. half of defaultStepMm(), the step the
+// reference uses. Both then sample at the same points and the images
+// differ only by float against double arithmetic, the 16-bit / float
+// volume texture and GPU filtering: the bound of 2/255 per channel
+// holds with a wide margin (measured <= 0.3/255 on the CT head, see
+// raycast_test.cpp). At the half-voxel defaultStepMm() the midpoint rule's
+// own error on the CT head's sharp edges reaches ~45/255 against the
+// reference.
 //
 // Empty-space skipping (settings.emptySpaceSkipping): per brick of
 // settings.brickSize^3 voxels the min and max data value over the brick
 // and a one-voxel apron (everything a trilinear sample inside the brick
 // can reach) are computed on the CPU when the volume is set (again if the
-// brick size changes) and uploaded as an RG32F 3D texture. Per render a
-// brick counts as empty (R8 3D texture) when the transfer function's largest
-// opacity over [min, max], widened by two lookup-table cells (the table's
-// linear interpolation and the texture's quantisation reach that far), is
-// 0. The shader jumps over empty bricks to the first segment whose sample
-// point lies beyond the brick: the samples skipped all classify to zero
-// opacity, so the image does not change. In iso mode bricks whose max lies
-// below the iso value are skipped the same way. mip / minip / average do
-// not skip.
+// brick size changes) and uploaded as an RG32F 3D texture. A brick counts
+// as empty (R8 3D texture, classified again when the transfer function or
+// the brick size changes) when the transfer function's largest opacity
+// over [min, max], widened by two table cells of the value range (more
+// than the 16-bit texture's rounding and the table's reach), is 0. The
+// shader jumps over empty bricks to the first segment whose sample point
+// lies beyond the brick: the samples skipped all classify to zero opacity
+// and segments keep their places, so the image does not change. In iso
+// mode bricks whose max lies below the iso value are skipped the same way.
+// mip / minip / average do not skip.
 //
 // settings.quantizeRaySetup8bit reproduces the old ray setup through 8-bit
 // entry / exit colour textures: the clipped entry and exit points are
 // rounded to 8 bits per axis in texture coordinates (round(u * 255) / 255)
-// and the ray is stepped between the rounded points.
+// and the ray is stepped between the rounded points (its own N).
 //
 // Samples (RenderStats::samples) are counted exactly in the shader (volume
-// texture reads, gradients included, 6 per shaded sample) into a second
-// colour attachment and summed on the CPU.
+// texture reads, gradients included: 6 per shaded sample) into a second
+// colour attachment of the render target and summed on the CPU.
 //
-// No depth image (optional for GL methods).
+// Settings: the base validates them; raycast also refuses a step that
+// would take more than 2^20 steps along the longest ray through the box
+// (SettingsError naming "step"). No depth image (optional for GL methods).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -583,7 +598,9 @@ class RaycastRenderer final : public GlVolumeRenderer {
           auto [lo, hi] = std::minmax_element(row + x0, row + x1);
           for (int bz = bz0; bz <= bz1; ++bz)
             for (int by = by0; by <= by1; ++by) {
-              glm::vec2& r = brickRange_[static_cast<std::size_t>(bx) + brickCount_.x * (by + static_cast<std::size_t>(brickCount_.y) * bz)];
+              std::size_t i = static_cast<std::size_t>(bx) +
+                              brickCount_.x * (static_cast<std::size_t>(by) + static_cast<std::size_t>(brickCount_.y) * bz);
+              glm::vec2& r = brickRange_[i];
               r.x = std::min(r.x, *lo);
               r.y = std::max(r.y, *hi);
             }

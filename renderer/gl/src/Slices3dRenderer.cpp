@@ -12,9 +12,9 @@
 //    edge intersections sorted around their centroid give a convex polygon),
 //    clipped by the clip planes, fanned into triangles and drawn with
 //    drawWorldTriangles. For a view without a matrix every triangle is
-//    subdivided until each edge's projected midpoint is within 0.25 pixel of
+//    subdivided until each edge's projected midpoint is within 0.02 pixel of
 //    the midpoint of its projected ends (linear interpolation in the image is
-//    then within about that of the true mapping).
+//    then within about that of the true mapping; shells' cells likewise).
 //  - Shells: spheres centred on C, radii spaced the same way between a lower
 //    bound of the distance from C to the box (the largest signed distance to
 //    its six face planes, 0 when C is inside) and the farthest corner. Each
@@ -70,6 +70,8 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <cstdio>
+#include <cstdlib>
 
 #include "GlVolumeRenderer.h"
 #include "slitview/renderer/Error.h"
@@ -282,7 +284,8 @@ std::vector<glm::dvec3> planeSection(const Box& box, const glm::dvec3& n, double
 }
 
 // Triangles for a view without a matrix: each is split in four until every
-// edge's projected midpoint lies within 0.25 px of its projected ends' midpoint.
+// edge's projected midpoint lies within 0.02 px of its projected ends'
+// midpoint (at most 6 levels).
 class ProjectedTessellator {
  public:
   ProjectedTessellator(const View& view, std::vector<WorldVertex>& out) : view_(view), out_(out) {}
@@ -297,7 +300,10 @@ class ProjectedTessellator {
     glm::dvec2 px;
   };
   static constexpr int kMaxDepth = 6;
-  static constexpr double kTolerancePx = 0.25;
+  // Far below a pixel: a shift of the sampled point by a fraction of a
+  // pixel already shows at sharp features (MIP of a one-voxel skull on a
+  // 64-pixel phantom image: 0.1 px gave errors of 0.1, 0.02 px 0.01).
+  static constexpr double kTolerancePx = 0.02;
 
   PV vertex(const glm::dvec3& w) const { return {w, glm::dvec2(view_.project(w))}; }
 
@@ -330,27 +336,46 @@ class ProjectedTessellator {
   std::vector<WorldVertex>& out_;
 };
 
-// Unit directions, three per triangle, of a grid over the gnomonic
-// rectangle [x0, x1] x [y0, y1] around axis a (with u, v), uniform in angle.
+// A shell mesh: unit directions from the centre, two triangles (six
+// directions) per grid cell, and per cell a bound for culling: every point
+// of the cell's two flat triangles on the shell of radius r lies within
+// r * reach of centre + r * axis.
+struct ShellMesh {
+  std::vector<glm::vec3> dirs;
+  std::vector<glm::dvec3> axis;
+  std::vector<double> reach;
+};
+
+// A grid over the gnomonic rectangle [tan ax0, tan ax1] x [tan ay0, tan ay1]
+// around axis a (with u, v), uniform in angle.
 void gnomonicGrid(const glm::dvec3& a, const glm::dvec3& u, const glm::dvec3& v, double ax0, double ax1,
-                  double ay0, double ay1, int perQuarter, std::vector<glm::vec3>& out) {
+                  double ay0, double ay1, int perQuarter, ShellMesh& out) {
   int nx = std::max(1, static_cast<int>(std::ceil((ax1 - ax0) / (0.5 * kPi) * perQuarter - 1e-9)));
   int ny = std::max(1, static_cast<int>(std::ceil((ay1 - ay0) / (0.5 * kPi) * perQuarter - 1e-9)));
   auto dir = [&](int i, int j) {
     double x = std::tan(ax0 + (ax1 - ax0) * i / nx), y = std::tan(ay0 + (ay1 - ay0) * j / ny);
-    return glm::vec3(glm::normalize(a + x * u + y * v));
+    return glm::normalize(a + x * u + y * v);
   };
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
-      glm::vec3 p00 = dir(i, j), p10 = dir(i + 1, j), p01 = dir(i, j + 1), p11 = dir(i + 1, j + 1);
-      out.insert(out.end(), {p00, p10, p11, p00, p11, p01});
+      glm::dvec3 p00 = dir(i, j), p10 = dir(i + 1, j), p01 = dir(i, j + 1), p11 = dir(i + 1, j + 1);
+      for (const glm::dvec3* p : {&p00, &p10, &p11, &p00, &p11, &p01}) out.dirs.emplace_back(*p);
+      glm::dvec3 centre = glm::normalize(p00 + p10 + p01 + p11);
+      double beta = 0.0;  // largest angle from the cell's axis to a corner
+      for (const glm::dvec3* p : {&p00, &p10, &p01, &p11})
+        beta = std::max(beta, std::acos(std::clamp(glm::dot(centre, *p), -1.0, 1.0)));
+      // A point of the flat triangles is at distance s in [r cos(beta), r]
+      // from the centre, within beta of the axis: at most
+      // 2 r sin(beta / 2) + r (1 - cos(beta)) from centre + r axis.
+      out.axis.push_back(centre);
+      out.reach.push_back(2.0 * std::sin(0.5 * beta) + (1.0 - std::cos(beta)) + 1e-6);
     }
   }
 }
 
-// Directions of a shell mesh that covers the box as seen from c.
-std::vector<glm::vec3> shellDirections(const Box& box, const glm::dvec3& c, bool cInside, int perQuarter) {
-  std::vector<glm::vec3> out;
+// A shell mesh that covers the box as seen from c.
+ShellMesh shellMesh(const Box& box, const glm::dvec3& c, bool cInside, int perQuarter) {
+  ShellMesh out;
   glm::dvec3 axis = box.centre - c;
   double al = glm::length(axis);
   bool whole = cInside || !(al > 1e-9 * box.size);
@@ -382,9 +407,9 @@ std::vector<glm::vec3> shellDirections(const Box& box, const glm::dvec3& c, bool
   }
   // A cube-sphere: six faces of 90 x 90 degrees.
   for (int k = 0; k < 3; ++k) {
-    for (double s : {-1.0, 1.0}) {
+    for (double sign : {-1.0, 1.0}) {
       glm::dvec3 fa(0.0), fu(0.0), fv(0.0);
-      fa[k] = s;
+      fa[k] = sign;
       fu[(k + 1) % 3] = 1.0;
       fv[(k + 2) % 3] = 1.0;
       gnomonicGrid(fa, fu, fv, -0.25 * kPi, 0.25 * kPi, -0.25 * kPi, 0.25 * kPi, perQuarter, out);
@@ -393,17 +418,52 @@ std::vector<glm::vec3> shellDirections(const Box& box, const glm::dvec3& c, bool
   return out;
 }
 
+// Which cells of a shell mesh can meet the box on the shell of radius r:
+// the cell's bounding ball, taken to the volume frame, against the box grown
+// by the ball's radius there (conservative for any affine scene transform).
+class ShellCuller {
+ public:
+  ShellCuller(const ShellMesh& mesh, const FrameSetup& f, const glm::dvec3& c) : mesh_(mesh) {
+    glm::dmat3 lin(f.worldToVolume);
+    cVol_ = glm::dvec3(f.worldToVolume * glm::dvec4(c, 1.0));
+    axisVol_.reserve(mesh.axis.size());
+    for (const auto& ax : mesh.axis) axisVol_.push_back(lin * ax);
+    // The Frobenius norm bounds the spectral norm: a world ball of radius
+    // rho lies within rho * norm of its centre in the volume frame.
+    double fro = 0.0;
+    for (int i = 0; i < 3; ++i) fro += glm::dot(lin[i], lin[i]);
+    norm_ = std::sqrt(fro);
+    lo_ = f.boxMinVol;
+    hi_ = f.boxMaxVol;
+  }
+  bool meets(std::size_t cell, double r) const {
+    glm::dvec3 p = cVol_ + r * axisVol_[cell];
+    double grow = r * mesh_.reach[cell] * norm_;
+    for (int k = 0; k < 3; ++k)
+      if (p[k] < lo_[k] - grow || p[k] > hi_[k] + grow) return false;
+    return true;
+  }
+
+ private:
+  const ShellMesh& mesh_;
+  glm::dvec3 cVol_{0.0}, lo_{0.0}, hi_{0.0};
+  std::vector<glm::dvec3> axisVol_;
+  double norm_ = 1.0;
+};
+
 class Slices3dRenderer final : public GlVolumeRenderer {
  public:
   explicit Slices3dRenderer(GlContext& context) : GlVolumeRenderer(context) {
     glGenVertexArrays(1, &shellVao_);
     glGenBuffers(1, &shellVbo_);
+    glGenBuffers(1, &shellIbo_);
     quad_.emplace();
     checkGlError("Slices3dRenderer()");
   }
   ~Slices3dRenderer() override {
     if (glApiOwner() != &context()) return;  // the context is gone; it took the objects with it
     if (shellVbo_) glDeleteBuffers(1, &shellVbo_);
+    if (shellIbo_) glDeleteBuffers(1, &shellIbo_);
     if (shellVao_) glDeleteVertexArrays(1, &shellVao_);
     if (query_) glDeleteQueries(1, &query_);
     scratch_.reset();
@@ -428,7 +488,8 @@ class Slices3dRenderer final : public GlVolumeRenderer {
   void drawShells(const FrameSetup& f, Frame& fr, const Box& box);
   void drawFaces(const FrameSetup& f, const Frame& fr, const Box& box);
 
-  GLuint shellVao_ = 0, shellVbo_ = 0, query_ = 0;
+  std::size_t debugTriangles_ = 0;
+  GLuint shellVao_ = 0, shellVbo_ = 0, shellIbo_ = 0, query_ = 0;
   std::optional<Framebuffer> scratch_;
   std::optional<FullscreenQuad> quad_;
 };
@@ -516,7 +577,9 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
   std::vector<WorldVertex> vertices;
   ProjectedTessellator tess(*f.view, vertices);
   double base = glm::dot(n, fr.eye);
+  debugTriangles_ = 0;
   auto flush = [&] {
+    debugTriangles_ += vertices.size();
     drawWorldTriangles(vertices, f);
     vertices.clear();
   };
@@ -539,6 +602,7 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
     if (vertices.size() > (1u << 20)) flush();  // keep the buffers modest; draws stay in order
   }
   flush();
+  if (std::getenv("S3D_DEBUG")) std::fprintf(stderr, "planes: %d slices, %zu triangles\n", count, debugTriangles_ / 3);
 }
 
 void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box) {
@@ -550,10 +614,25 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
   auto [count, spacing] = surfaceSpacing(rmin, rmax, f.settings->slices, defaultStepMm(volume(), *f.scene));
   if (count == 0) return;
   fr.spacing = spacing;
-  std::vector<glm::vec3> dirs = shellDirections(box, c, cInside, f.settings->shellTessellation);
-  if (dirs.empty()) return;
+  ShellMesh mesh = shellMesh(box, c, cInside, f.settings->shellTessellation);
+  if (mesh.dirs.empty()) return;
+  ShellCuller culler(mesh, f, c);
+  const std::size_t cells = mesh.axis.size();
 
   if (fr.rays != RayModel::PerVertex) {
+    // One direction mesh, moved to each radius by the vertex shader; per
+    // shell an index range of the cells that can meet the box.
+    std::vector<GLuint> indices;
+    std::vector<std::pair<std::size_t, std::size_t>> ranges(count);  // first, count
+    for (int k = 0; k < count; ++k) {
+      double r = rmin + (k + 0.5) * spacing;
+      ranges[k].first = indices.size();
+      for (std::size_t cell = 0; cell < cells; ++cell)
+        if (culler.meets(cell, r))
+          for (GLuint i = 0; i < 6; ++i) indices.push_back(static_cast<GLuint>(6 * cell) + i);
+      ranges[k].second = indices.size() - ranges[k].first;
+    }
+    if (indices.empty()) return;
     GLuint prog = program("slices3d-shells", kShellVertexShader, kSliceFragment);
     setSliceUniforms(prog, f, fr, 1);
     glm::mat4 m(*f.view->matrix());
@@ -563,13 +642,18 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
     GLint radius = glGetUniformLocation(prog, "uRadius");
     glBindVertexArray(shellVao_);
     glBindBuffer(GL_ARRAY_BUFFER, shellVbo_);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(dirs.size() * sizeof(glm::vec3)), dirs.data(),
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(mesh.dirs.size() * sizeof(glm::vec3)), mesh.dirs.data(),
                  GL_STREAM_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, shellIbo_);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(GLuint)), indices.data(),
+                 GL_STREAM_DRAW);
     for (int k = 0; k < count; ++k) {  // nearest first
+      if (ranges[k].second == 0) continue;
       glUniform1f(radius, static_cast<float>(rmin + (k + 0.5) * spacing));
-      glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(dirs.size()));
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(ranges[k].second), GL_UNSIGNED_INT,
+                     reinterpret_cast<const void*>(ranges[k].first * sizeof(GLuint)));
     }
     glBindVertexArray(0);
     return;
@@ -578,19 +662,19 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
   GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
   setSliceUniforms(prog, f, fr, 1);
   std::vector<WorldVertex> vertices;
-  vertices.reserve(dirs.size());
+  ProjectedTessellator tess(*f.view, vertices);
   for (int k = 0; k < count; ++k) {
     double r = rmin + (k + 0.5) * spacing;
-    vertices.clear();
-    for (const auto& d : dirs) {
-      glm::dvec3 w = c + r * glm::dvec3(d);
-      glm::dvec3 px = f.view->project(w);
-      glm::dvec3 rd = f.view->ray(px.x, px.y).direction;
-      double l = glm::length(rd);
-      glm::vec3 dir = l > 0.0 && std::isfinite(l) ? glm::vec3(rd / l) : glm::vec3(0.0f);
-      vertices.push_back({glm::vec3(w), glm::vec4(dir, 0.0f)});
+    for (std::size_t cell = 0; cell < cells; ++cell) {
+      if (!culler.meets(cell, r)) continue;
+      for (std::size_t i = 6 * cell; i < 6 * cell + 6; i += 3)
+        tess.triangle(c + r * glm::dvec3(mesh.dirs[i]), c + r * glm::dvec3(mesh.dirs[i + 1]),
+                      c + r * glm::dvec3(mesh.dirs[i + 2]));
     }
-    drawWorldTriangles(vertices, f);
+    if (vertices.size() > (1u << 18) || k + 1 == count) {  // draws stay in order
+      drawWorldTriangles(vertices, f);
+      vertices.clear();
+    }
   }
 }
 

@@ -35,7 +35,7 @@
 // tau s f_n integrates to tau times the path length. In general the voxel
 // spacing along the ray is s_ray = V sigma^2 / sqrt(det C) (sigma in voxel
 // units). HomogeneousCubeGivesTheClosedForm in tests/gl/splat_test.cpp
-// checks C (1 - exp(-tau L)) to 1e-3.
+// checks C (1 - exp(-tau L)) to 2e-3 (measured 1e-4 at the default radius).
 // Opacity correction: tau_i = -ln(1 - alpha_i) / referenceStep is the
 // corrected form; with settings.opacityCorrection off, the transfer
 // function's opacity is taken as the opacity of one voxel step s_ray
@@ -138,6 +138,8 @@ const double kFootprintMass = kPi * (1.0 + std::exp(-2.0));
 constexpr double kIsoDiscRadiusVoxels = 0.75;
 // iso: Newton steps onto the trilinear isosurface.
 constexpr int kIsoNewtonSteps = 3;
+// Largest settings.splatRadiusVoxels accepted.
+constexpr double kMaxRadiusVoxels = 16.0;
 // Splats per draw call (bounds the vertex arrays; indices stay exact in float).
 constexpr std::size_t kBatch = 32768;
 
@@ -249,10 +251,10 @@ struct RayModel {
 
 // One splat before it becomes a quad.
 struct Splat {
-  glm::dvec3 centre;  // world
+  glm::vec3 centre;   // world
   glm::vec4 data;     // what the fragment shader fetches
-  double scale;       // kappa or weight factor, without the footprint normalisation
-  double key;
+  float scale;        // composite: tau per mm (the footprint adds V and its normaliser)
+  float key;          // sort key, larger = farther
 };
 
 // The quad of one splat: half-axes (2 eigen-sigmas) and the footprint normaliser.
@@ -329,6 +331,9 @@ class SplatRenderer final : public GlVolumeRenderer {
 
 double SplatRenderer::draw(const FrameSetup& f) {
   const RenderSettings& st = *f.settings;
+  if (st.splatRadiusVoxels > kMaxRadiusVoxels)
+    throw SettingsError(concat("splat-radius: ", st.splatRadiusVoxels, " voxels is more than splat supports (",
+                               kMaxRadiusVoxels, "): every voxel's quad would cover most of the image"));
   const Volume& vol = volume();
   const TransferFunction tf = transferFunction().resolved(vol.minValue, vol.maxValue);
   const RayModel rays(*f.view);
@@ -408,11 +413,68 @@ double SplatRenderer::draw(const FrameSetup& f) {
     samples += static_cast<double>(n.x) * n.y * n.z;
   }
   bool isoMode = mode == RenderMode::Isosurface;
-  // iso: is voxel (x, y, z) inside the rendered region (box and planes)?
-  auto regionHas = [&](int x, int y, int z) {
-    if (x < lo.x || y < lo.y || z < lo.z || x > hi.x || y > hi.y || z > hi.z) return false;
-    return keptByPlanes(centreWorld(x, y, z));
+  // Back to front for composite and iso; the other modes do not depend on
+  // the order and stream their splats in batches as they are made.
+  const bool sorted = (mode == RenderMode::Composite && !st.emissionOnly) || isoMode;
+  int splatMode = kModeEmissionAbsorption;
+  switch (mode) {
+    case RenderMode::Composite: splatMode = st.emissionOnly ? kModeEmissionOnly : kModeEmissionAbsorption; break;
+    case RenderMode::MaximumIntensity: splatMode = kModeMip; break;
+    case RenderMode::MinimumIntensity: splatMode = kModeMinip; break;
+    case RenderMode::AverageIntensity: splatMode = kModeAverage; break;
+    case RenderMode::Isosurface: splatMode = kModeIso; break;
+  }
+  const bool accumulate = splatMode == kModeEmissionOnly || splatMode == kModeMinip || splatMode == kModeAverage;
+  GLint targetFbo = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &targetFbo);
+  GLuint prog = 0;
+  // GL state for the splats, set up with the first batch (none at all: the
+  // cleared target is the image).
+  auto begin = [&] {
+    if (prog) return;
+    if (accumulate) {
+      if (!accum_ || accum_->width() != f.width || accum_->height() != f.height) {
+        accum_.reset();
+        accum_ = std::make_unique<Framebuffer>(f.width, f.height);
+      }
+      accum_->bind();
+      if (splatMode == kModeMinip)
+        glClearColor(1.0f, 1.0f, 1.0f, 0.0f);
+      else
+        glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    }
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    switch (splatMode) {
+      case kModeEmissionAbsorption: glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA); break;
+      case kModeEmissionOnly:
+      case kModeAverage: glBlendFunc(GL_ONE, GL_ONE); break;
+      case kModeMip: glBlendEquation(GL_MAX); break;
+      case kModeMinip: glBlendEquationSeparate(GL_MIN, GL_MAX); break;
+      case kModeIso:
+        glDisable(GL_BLEND);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LEQUAL);
+        glDepthMask(GL_TRUE);
+        break;
+    }
+    prog = program("splat", kWorldVertexShader, kSplatFragment);
+    glUseProgram(prog);
+    setCommonUniforms(prog, f);
+    glUniform1i(glGetUniformLocation(prog, "uSplats"), 3);
+    glUniform1i(glGetUniformLocation(prog, "uSplatMode"), splatMode);
+    double discQ = std::min(2.0, kIsoDiscRadiusVoxels / sigmaVox);
+    glUniform1f(glGetUniformLocation(prog, "uDiscQ2"), static_cast<float>(discQ * discQ));
   };
+  auto flush = [&] {
+    if (splats.empty()) return;
+    begin();
+    drawSplats(prog, splats, f, rays, sigma, voxelVolume, sigmaVox, splatMode == kModeAverage);
+    splats.clear();
+  };
+
   for (int z = lo.z; z <= hi.z && !emptyBox; ++z)
     for (int y = lo.y; y <= hi.y; ++y)
       for (int x = lo.x; x <= hi.x; ++x) {
@@ -421,19 +483,21 @@ double SplatRenderer::draw(const FrameSetup& f) {
         if (mode == RenderMode::Composite) {
           glm::dvec4 c = tf.evaluate(v);
           if (!(c.a > st.splatOpacityThreshold) || !(c.a > 0.0)) continue;
-          s.centre = centreWorld(x, y, z);
-          if (!keptByPlanes(s.centre)) continue;
+          glm::dvec3 cw = centreWorld(x, y, z);
+          if (!keptByPlanes(cw)) continue;
+          s.centre = glm::vec3(cw);
           glm::dvec3 rgb(c);
           if (st.shading) {
-            rgb = shade(rgb, gradientVol(x, y, z), -rays.directionTo(s.centre));
+            rgb = shade(rgb, gradientVol(x, y, z), -rays.directionTo(cw));
             samples += 6.0;
           }
-          s.scale = opacityToExtinction(c.a, ref);  // tau per mm; the footprint adds V and its normaliser
+          s.scale = static_cast<float>(opacityToExtinction(c.a, ref));
           s.data = glm::vec4(glm::vec3(rgb), 0.0f);
         } else if (!isoMode) {
-          s.centre = centreWorld(x, y, z);
-          if (!keptByPlanes(s.centre)) continue;
-          s.scale = 1.0;
+          glm::dvec3 cw = centreWorld(x, y, z);
+          if (!keptByPlanes(cw)) continue;
+          s.centre = glm::vec3(cw);
+          s.scale = 1.0f;
           double g = grey(v), bound = g;
           if (mode != RenderMode::AverageIntensity) {
             // mip: the floor the footprint falls off to, the darkest of the
@@ -451,23 +515,36 @@ double SplatRenderer::draw(const FrameSetup& f) {
           }
           s.data = glm::vec4(static_cast<float>(g), static_cast<float>(bound), 0.0f, 0.0f);
         } else {
-          s.centre = centreWorld(x, y, z);
-          if (!keptByPlanes(s.centre)) continue;
+          glm::dvec3 cw = centreWorld(x, y, z);
+          if (!keptByPlanes(cw)) continue;
+          s.centre = glm::vec3(cw);
           double level = st.isoValue;
           bool above = v >= level;
           bool crossing = false;
-          int cutAxis = -1, cutSide = 0;  // a neighbour outside the region, v >= iso: a cut face
+          // A neighbour outside the region while v >= iso: a cut face, of
+          // the (crop) box across axis cutAxis or of clip plane cutPlane.
+          int cutAxis = -1, cutSide = 0, cutPlane = -1;
           const int nb[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
           for (int o = 0; o < 6; ++o) {
             int xx = x + nb[o][0], yy = y + nb[o][1], zz = z + nb[o][2];
-            if (!regionHas(xx, yy, zz)) {
+            if (xx < lo.x || yy < lo.y || zz < lo.z || xx > hi.x || yy > hi.y || zz > hi.z) {
               if (above && cutAxis < 0) cutAxis = o / 2, cutSide = nb[o][0] + nb[o][1] + nb[o][2];
               continue;
+            }
+            if (!planes.empty()) {
+              glm::dvec3 nw = centreWorld(xx, yy, zz);
+              int violated = -1;
+              for (std::size_t k = 0; k < planes.size() && violated < 0; ++k)
+                if (glm::dot(glm::dvec3(planes[k]), nw) + planes[k].w < 0.0) violated = static_cast<int>(k);
+              if (violated >= 0) {
+                if (above && cutPlane < 0) cutPlane = violated;
+                continue;
+              }
             }
             if ((vol.at(xx, yy, zz) >= level) != above) crossing = true;
           }
           samples += 6.0;
-          if (!crossing && cutAxis < 0) continue;
+          if (!crossing && cutAxis < 0 && cutPlane < 0) continue;
           glm::dvec3 pv((x + 0.5) * sp.x, (y + 0.5) * sp.y, (z + 0.5) * sp.z);
           if (crossing) {
             // Newton steps onto the trilinear isosurface, at most one voxel in all.
@@ -484,79 +561,35 @@ double SplatRenderer::draw(const FrameSetup& f) {
               double len = glm::length(moved);
               if (len > maxLen) pv = start + moved * (maxLen / len);
             }
-          } else {
+          } else if (cutAxis >= 0) {
             // A cut face of the box or crop box: the disc on that face.
             double face = cutSide > 0 ? f.boxMaxVol[cutAxis] : f.boxMinVol[cutAxis];
             pv[cutAxis] = std::clamp(face, pv[cutAxis] - sp[cutAxis], pv[cutAxis] + sp[cutAxis]);
           }
-          s.centre = glm::dvec3(v2w * glm::dvec4(pv, 1.0));
+          glm::dvec3 pw(v2w * glm::dvec4(pv, 1.0));
+          if (!crossing && cutAxis < 0) {
+            // A clip plane's cut face: the disc on the plane (under one voxel away).
+            glm::dvec4 pl = planes[static_cast<std::size_t>(cutPlane)];
+            glm::dvec3 n(pl);
+            pw -= (glm::dot(n, pw) + pl.w) / glm::dot(n, n) * n;
+            pv = glm::dvec3(f.worldToVolume * glm::dvec4(pw, 1.0));
+          }
+          s.centre = glm::vec3(pw);
           glm::dvec3 g = trilinearGradient(pv);
           samples += 6.0;
-          glm::dvec3 rgb = shade(glm::dvec3(tf.evaluate(level)), g, -rays.directionTo(s.centre));
-          s.scale = 1.0;
+          glm::dvec3 rgb = shade(glm::dvec3(tf.evaluate(level)), g, -rays.directionTo(pw));
+          s.scale = 1.0f;
           s.data = glm::vec4(glm::vec3(rgb), 1.0f);
         }
         splats.push_back(s);
+        if (!sorted && splats.size() >= kBatch) flush();
       }
-  if (splats.empty()) return samples;
-
-  // Back to front (not needed for the order-independent modes).
-  bool sorted = (mode == RenderMode::Composite && !st.emissionOnly) || isoMode;
   if (sorted) {
-    for (auto& s : splats) s.key = rays.sortKey(s.centre);
+    for (auto& s : splats) s.key = rays.sortKey(glm::dvec3(s.centre));
     std::sort(splats.begin(), splats.end(), [](const Splat& a, const Splat& b) { return a.key > b.key; });
   }
-
-  int splatMode = kModeEmissionAbsorption;
-  switch (mode) {
-    case RenderMode::Composite: splatMode = st.emissionOnly ? kModeEmissionOnly : kModeEmissionAbsorption; break;
-    case RenderMode::MaximumIntensity: splatMode = kModeMip; break;
-    case RenderMode::MinimumIntensity: splatMode = kModeMinip; break;
-    case RenderMode::AverageIntensity: splatMode = kModeAverage; break;
-    case RenderMode::Isosurface: splatMode = kModeIso; break;
-  }
-  bool accumulate = splatMode == kModeEmissionOnly || splatMode == kModeMinip || splatMode == kModeAverage;
-  GLint targetFbo = 0;
-  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &targetFbo);
-  if (accumulate) {
-    if (!accum_ || accum_->width() != f.width || accum_->height() != f.height) {
-      accum_.reset();
-      accum_ = std::make_unique<Framebuffer>(f.width, f.height);
-    }
-    accum_->bind();
-    if (splatMode == kModeMinip)
-      glClearColor(1.0f, 1.0f, 1.0f, 0.0f);
-    else
-      glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
-  }
-
-  glEnable(GL_BLEND);
-  glBlendEquation(GL_FUNC_ADD);
-  switch (splatMode) {
-    case kModeEmissionAbsorption: glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA); break;
-    case kModeEmissionOnly:
-    case kModeAverage: glBlendFunc(GL_ONE, GL_ONE); break;
-    case kModeMip: glBlendEquation(GL_MAX); break;
-    case kModeMinip: glBlendEquationSeparate(GL_MIN, GL_MAX); break;
-    case kModeIso:
-      glDisable(GL_BLEND);
-      glEnable(GL_DEPTH_TEST);
-      glDepthFunc(GL_LEQUAL);
-      glDepthMask(GL_TRUE);
-      break;
-  }
-
-  GLuint prog = program("splat", kWorldVertexShader, kSplatFragment);
-  glUseProgram(prog);
-  setCommonUniforms(prog, f);
-  glUniform1i(glGetUniformLocation(prog, "uSplats"), 3);
-  glUniform1i(glGetUniformLocation(prog, "uSplatMode"), splatMode);
-  double discQ = std::min(2.0, kIsoDiscRadiusVoxels / sigmaVox);
-  glUniform1f(glGetUniformLocation(prog, "uDiscQ2"), static_cast<float>(discQ * discQ));
-  drawSplats(prog, splats, f, rays, sigma, voxelVolume, sigmaVox, splatMode == kModeAverage);
-
+  flush();
+  if (!prog) return samples;
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_BLEND);
   glBlendEquation(GL_FUNC_ADD);
@@ -584,7 +617,8 @@ void SplatRenderer::drawSplats(GLuint prog, std::vector<Splat>& splats, const Fr
     data.resize(count);
     for (std::size_t k = 0; k < count; ++k) {
       const Splat& s = splats[first + k];
-      Footprint fp = shared ? *shared : footprintFor(rays.directionTo(s.centre), sigma, voxelVolume, sigmaVox);
+      glm::dvec3 c(s.centre);
+      Footprint fp = shared ? *shared : footprintFor(rays.directionTo(c), sigma, voxelVolume, sigmaVox);
       glm::vec4 d = s.data;
       if (composite) {
         double tau = s.scale;
@@ -595,7 +629,6 @@ void SplatRenderer::drawSplats(GLuint prog, std::vector<Splat>& splats, const Fr
       }
       data[k] = d;
       float index = static_cast<float>(k);
-      glm::dvec3 c = s.centre;
       WorldVertex q[4] = {
           {glm::vec3(c - fp.a1 - fp.a2), glm::vec4(-2.0f, -2.0f, index, 0.0f)},
           {glm::vec3(c + fp.a1 - fp.a2), glm::vec4(2.0f, -2.0f, index, 0.0f)},

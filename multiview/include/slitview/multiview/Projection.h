@@ -120,7 +120,8 @@ class HybridView : public View {
 std::unique_ptr<View> makeView(const DisplayGeometry& g, ProjectionModel model, int view, int views,
                                const DepthRange& depth);
 std::unique_ptr<View> makeView(const DisplayGeometry& g, ProjectionModel model, int view, int views);
-// All N views of one frame, view 0 leftmost.
+// All N views of one frame, view 0 leftmost. The depth range sets the near /
+// far planes of the matrix models (hybrid has none and ignores it).
 std::vector<std::unique_ptr<View>> makeViews(const DisplayGeometry& g, ProjectionModel model, int views,
                                              const DepthRange& depth);
 std::vector<std::unique_ptr<View>> makeViews(const DisplayGeometry& g, ProjectionModel model, int views);
