@@ -11,6 +11,11 @@
 #include "Commands.h"
 #include "RenderOptions.h"
 #include "slitview/gl/Methods.h"
+#include "slitview/multiview/DisplayGeometry.h"
+#include "slitview/multiview/Frames.h"
+#include "slitview/multiview/Projection.h"
+#include "slitview/multiview/Quilt.h"
+#include "slitview/multiview/RenderFrame.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -29,9 +34,161 @@ struct RenderCmdArgs {
   std::string out;
   bool exr = false;
   std::string background = "0,0,0";
+  // Display mode (--display): the N views of a scanning-slit display.
+  std::string display;
+  std::string model = "hybrid";
+  int views = 0;  // 0 = one per slit
+  bool strips = false;
+  std::string eye;  // X,Y,Z: the ideal view from this eye
+  double depthFrontMm = -1.0, depthBackMm = -1.0;
+  double rotateYDeg = 0.0, rotateXDeg = 0.0;
+  bool noQuilt = false;
 };
 
+// The patient rotation of sceneForVolume without its centring: a 3x3 that
+// maps volume axes to display axes.
+glm::dmat3 orientationOf(const Volume& volume, const std::string& orient) {
+  glm::dmat4 m = sceneForVolume(volume, orient).volumeToWorld;
+  return glm::dmat3(m);
+}
+
+// The scene for a display: the volume turned by --orient, then fitted into
+// the screen with the depth budget (multiview::fitScene) and turned by
+// --rotate-y / --rotate-x.
+Scene displayScene(const Volume& volume, const RenderCmdArgs& a, const multiview::DisplayGeometry& g,
+                   const multiview::DepthRange& budget) {
+  glm::dmat3 r = orientationOf(volume, a.orient);
+  glm::dvec3 e = volume.extentMm();
+  glm::dvec3 rotated = glm::abs(r[0]) * e.x + glm::abs(r[1]) * e.y + glm::abs(r[2]) * e.z;
+  multiview::SceneTransform fit = multiview::fitScene(rotated, g, budget.frontMm, budget.backMm, a.rotateYDeg, a.rotateXDeg);
+  glm::dmat4 toRotatedBox = glm::translate(glm::dmat4(1.0), 0.5 * rotated) * glm::dmat4(r) *
+                            glm::translate(glm::dmat4(1.0), -0.5 * e);
+  return Scene{fit.volumeToWorld(rotated) * toRotatedBox};
+}
+
+nlohmann::json matrixJson(const glm::dmat4& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({m[0][r], m[1][r], m[2][r], m[3][r]});
+  return rows;
+}
+
+std::string indexed(const char* stem, int i, const char* ext) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s_%02d%s", stem, i, ext);
+  return buf;
+}
+
+int runDisplayRender(const RenderCmdArgs& a) {
+  RenderSettings settings = renderSettingsFromArgs(a.render);
+  multiview::DisplayGeometry g = multiview::loadDisplayGeometry(a.display);
+  for (const auto& w : multiview::geometryWarnings(g)) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
+  multiview::ProjectionModel model = multiview::parseProjectionModel(a.model);
+  int views = a.views > 0 ? a.views : g.slits;
+  if (a.views < 0) throw SettingsError("--views: must be >= 1 (0 = one per slit)");
+  multiview::checkViewCount(g, model, views);
+  auto bg = parseNumbers(a.background, 3, "--background");
+  glm::vec3 background(bg[0], bg[1], bg[2]);
+  std::optional<glm::dvec3> eye;
+  if (!a.eye.empty()) {
+    auto e = parseNumbers(a.eye, 3, "--eye");
+    eye = glm::dvec3(e[0], e[1], e[2]);
+    if (eye->z <= 0) throw SettingsError("--eye: the eye must be in front of the screen (z > 0)");
+  }
+  // The fit's depth budget: by default the volume straddles the screen plane,
+  // 0.4 D in front of it and 1.0 D behind (tearing grows with |z|, DESIGN.md).
+  multiview::DepthRange budget{0.4 * g.shutterDistanceMm, 1.0 * g.shutterDistanceMm};
+  if (a.depthFrontMm >= 0) budget.frontMm = a.depthFrontMm;
+  if (a.depthBackMm >= 0) budget.backMm = a.depthBackMm;
+  if (budget.frontMm >= g.shutterDistanceMm)
+    throw SettingsError(concat("--depth-front: ", budget.frontMm, " mm reaches the shutter (D = ", g.shutterDistanceMm, " mm)"));
+  multiview::DepthRange clipRange = multiview::defaultDepthRange(g);
+
+  auto context = contextFor(a.render);
+  auto renderer = gl::createRenderer(a.render.method, context.get());
+  auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
+  TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
+  Scene scene = displayScene(*volume, a, g, budget);
+  renderer->setVolume(volume);
+  renderer->setTransferFunction(tf);
+
+  fs::path out(a.out);
+  fs::create_directories(out);
+  nlohmann::json j;
+  j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
+                 {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
+  j["settings"] = renderSettingsJson(a.render, settings);
+  j["display"] = nlohmann::json::parse(multiview::displayGeometryJson(g));
+  j["scene"] = {{"volume_to_world", matrixJson(scene.volumeToWorld)}, {"orient", a.orient},
+                {"depth_front_mm", budget.frontMm}, {"depth_back_mm", budget.backMm},
+                {"rotate_y_deg", a.rotateYDeg}, {"rotate_x_deg", a.rotateXDeg}};
+  if (context) {
+    auto info = context->info();
+    j["gl"] = {{"backend", info.backend}, {"renderer", info.renderer}, {"version", info.version}};
+  }
+
+  if (eye) {
+    // The single ideal view from the eye through the screen rectangle.
+    multiview::EyeView view = multiview::idealView(g, *eye, clipRange);
+    RenderResult r = renderer->render(view, scene, settings);
+    writeImage(out / "ideal.png", overBackground(r.image, background));
+    if (a.exr) writeImage(out / "ideal.exr", r.image);
+    j["ideal"] = {{"eye_mm", {eye->x, eye->y, eye->z}}, {"matrix", matrixJson(*view.matrix())},
+                  {"seconds", r.stats.seconds}, {"pixels", r.stats.pixels}};
+    std::ofstream(out / "ideal.json") << j.dump(2) << "\n";
+    std::printf("ideal view from (%g, %g, %g) mm: %.3f s -> %s\n", eye->x, eye->y, eye->z, r.stats.seconds,
+                (out / "ideal.png").c_str());
+    return kOk;
+  }
+
+  Progress progress("rendering views", views);
+  multiview::FrameRenderResult fr = multiview::renderFrame(*renderer, g, scene, settings, model, views, a.strips,
+                                                           clipRange, [&](int done, int) { progress.step(done); });
+  auto viewList = multiview::makeViews(g, model, views, clipRange);
+  nlohmann::json perView = nlohmann::json::array();
+  for (int v = 0; v < views; ++v) {
+    writeImage(out / "views" / indexed("view", v, ".png"), overBackground(fr.views[v], background));
+    if (a.exr) writeImage(out / "views" / indexed("view", v, ".exr"), fr.views[v]);
+    glm::dvec3 c = viewList[v]->centreOfProjection();
+    nlohmann::json pv{{"index", v}, {"centre_of_projection_mm", {c.x, c.y, c.z}},
+                      {"seconds", fr.viewStats[v].seconds}, {"pixels", fr.viewStats[v].pixels},
+                      {"samples", fr.viewStats[v].samples}};
+    if (auto m = viewList[v]->matrix()) pv["matrix"] = matrixJson(*m);
+    else pv["matrix"] = nullptr;  // hybrid: no 4x4 matrix; see DESIGN.md
+    auto [s0, s1] = multiview::slitsOfView(g, v, views);
+    if (model != multiview::ProjectionModel::Eye) pv["slits"] = {s0, s1};
+    perView.push_back(pv);
+  }
+  for (std::size_t k = 0; k < fr.frames.size(); ++k) {
+    writeImage(out / "frames" / indexed("frame", static_cast<int>(k), ".png"), overBackground(fr.frames[k], background));
+    if (a.exr) writeImage(out / "frames" / indexed("frame", static_cast<int>(k), ".exr"), fr.frames[k]);
+  }
+  std::string quiltPath;
+  if (!a.noQuilt) {
+    std::vector<ImageRGBA> opaque;
+    for (const auto& v : fr.views) opaque.push_back(overBackground(v, background));
+    quiltPath = multiview::writeQuilt(out, "quilt", opaque).filename().string();
+  }
+  j["model"] = multiview::projectionModelName(model);
+  j["views"] = views;
+  j["strips_only"] = a.strips;
+  j["per_view"] = perView;
+  j["frames"] = static_cast<int>(fr.frames.size());
+  j["quilt"] = quiltPath.empty() ? nlohmann::json(nullptr) : nlohmann::json(quiltPath);
+  j["seconds"] = fr.seconds;
+  j["seconds_per_view"] = fr.seconds / views;
+  j["pixels_rendered"] = fr.pixelsRendered;
+  j["pixels_full"] = fr.pixelsFull;
+  j["pixel_share"] = fr.pixelsRendered / fr.pixelsFull;
+  std::ofstream(out / "render.json") << j.dump(2) << "\n";
+  std::printf("%s %s, %d %s views%s on %s: %.2f s (%.3f s per view), %.1f%% of the pixels -> %s\n",
+              a.render.method.c_str(), a.render.mode.c_str(), views, a.model.c_str(), a.strips ? " (strips only)" : "",
+              g.name.c_str(), fr.seconds, fr.seconds / views, 100.0 * fr.pixelsRendered / fr.pixelsFull,
+              out.c_str());
+  return kOk;
+}
+
 int runRender(const RenderCmdArgs& a) {
+  if (!a.display.empty() || !a.eye.empty()) return runDisplayRender(a);
   RenderSettings settings = renderSettingsFromArgs(a.render);
   auto [w, h] = parseSize(a.size, "--size");
   auto bg = parseNumbers(a.background, 3, "--background");
@@ -105,7 +262,7 @@ Scene sceneForVolume(const Volume& volume, const std::string& orient) {
 
 void addRenderCommand(CLI::App& app, Action& action) {
   auto a = std::make_shared<RenderCmdArgs>();
-  auto* cmd = app.add_subcommand("render", "render a volume through an orbit camera into PNG (and EXR) with a JSON record");
+  auto* cmd = app.add_subcommand("render", "render a volume: one orbit view, or with --display the N views, shutter frames and quilt of a display");
   addVolumeOptions(*cmd, a->volume);
   addRenderOptions(*cmd, a->render);
   cmd->add_option("--size", a->size, "image size WxH")->capture_default_str();
@@ -117,6 +274,19 @@ void addRenderCommand(CLI::App& app, Action& action) {
       ->capture_default_str();
   cmd->add_option("--background", a->background, "R,G,B the PNG is composited over")->capture_default_str();
   cmd->add_flag("--exr", a->exr, "also write the float image as render.exr");
+  const char* d = "Display (multiview)";
+  cmd->add_option("--display", a->display, "render the views of this display: a preset (" +
+                  [] { std::string s; for (const auto& n : multiview::presetNames()) s += (s.empty() ? "" : ", ") + n; return s; }() +
+                  ") or a JSON file")->group(d);
+  cmd->add_option("--model", a->model, "projection model per view: slit, hybrid or eye")->group(d)->capture_default_str();
+  cmd->add_option("--views", a->views, "views per frame N (0 = one per slit)")->group(d);
+  cmd->add_flag("--strips", a->strips, "render only the pixels some shutter frame shows")->group(d);
+  cmd->add_option("--eye", a->eye, "X,Y,Z mm: render only the ideal view from this eye through the screen")->group(d);
+  cmd->add_option("--depth-front", a->depthFrontMm, "fit the volume with this depth in front of the screen, mm")->group(d);
+  cmd->add_option("--depth-back", a->depthBackMm, "fit the volume with this depth behind the screen, mm")->group(d);
+  cmd->add_option("--rotate-y", a->rotateYDeg, "turn the volume about the vertical axis, degrees")->group(d);
+  cmd->add_option("--rotate-x", a->rotateXDeg, "turn the volume about the horizontal axis, degrees")->group(d);
+  cmd->add_flag("--no-quilt", a->noQuilt, "do not write the quilt")->group(d);
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->callback([a, &action] { action = [a] { return runRender(*a); }; });
 }

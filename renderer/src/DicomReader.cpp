@@ -19,6 +19,9 @@
 // Geometry: direction columns = row cosine, column cosine, slice normal;
 // origin = position of the first slice; frame LPS.
 #include <gdcmDataSet.h>
+#include <gdcmDict.h>
+#include <gdcmDicts.h>
+#include <gdcmGlobal.h>
 #include <gdcmImage.h>
 #include <gdcmImageReader.h>
 #include <gdcmReader.h>
@@ -43,6 +46,11 @@
 #include <sstream>
 #include <streambuf>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -65,6 +73,9 @@ void quietGdcm() {
     gdcm::Trace::SetDebug(false);
     gdcm::Trace::SetWarning(false);
     gdcm::Trace::SetError(false);
+    // Build GDCM's dictionaries now, so that a forked reader inherits them
+    // instead of building them again each time.
+    (void)gdcm::Global::GetInstance().GetDicts().GetPublicDict().GetDictEntry(gdcm::Tag(0x0028, 0x0010));
   });
 }
 
@@ -207,15 +218,22 @@ class StructureScan {
       big_ = false;
       explicit_ = true;
       // Meta group 0002: explicit VR little endian.
+      inMeta_ = true;
       while (p + 8 <= n_ && u16(p) == 0x0002) {
         const std::size_t at = p;
         std::uint32_t len = 0;
         p = element(p, 0, false, &len);
         if (u16(at + 2) == 0x0010) ts = text(at + (longVr(at + 4) ? 12 : 8), len);
       }
+      inMeta_ = false;
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
+    if (p == 132 && ts.empty())
+      return {std::string("the file meta information (group 0002) or its TransferSyntaxUID is missing or corrupt"),
+              n_};
+    if (!ts.empty() && gdcm::TransferSyntax::GetTSType(ts.c_str()) == gdcm::TransferSyntax::TS_END)
+      return {concat("unknown transfer syntax '", ts, "'"), n_};
     if (ts == "1.2.840.10008.1.2.1.99") return {std::nullopt, n_};  // deflated: GDCM inflates and checks
     const std::size_t start = p;
     bool tryBig = ts == "1.2.840.10008.1.2.2";
@@ -284,6 +302,20 @@ class StructureScan {
       if (b_[p] == v[0] && b_[p + 1] == v[1]) return true;
     return false;
   }
+  // Elements of the groups GDCM's image code reads must carry their
+  // dictionary VR: GDCM asserts (aborts) on a mismatch.
+  void checkVr(std::size_t p, std::uint16_t g, std::uint16_t e) const {
+    if (g != 0x0002 && g != 0x0008 && g != 0x0018 && g != 0x0020 && g != 0x0028 && g != 0x3004 && g != 0x5200 &&
+        g != 0x7fe0)
+      return;
+    const char vrText[3] = {static_cast<char>(b_[p + 4]), static_cast<char>(b_[p + 5]), 0};
+    const gdcm::VR fileVr(gdcm::VR::GetVRTypeFromFile(vrText));
+    if (fileVr == gdcm::VR::UN) return;
+    const gdcm::VR dictVr = gdcm::Global::GetInstance().GetDicts().GetPublicDict().GetDictEntry(gdcm::Tag(g, e)).GetVR();
+    if (dictVr == gdcm::VR::INVALID || dictVr.Compatible(fileVr)) return;
+    fail(p, concat("element ", tagName(g, e), " has VR ", vrText, ", expected ", gdcm::VR::GetVRString(dictVr)));
+  }
+
   [[noreturn]] void fail(std::size_t p, const std::string& why) const {
     throw Malformed{concat(why, " (at byte ", p, "; truncated or corrupt file)")};
   }
@@ -315,8 +347,10 @@ class StructureScan {
     std::size_t hdr = 8;
     std::uint32_t len = 0;
     bool isSq = false, isUn = false;
+    if (g == 0x0002 && !inMeta_) fail(p, concat("file meta element ", tagName(g, e), " inside the data set"));
     if (explicit_ || g == 0x0002) {
       if (!validVr(p + 4)) fail(p, concat("element ", tagName(g, e), " has no valid VR"));
+      checkVr(p, g, e);
       isSq = b_[p + 4] == 'S' && b_[p + 5] == 'Q';
       isUn = b_[p + 4] == 'U' && b_[p + 5] == 'N';
       if (longVr(p + 4)) {
@@ -396,6 +430,7 @@ class StructureScan {
   std::size_t n_;
   bool big_ = false;
   bool explicit_ = true;
+  bool inMeta_ = false;
   std::optional<std::size_t> pixelEnd_;
 };
 
@@ -757,12 +792,10 @@ std::string fmtPos(const glm::dvec3& p) { return concat("(", p.x, ", ", p.y, ", 
 
 }  // namespace
 
-Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
+namespace {
+
+Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std::string& where) {
   quietGdcm();
-  if (filesOrFolder.empty()) throw InputError("DICOM: no files or folders given");
-  const std::string where = filesOrFolder.size() == 1 ? filesOrFolder[0].string()
-                                                      : concat(filesOrFolder[0].string(), " (and ",
-                                                               filesOrFolder.size() - 1, " more)");
 
   // Pass 1: headers.
   std::vector<Candidate> candidates = gatherFiles(filesOrFolder);
@@ -923,6 +956,171 @@ Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
                          first.photometric == "MONOCHROME1" ? ", MONOCHROME1 (low values display white)" : "", note);
   v.updateRange();
   return v;
+}
+
+
+// ---- running GDCM in a child process ------------------------------------------------
+
+// Debian builds GDCM with assertions on, and some malformed files make it
+// abort (or crash) instead of reporting an error. So the series is read in a
+// forked child, which sends back the volume (or the InputError message)
+// through a pipe; a child that dies becomes an InputError here. Set
+// SLITVIEW_DICOM_IN_PROCESS=1 to read in this process (e.g. to debug).
+class PipeWriter {
+ public:
+  explicit PipeWriter(int fd) : fd_(fd) {}
+  bool bytes(const void* p, std::size_t n) {
+    const char* c = static_cast<const char*>(p);
+    while (n > 0) {
+      ssize_t w = ::write(fd_, c, std::min<std::size_t>(n, std::size_t(1) << 24));
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) return false;
+      c += w;
+      n -= static_cast<std::size_t>(w);
+    }
+    return true;
+  }
+  template <typename T>
+  bool pod(const T& v) {
+    return bytes(&v, sizeof v);
+  }
+  bool text(const std::string& s) { return pod(static_cast<std::uint64_t>(s.size())) && bytes(s.data(), s.size()); }
+
+ private:
+  int fd_;
+};
+
+class PipeReader {
+ public:
+  explicit PipeReader(int fd) : fd_(fd) {}
+  bool bytes(void* p, std::size_t n) {
+    char* c = static_cast<char*>(p);
+    while (n > 0) {
+      ssize_t r = ::read(fd_, c, std::min<std::size_t>(n, std::size_t(1) << 24));
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) return false;
+      c += r;
+      n -= static_cast<std::size_t>(r);
+    }
+    return true;
+  }
+  template <typename T>
+  bool pod(T& v) {
+    return bytes(&v, sizeof v);
+  }
+  bool text(std::string& s, std::size_t maxLen) {
+    std::uint64_t n = 0;
+    if (!pod(n) || n > maxLen) return false;
+    s.resize(static_cast<std::size_t>(n));
+    return bytes(s.data(), s.size());
+  }
+
+ private:
+  int fd_;
+};
+
+void sendVolume(PipeWriter& w, const Volume& v) {
+  w.pod('V');
+  w.pod(v.dims);
+  w.pod(v.spacingMm);
+  w.pod(v.originMm);
+  w.pod(v.direction);
+  w.pod(v.storedType);
+  w.pod(v.minValue);
+  w.pod(v.maxValue);
+  w.text(v.orientationFrame);
+  w.text(v.source);
+  w.text(v.format);
+  w.text(v.description);
+  w.pod(static_cast<std::uint64_t>(v.values.size()));
+  w.bytes(v.values.data(), v.values.size() * sizeof(float));
+}
+
+// Reads what the child sent; nullopt when the message is incomplete.
+std::optional<Volume> receiveVolume(PipeReader& r, std::string& error) {
+  char tag = 0;
+  if (!r.pod(tag)) return std::nullopt;
+  if (tag == 'E') {
+    if (!r.text(error, std::size_t(1) << 20)) return std::nullopt;
+    return Volume{};
+  }
+  if (tag != 'V') return std::nullopt;
+  Volume v;
+  std::uint64_t count = 0;
+  if (!r.pod(v.dims) || !r.pod(v.spacingMm) || !r.pod(v.originMm) || !r.pod(v.direction) || !r.pod(v.storedType) ||
+      !r.pod(v.minValue) || !r.pod(v.maxValue) || !r.text(v.orientationFrame, 1 << 20) || !r.text(v.source, 1 << 20) ||
+      !r.text(v.format, 1 << 20) || !r.text(v.description, 1 << 20) || !r.pod(count))
+    return std::nullopt;
+  if (count != v.voxelCount() || count * sizeof(float) > volumeMemoryLimitBytes()) return std::nullopt;
+  v.values.resize(static_cast<std::size_t>(count));
+  if (!r.bytes(v.values.data(), v.values.size() * sizeof(float))) return std::nullopt;
+  return v;
+}
+
+Volume readSeriesIsolated(const std::vector<fs::path>& filesOrFolder, const std::string& where) {
+  quietGdcm();
+  if (const char* e = std::getenv("SLITVIEW_DICOM_IN_PROCESS"); e && *e && std::string(e) != "0")
+    return readSeriesInProcess(filesOrFolder, where);
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return readSeriesInProcess(filesOrFolder, where);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return readSeriesInProcess(filesOrFolder, where);
+  }
+  if (pid == 0) {  // child: read, send, leave without running exit handlers
+    ::close(fds[0]);
+    ::signal(SIGPIPE, SIG_IGN);
+    PipeWriter w(fds[1]);
+    try {
+      Volume v = readSeriesInProcess(filesOrFolder, where);
+      sendVolume(w, v);
+    } catch (const InputError& e) {
+      w.pod('E');
+      w.text(e.what());
+    } catch (const std::bad_alloc&) {
+      w.pod('E');
+      w.text(concat(where, ": out of memory reading the DICOM series (corrupt lengths?)"));
+    } catch (const std::exception& e) {
+      w.pod('E');
+      w.text(concat(where, ": error reading the DICOM series: ", e.what()));
+    }
+    ::close(fds[1]);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  PipeReader r(fds[0]);
+  std::string error;
+  std::optional<Volume> v;
+  try {
+    v = receiveVolume(r, error);
+  } catch (...) {  // bad_alloc in the parent
+    ::kill(pid, SIGKILL);
+  }
+  if (!v) ::kill(pid, SIGKILL);
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!v) {
+    if (WIFSIGNALED(status) && WTERMSIG(status) != SIGKILL)
+      throw InputError(concat(where, ": the DICOM decoder (GDCM) crashed on this input (", strsignal(WTERMSIG(status)),
+                              "): a malformed or unsupported file"));
+    throw InputError(concat(where, ": reading the DICOM series failed (the reader process ended early: out of memory?)"));
+  }
+  if (!error.empty()) throw InputError(error);
+  return std::move(*v);
+}
+
+}  // namespace
+
+Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
+  if (filesOrFolder.empty()) throw InputError("DICOM: no files or folders given");
+  const std::string where = filesOrFolder.size() == 1
+                                ? filesOrFolder[0].string()
+                                : concat(filesOrFolder[0].string(), " (and ", filesOrFolder.size() - 1, " more)");
+  return readSeriesIsolated(filesOrFolder, where);
 }
 
 }  // namespace slitview

@@ -599,13 +599,19 @@ TEST(Slices3d, DISABLED_NoMatrix) {
   auto tf = tfFor(*vol, "phantom-steps");
   MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
   auto& r = slicesFor(vol, tf);
-  for (int t : {64, 16}) {
+  for (int t : {16, 1003, 2000, 2003, 2030}) {
   RenderSettings s = with(SliceGeometry::Shells);
+  if (t > 1000) { s.slices = t % 1000; s.mode = t >= 2000 ? RenderMode::Composite : RenderMode::AverageIntensity; t = 16; }
   s.shellTessellation = t;
   auto withMatrix = r.render(mv, centred(*vol), s, {});
   auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
   auto d = compareImages(without.image, withMatrix.image);
   std::printf("T %d: %.4f %.5f\n", t, d.maxAbs, d.rmse);
+  int shown = 0;
+  for (int y = 0; y < 64; ++y) for (int x = 0; x < 64; ++x) {
+    auto a = without.image.at(x, y), b = withMatrix.image.at(x, y);
+    if (glm::length(a - b) > 0.02 && shown++ < 6) std::printf("  %d,%d: %.4f %.4f %.4f %.4f vs %.4f %.4f %.4f %.4f\n", x, y, a.r, a.g, a.b, a.a, b.r, b.g, b.b, b.a);
+  }
   test::writeFailureImages("slices3d-explore/nomatrix-shells-" + std::to_string(t), without.image, withMatrix.image, 8.0f);
   }
 }

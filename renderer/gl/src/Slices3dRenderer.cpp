@@ -70,8 +70,6 @@
 #include <cmath>
 #include <limits>
 #include <optional>
-#include <cstdio>
-#include <cstdlib>
 
 #include "GlVolumeRenderer.h"
 #include "slitview/renderer/Error.h"
@@ -283,15 +281,27 @@ std::vector<glm::dvec3> planeSection(const Box& box, const glm::dvec3& n, double
   return unique;
 }
 
-// Triangles for a view without a matrix: each is split in four until every
-// edge's projected midpoint lies within 0.02 px of its projected ends'
-// midpoint (at most 6 levels).
+// Triangles for a view without a matrix, as one connected mesh (a plane's
+// polygon, one shell, the box's faces): add() collects them, flush() splits
+// every one of them in four the same number of times, as often as the worst
+// needs for each edge's projected midpoint to lie within 0.02 px of its
+// projected ends' midpoint (at most 6 levels), and emits them. One depth for
+// the whole mesh keeps it watertight: an edge shared by two triangles is
+// split at the same points on both sides (no T-junctions, whose hairline
+// cracks would drop or double a slab at the odd pixel).
 class ProjectedTessellator {
  public:
   ProjectedTessellator(const View& view, std::vector<WorldVertex>& out) : view_(view), out_(out) {}
 
-  void triangle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
-    recurse(vertex(a), vertex(b), vertex(c), 0);
+  void add(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
+    PV pa = vertex(a), pb = vertex(b), pc = vertex(c);
+    depth_ = std::max(depth_, needed(pa, pb, pc, 0));
+    pending_.push_back({pa, pb, pc});
+  }
+  void flush() {
+    for (const auto& t : pending_) emit(t[0], t[1], t[2], depth_);
+    pending_.clear();
+    depth_ = 0;
   }
 
  private:
@@ -306,34 +316,40 @@ class ProjectedTessellator {
   static constexpr double kTolerancePx = 0.02;
 
   PV vertex(const glm::dvec3& w) const { return {w, glm::dvec2(view_.project(w))}; }
+  PV mid(const PV& a, const PV& b) const { return vertex(0.5 * (a.w + b.w)); }
 
-  void emit(const PV& p) {
-    glm::dvec3 d = view_.ray(p.px.x, p.px.y).direction;
-    double l = glm::length(d);
-    glm::vec3 dir = l > 0.0 && std::isfinite(l) ? glm::vec3(d / l) : glm::vec3(0.0f);
-    out_.push_back({glm::vec3(p.w), glm::vec4(dir, 0.0f)});
+  // The subdivision depth this triangle needs.
+  int needed(const PV& a, const PV& b, const PV& c, int depth) const {
+    if (depth >= kMaxDepth) return depth;
+    PV ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+    double err = std::max({glm::length(ab.px - 0.5 * (a.px + b.px)), glm::length(bc.px - 0.5 * (b.px + c.px)),
+                           glm::length(ca.px - 0.5 * (c.px + a.px))});
+    if (err <= kTolerancePx) return depth;
+    return std::max({needed(a, ab, ca, depth + 1), needed(ab, b, bc, depth + 1), needed(ca, bc, c, depth + 1),
+                     needed(ab, bc, ca, depth + 1)});
   }
 
-  void recurse(const PV& a, const PV& b, const PV& c, int depth) {
-    if (depth < kMaxDepth) {
-      PV ab = vertex(0.5 * (a.w + b.w)), bc = vertex(0.5 * (b.w + c.w)), ca = vertex(0.5 * (c.w + a.w));
-      double err = std::max({glm::length(ab.px - 0.5 * (a.px + b.px)), glm::length(bc.px - 0.5 * (b.px + c.px)),
-                             glm::length(ca.px - 0.5 * (c.px + a.px))});
-      if (!(err <= kTolerancePx)) {
-        recurse(a, ab, ca, depth + 1);
-        recurse(ab, b, bc, depth + 1);
-        recurse(ca, bc, c, depth + 1);
-        recurse(ab, bc, ca, depth + 1);
-        return;
-      }
+  void emit(const PV& a, const PV& b, const PV& c, int depth) {
+    if (depth > 0) {
+      PV ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+      emit(a, ab, ca, depth - 1);
+      emit(ab, b, bc, depth - 1);
+      emit(ca, bc, c, depth - 1);
+      emit(ab, bc, ca, depth - 1);
+      return;
     }
-    emit(a);
-    emit(b);
-    emit(c);
+    for (const PV* p : {&a, &b, &c}) {
+      glm::dvec3 d = view_.ray(p->px.x, p->px.y).direction;
+      double l = glm::length(d);
+      glm::vec3 dir = l > 0.0 && std::isfinite(l) ? glm::vec3(d / l) : glm::vec3(0.0f);
+      out_.push_back({glm::vec3(p->w), glm::vec4(dir, 0.0f)});
+    }
   }
 
   const View& view_;
   std::vector<WorldVertex>& out_;
+  std::vector<std::array<PV, 3>> pending_;
+  int depth_ = 0;
 };
 
 // A shell mesh: unit directions from the centre, two triangles (six
@@ -488,7 +504,6 @@ class Slices3dRenderer final : public GlVolumeRenderer {
   void drawShells(const FrameSetup& f, Frame& fr, const Box& box);
   void drawFaces(const FrameSetup& f, const Frame& fr, const Box& box);
 
-  std::size_t debugTriangles_ = 0;
   GLuint shellVao_ = 0, shellVbo_ = 0, shellIbo_ = 0, query_ = 0;
   std::optional<Framebuffer> scratch_;
   std::optional<FullscreenQuad> quad_;
@@ -549,11 +564,12 @@ void Slices3dRenderer::drawFaces(const FrameSetup& f, const Frame& fr, const Box
       const glm::dvec3& b = box.corners[q[1 + t]];
       const glm::dvec3& c = box.corners[q[2 + t]];
       if (fr.rays == RayModel::PerVertex)
-        tess.triangle(a, b, c);
+        tess.add(a, b, c);
       else
         for (const glm::dvec3* p : {&a, &b, &c}) vertices.push_back({glm::vec3(*p)});
     }
   }
+  tess.flush();
   drawWorldTriangles(vertices, f);
 }
 
@@ -577,9 +593,7 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
   std::vector<WorldVertex> vertices;
   ProjectedTessellator tess(*f.view, vertices);
   double base = glm::dot(n, fr.eye);
-  debugTriangles_ = 0;
   auto flush = [&] {
-    debugTriangles_ += vertices.size();
     drawWorldTriangles(vertices, f);
     vertices.clear();
   };
@@ -594,15 +608,15 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
     if (poly.size() < 3) continue;
     for (std::size_t i = 1; i + 1 < poly.size(); ++i) {
       if (projected) {
-        tess.triangle(poly[0], poly[i], poly[i + 1]);
+        tess.add(poly[0], poly[i], poly[i + 1]);
       } else {
         for (const glm::dvec3* p : {&poly[0], &poly[i], &poly[i + 1]}) vertices.push_back({glm::vec3(*p)});
       }
     }
+    tess.flush();
     if (vertices.size() > (1u << 20)) flush();  // keep the buffers modest; draws stay in order
   }
   flush();
-  if (std::getenv("S3D_DEBUG")) std::fprintf(stderr, "planes: %d slices, %zu triangles\n", count, debugTriangles_ / 3);
 }
 
 void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box) {
@@ -668,9 +682,10 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
     for (std::size_t cell = 0; cell < cells; ++cell) {
       if (!culler.meets(cell, r)) continue;
       for (std::size_t i = 6 * cell; i < 6 * cell + 6; i += 3)
-        tess.triangle(c + r * glm::dvec3(mesh.dirs[i]), c + r * glm::dvec3(mesh.dirs[i + 1]),
+        tess.add(c + r * glm::dvec3(mesh.dirs[i]), c + r * glm::dvec3(mesh.dirs[i + 1]),
                       c + r * glm::dvec3(mesh.dirs[i + 2]));
     }
+    tess.flush();
     if (vertices.size() > (1u << 18) || k + 1 == count) {  // draws stay in order
       drawWorldTriangles(vertices, f);
       vertices.clear();

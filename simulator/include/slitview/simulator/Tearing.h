@@ -1,0 +1,106 @@
+// Tearing metrics (DESIGN.md, "Analytic consequences for tests").
+//
+// A seam is the boundary between the visible intervals of two adjacent slits
+// i and i + 1 that the eye sees (with gaps, the black band between them).
+// Two figures per seam, which are different things:
+//
+//  - seam offset (between adjacent views): how far the picture on the right
+//    side of the seam is shifted against the picture on its left. Each side
+//    comes from its own shutter frame, and that frame carries the same
+//    view across the seam (the strip around the seam; the strip is the one
+//    the eye sees at the seam, so in the mixed band it is a neighbour's).
+//    The two frames are aligned by a 1D normalised cross-correlation of
+//    their rows around the seam (one shift for all rows), sub-pixel by a
+//    parabola through the peak. Content at depth z in slit views gives
+//    p |z| / (D - z) mm wherever the eye stands in the clean zone; 0 on the
+//    screen plane.
+//  - jump against the ideal view: perceived minus ideal is a sawtooth, zero at
+//    each visible interval's centre; its jump at the seam is measured by
+//    aligning each side (its frame around its edge) with the ideal image,
+//    a shift and a scale per side (content off the screen plane is scaled
+//    differently in a slit view and in the ideal view), and taking the
+//    difference of the two displacements at the edges. Expected
+//    p |z| e_z / (D |e_z - z|) (g = 0), w |z| e_z / (D |e_z - z|) across a gap.
+//
+// Also per seam: the intensity jump, the mean luminance change from the left
+// side to the right once the offset is taken out (0 when views differ by a
+// shift only). The worst and mean of |value| over the seams measured. A seam
+// is not measured when either side has no structure (luminance standard
+// deviation under minContrast) or the correlation peak is under
+// minCorrelation; it is then left out of the worst and mean.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "slitview/simulator/EyeViews.h"
+
+namespace slitview::simulator {
+
+struct TearingOptions {
+  int windowPx = 32;          // seam offset: columns each side of the seam correlated
+  int maxShiftPx = 24;        // seam offset: largest shift searched
+  int maxRows = 256;          // rows used (evenly spread)
+  int idealWindowPx = 12;     // ideal: columns each side of an edge
+  int idealMaxShiftPx = 16;   // ideal: largest shift searched
+  int idealMaxRows = 64;
+  double minScale = 0.4;      // ideal: scales searched (ideal against view)
+  double maxScale = 2.5;
+  double minCorrelation = 0.5;
+  double minContrast = 1e-3;  // luminance standard deviation
+  double idealThreshold = 2.0 / 255.0;  // share of pixels over this difference
+};
+
+struct SeamMeasure {
+  int leftSlit = 0, rightSlit = 0;    // i, i + 1
+  int leftFrame = 0, rightFrame = 0;  // i mod R, (i + 1) mod R
+  double leftEdgeMm = 0.0;            // x(b_i): where the left side ends
+  double rightEdgeMm = 0.0;           // x(a_{i+1}): where the right side starts (equal when g = 0)
+  int leftSourceSlit = -1;            // the slit whose strip the left frame holds at the seam (its view is seen)
+  int rightSourceSlit = -1;
+  double positionMm() const { return 0.5 * (leftEdgeMm + rightEdgeMm); }
+  double gapMm() const { return rightEdgeMm - leftEdgeMm; }
+
+  // Seam offset between adjacent views.
+  bool measured = false;
+  double offsetPx = 0.0;       // signed: content at x on the left side's frame is at x + offset on the right side's
+  double correlation = 0.0;    // peak normalised cross-correlation
+  bool atSearchLimit = false;  // the peak is at +-maxShiftPx (true offset may be larger)
+  double intensityJump = 0.0;  // right minus left mean luminance, aligned
+
+  // Jump against the ideal view (only with an ideal image).
+  bool idealMeasured = false;
+  double idealJumpPx = 0.0;     // signed: (perceived - ideal position) right of the seam minus left of it
+  double idealLeftPx = 0.0;     // perceived - ideal position at the left edge
+  double idealRightPx = 0.0;    // at the right edge
+  double idealScaleLeft = 1.0;  // ideal scale against the left side's frame
+  double idealScaleRight = 1.0;
+  double idealCorrelation = 0.0;  // the smaller of the two sides
+};
+
+// Worst and mean of |value| over the seams measured; count 0 when none.
+struct JumpStats {
+  int count = 0;
+  double worst = 0.0;
+  double mean = 0.0;
+};
+
+struct TearingReport {
+  std::vector<SeamMeasure> seams;
+  JumpStats offsetPx;      // seam offset between adjacent views, screen px
+  JumpStats intensity;     // intensity jump, luminance in [0, 1]
+  JumpStats idealJumpPx;   // jump against the ideal view, screen px
+  std::optional<IdealComparison> ideal;  // whole image against the ideal view
+  double mmPerPx = 1.0;    // screen mm per pixel column
+};
+
+// frames: the R shutter frames (map.width x map.height); ideal: the ideal view
+// from the map's eye (same size), or null; perceived: orthoView(frames, map)
+// when already computed (else computed here when needed).
+TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const OrthoMap& map,
+                             const ImageRGBA* ideal = nullptr, const ImageRGBA* perceived = nullptr,
+                             const TearingOptions& options = {});
+
+JumpStats jumpStats(const std::vector<double>& values);
+
+}  // namespace slitview::simulator

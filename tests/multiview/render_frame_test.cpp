@@ -1,0 +1,143 @@
+// Rendering one multiview frame through real renderers: strip-only
+// rendering gives the same shutter frames as slicing full views, at about
+// R / n of the pixels, and the volume is uploaded once for all N views.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "../../renderer/gl/src/GlVolumeRenderer.h"
+#include "TestSupport.h"
+#include "slitview/gl/GlContext.h"
+#include "slitview/gl/Methods.h"
+#include "slitview/multiview/RenderFrame.h"
+#include "slitview/renderer/Phantom.h"
+
+using namespace slitview;
+using namespace slitview::multiview;
+
+namespace {
+
+// A small display: 16 slits, 4 phases, 160x120 pixels on 200x150 mm.
+DisplayGeometry smallDisplay() {
+  DisplayGeometry g;
+  g.name = "test-16";
+  g.screenWidthMm = 200;
+  g.screenHeightMm = 150;
+  g.screenWidthPx = 160;
+  g.screenHeightPx = 120;
+  g.slits = 16;
+  g.regions = 4;
+  g.shutterDistanceMm = 60;
+  g.viewingDistanceMm = 400;
+  g.validate();
+  return g;
+}
+
+struct Fixture {
+  std::unique_ptr<gl::GlContext> context = gl::GlContext::create(gl::Backend::OSMesa, 16, 16);
+  std::shared_ptr<const Volume> volume = std::make_shared<const Volume>(makeSheppLogan(48, 120.0));
+  Scene scene = SceneTransform{glm::dvec3(0.0, 0.0, -20.0), 1.0, 30.0, 10.0}.scene(volume->extentMm());
+  TransferFunction tf = TransferFunction::preset("phantom-steps");
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void expectFramesEqual(const std::vector<ImageRGBA>& a, const std::vector<ImageRGBA>& b, double tolerance,
+                       const std::string& name) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ImageDiff d = compareImages(a[k], b[k]);
+    EXPECT_LE(d.maxAbs, tolerance) << name << " frame " << k;
+    if (d.maxAbs > tolerance) test::writeFailureImages(name + "_frame" + std::to_string(k), a[k], b[k]);
+  }
+}
+
+}  // namespace
+
+TEST(RenderFrame, StripOnlyFramesEqualFramesFromFullViews) {
+  Fixture& f = fixture();
+  DisplayGeometry g = smallDisplay();
+  for (const char* method : {"reference", "raycast"}) {
+    auto renderer = gl::createRenderer(method, f.context.get());
+    renderer->setVolume(f.volume);
+    renderer->setTransferFunction(f.tf);
+    RenderSettings s;
+    for (ProjectionModel model : {ProjectionModel::Slit, ProjectionModel::Hybrid, ProjectionModel::Eye}) {
+      int views = model == ProjectionModel::Eye ? 8 : g.slits;
+      auto full = renderFrame(*renderer, g, f.scene, s, model, views, false, defaultDepthRange(g));
+      auto strips = renderFrame(*renderer, g, f.scene, s, model, views, true, defaultDepthRange(g));
+      // Each pixel is rendered by the same code with the same ray whether
+      // masked or not, so the frames agree to float rounding; 1e-5 leaves
+      // room for nothing else.
+      expectFramesEqual(strips.frames, full.frames, 1e-5,
+                        std::string("render_frame_") + method + "_" + projectionModelName(model));
+      EXPECT_DOUBLE_EQ(full.pixelsRendered, full.pixelsFull);
+      if (model != ProjectionModel::Eye) {
+        // One view per slit: each view is shown in one strip of one frame,
+        // R / n of the full-view pixels.
+        EXPECT_NEAR(strips.pixelsRendered / strips.pixelsFull, double(g.regions) / g.slits, 0.02)
+            << projectionModelName(model);
+      }
+      EXPECT_LT(strips.pixelsRendered, 0.6 * full.pixelsRendered);
+      // Something is visible in every frame.
+      for (const auto& fr : strips.frames) {
+        double alpha = 0;
+        for (const auto& p : fr.pixels) alpha += p.a;
+        EXPECT_GT(alpha, 100.0);
+      }
+    }
+  }
+}
+
+TEST(RenderFrame, AllViewsOfAFrameUploadTheVolumeOnce) {
+  Fixture& f = fixture();
+  DisplayGeometry g = smallDisplay();
+  auto renderer = gl::createRenderer("raycast", f.context.get());
+  renderer->setVolume(f.volume);
+  renderer->setTransferFunction(f.tf);
+  auto r = renderFrame(*renderer, g, f.scene, RenderSettings{}, ProjectionModel::Hybrid, g.slits, true,
+                       defaultDepthRange(g));
+  EXPECT_EQ(r.views.size(), std::size_t(g.slits));
+  EXPECT_EQ(r.frames.size(), std::size_t(g.regions));
+  auto* base = dynamic_cast<gl::GlVolumeRenderer*>(renderer.get());
+  ASSERT_NE(base, nullptr);
+  EXPECT_EQ(base->volumeUploads(), 1);
+}
+
+TEST(RenderFrame, GlMethodsAgreeWithTheReferenceOnDisplayViews) {
+  // The hybrid model has no 4x4 matrix: rasterising methods project their
+  // proxy geometry per vertex. Frames from each method against the
+  // reference's, on RMSE. Measured (48^3 phantom, phantom-steps, 160x120):
+  // raycast 4e-5 (a few pixels where a sample sits exactly on a jump of the
+  // step function, see tests/gl/raycast_test.cpp), slices2d 0.011, slices3d
+  // 0.0095, splat 0.040 (footprint blur); the bounds leave about 40% margin.
+  Fixture& f = fixture();
+  DisplayGeometry g = smallDisplay();
+  auto reference = gl::createRenderer("reference", nullptr);
+  reference->setVolume(f.volume);
+  reference->setTransferFunction(f.tf);
+  RenderSettings s;
+  s.earlyTermination = 2.0;  // slices2d ignores early termination; compare like with like
+  const int views = 8;  // two slits per view: fewer renders, same code paths
+  auto expected = renderFrame(*reference, g, f.scene, s, ProjectionModel::Hybrid, views, true, defaultDepthRange(g));
+  struct Bound {
+    const char* method;
+    double rmse;
+  };
+  for (Bound b : {Bound{"raycast", 2e-4}, Bound{"slices2d", 0.016}, Bound{"slices3d", 0.014}, Bound{"splat", 0.056}}) {
+    auto renderer = gl::createRenderer(b.method, f.context.get());
+    renderer->setVolume(f.volume);
+    renderer->setTransferFunction(f.tf);
+    auto actual = renderFrame(*renderer, g, f.scene, s, ProjectionModel::Hybrid, views, true, defaultDepthRange(g));
+    for (std::size_t k = 0; k < actual.frames.size(); ++k) {
+      ImageDiff d = compareImages(actual.frames[k], expected.frames[k]);
+      EXPECT_LE(d.rmse, b.rmse) << b.method << " frame " << k;
+      if (d.rmse > b.rmse)
+        test::writeFailureImages(std::string("render_frame_vs_reference_") + b.method, actual.frames[k],
+                                 expected.frames[k]);
+    }
+  }
+}
