@@ -6,6 +6,8 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${1:-$root/out}"
 sv="$root/build/bin/slitview"
 mkdir -p "$out"
+display=desktop-48   # the default display: docs/display.md
+eye=0,0,600          # an eye at the design viewing distance, straight in front
 
 echo "== the default volume (CT head)"
 "$sv" info default | tee "$out/info.txt"
@@ -13,5 +15,23 @@ echo "== the default volume (CT head)"
 
 echo "== GL contexts"
 "$sv" info --gl | tee "$out/gl.txt"
+
+echo "== one view through an orbit camera"
+"$sv" render default --method raycast --size 512x512 --out "$out/orbit"
+
+echo "== the 48 views of the default display, its 4 shutter frames and the quilt (strip-only rendering)"
+"$sv" render default --display "$display" --model hybrid --strips --out "$out/display"
+
+echo "== the ideal view from the eye at $eye mm"
+"$sv" render default --display "$display" --eye "$eye" --out "$out/ideal"
+
+if "$sv" simulate --help >/dev/null 2>&1 && "$sv" simulate --help | grep -q -- --eye; then
+  echo "== what the eye sees: ortho, perspective and top views, a stereo pair, a sweep"
+  "$sv" simulate "$out/display/frames" --display "$display" --eye "$eye" --view all --ipd 63 \
+    --ideal "$out/ideal/ideal.png" --sweep 24 --out "$out/simulate"
+  echo "== the tearing report"
+  "$sv" check-tearing "$out/display/frames" --display "$display" --eye "$eye" --ideal "$out/ideal/ideal.png" \
+    --max-jump-px 1000 --report "$out/tearing.json" || true
+fi
 
 echo "main job done: results under $out"

@@ -1,5 +1,280 @@
-// slitview simulate: placeholder until the simulator lands.
+// slitview simulate: what an eye in front of a scanning-slit display sees
+// (docs/simulator.md). Consumes images (shutter frames, views or a quilt) and
+// a display geometry; never renders a scene.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "Commands.h"
+#include "slitview/multiview/DisplayGeometry.h"
+#include "slitview/renderer/Error.h"
+#include "slitview/simulator/Draw.h"
+#include "slitview/simulator/EyeViews.h"
+#include "slitview/simulator/Inputs.h"
+#include "slitview/simulator/Report.h"
+#include "slitview/simulator/TopView.h"
+
 namespace slitview::app {
-void addSimulateCommand(CLI::App&, Action&) {}
+
+namespace fs = std::filesystem;
+namespace sim = slitview::simulator;
+using nlohmann::json;
+
+// --- shared with check-tearing (CmdCheckTearing.cpp declares these) --------------
+
+void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec) {
+  cmd.add_option("FRAMES", spec.frames,
+                 "the R shutter frames: a folder (its images in natural order; a render output folder's frames/) "
+                 "or image files in phase order");
+  const char* g = "Input";
+  cmd.add_option("--views", spec.views, "a folder of N views (view 0 first; a render output folder's views/), "
+                                        "composed into frames by the display's slit -> view rule")
+      ->group(g);
+  cmd.add_option("--model", spec.model, "projection model of --views / --quilt: slit, hybrid or eye "
+                                        "(default: the model in render.json beside the views, else hybrid)")
+      ->group(g);
+  cmd.add_option("--quilt", spec.quilt, "a quilt NAME_qs{cols}x{rows}a{aspect}.png holding the N views")->group(g);
+  cmd.add_option("--quilt-views", spec.quiltViews, "views in the quilt (default: every tile)")->group(g);
+  cmd.add_option("--display", spec.display,
+                 "display geometry: a preset (" +
+                     [] {
+                       std::string s;
+                       for (const auto& n : multiview::presetNames()) s += (s.empty() ? "" : ", ") + n;
+                       return s;
+                     }() +
+                     ") or a JSON file")
+      ->capture_default_str();
+}
+
+json simulatorInputJson(const sim::LoadedInput& in) {
+  json j;
+  j["kind"] = in.kind;
+  j["files"] = in.files;
+  j["frames"] = in.frames.size();
+  j["size_px"] = {in.geometry.screenWidthPx, in.geometry.screenHeightPx};
+  if (in.kind != "frames") {
+    j["model"] = in.model;
+    j["views"] = in.views;
+  }
+  return j;
+}
+
+glm::dvec3 parseEyeOption(const std::string& text, const multiview::DisplayGeometry& g) {
+  if (text.empty()) return g.designEye();
+  auto v = parseNumbers(text, 3, "--eye");
+  glm::dvec3 e(v[0], v[1], v[2]);
+  if (!(e.z > g.shutterDistanceMm))
+    throw SettingsError(concat("--eye ", text, ": z = ", e.z, " mm is at or behind the shutter plane (D = ",
+                               g.shutterDistanceMm, " mm); eye positions are display mm with the viewer at z > D"));
+  return e;
+}
+
+void printWarnings(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
+}
+
+namespace {
+
+struct SimulateArgs {
+  sim::InputSpec input;
+  std::string eye;
+  double ipdMm = 0.0;
+  std::string view = "all";
+  std::string ideal;
+  int sweep = 0;
+  double sweepZones = 1.0;
+  int sweepFps = 8;
+  double fovDeg = 0.0;
+  std::string size;
+  float diffGain = 4.0f;
+  int topWidth = 900;
+  std::string out;
+};
+
+int runSimulate(const SimulateArgs& a) {
+  if (a.view != "ortho" && a.view != "perspective" && a.view != "top" && a.view != "all")
+    throw SettingsError(concat("--view: expected ortho, perspective, top or all, got '", a.view, "'"));
+  if (a.fovDeg < 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179), or 0 to fit the screen");
+  if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
+  if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
+  if (!a.ideal.empty() && (a.ipdMm > 0.0 || a.sweep > 0))
+    throw SettingsError("--ideal compares one eye with its ideal view; leave out --ipd and --sweep");
+  if (a.sweepFps < 1 || a.sweepFps > 100) throw SettingsError("--sweep-fps: expected 1 to 100");
+
+  sim::LoadedInput in = sim::loadInput(a.input);
+  printWarnings(in.warnings);
+  const multiview::DisplayGeometry& g = in.geometry;
+  glm::dvec3 centre = parseEyeOption(a.eye, g);
+  sim::checkEye(g, centre);
+
+  std::vector<std::pair<std::string, glm::dvec3>> eyes;
+  if (a.ipdMm > 0.0) {
+    auto [l, r] = sim::stereoEyes(centre, a.ipdMm);
+    sim::checkEye(g, l);
+    sim::checkEye(g, r);
+    eyes = {{"left", l}, {"right", r}};
+  } else {
+    eyes = {{"eye", centre}};
+  }
+  sim::PerspectiveOptions po;
+  po.fovYDeg = a.fovDeg;
+  if (!a.size.empty()) std::tie(po.width, po.height) = parseSize(a.size, "--size");
+  std::vector<glm::dvec3> sweep;
+  if (a.sweep > 0) sweep = sim::sweepPositions(g, centre, a.sweep, a.sweepZones);
+
+  ImageRGBA ideal;
+  if (!a.ideal.empty()) ideal = sim::readScreenImage(a.ideal, g.screenWidthPx, g.screenHeightPx, "the ideal view");
+
+  fs::path out(a.out);
+  fs::create_directories(out);
+  std::vector<std::string> outputs;
+  auto write = [&](const std::string& name, const ImageRGBA& im) {
+    writeImage(out / name, im);
+    outputs.push_back(name);
+  };
+  bool wantOrtho = a.view == "ortho" || a.view == "all";
+  bool wantPersp = a.view == "perspective" || a.view == "all";
+  bool wantTop = a.view == "top" || a.view == "all";
+
+  json j;
+  j["command"] = "simulate";
+  j["display"] = json::parse(multiview::displayGeometryJson(g));
+  j["input"] = simulatorInputJson(in);
+  j["definitions"] = sim::definitionsJson();
+  j["clean_region_at_eye_distance"] = sim::cleanRegionJson(g, centre.z);
+  j["clean_region_at_viewing_distance"] = sim::cleanRegionJson(g, g.viewingDistanceMm);
+  j["zone_period_at_viewing_distance_mm"] = g.zonePeriod();
+
+  std::string summary;
+  std::vector<sim::EyeResult> results;
+  json eyesJson = json::array();
+  for (const auto& [name, e] : eyes) {
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal);
+    std::string suffix = eyes.size() > 1 ? "_" + name : "";
+    json ej = sim::eyeJson(g, r);
+    if (wantOrtho || eyes.size() > 1) {
+      write("ortho" + suffix + ".png", r.perceived);
+      ej["ortho"] = "ortho" + suffix + ".png";
+    }
+    if (wantPersp) {
+      sim::PerspectiveOptions p = po;
+      write("perspective" + suffix + ".png", sim::perspectiveView(r.perceived, g, e, p));
+      double aspect = p.width > 0 && p.height > 0 ? static_cast<double>(p.width) / p.height
+                                                  : g.screenWidthMm / g.screenHeightMm;
+      ej["perspective"] = {{"file", "perspective" + suffix + ".png"},
+                           {"fov_y_deg", p.fovYDeg > 0 ? p.fovYDeg : sim::fitFovYDeg(g, e, aspect)}};
+    }
+    if (!ideal.empty()) {
+      write("ideal.png", ideal);
+      write("difference.png", sim::idealDifferenceImage(r.perceived, ideal, a.diffGain));
+      ej["ideal_file"] = a.ideal;
+      ej["difference"] = {{"file", "difference.png"}, {"gain", a.diffGain}};
+    }
+    summary += sim::eyeSummary(g, r);
+    eyesJson.push_back(ej);
+    results.push_back(std::move(r));
+  }
+  if (results.size() == 2) {
+    write("stereo.png", sim::sideBySide(results[0].perceived, results[1].perceived));
+    write("anaglyph.png", sim::anaglyph(results[0].perceived, results[1].perceived));
+    j["stereo"] = {{"ipd_mm", a.ipdMm}, {"side_by_side", "stereo.png"}, {"anaglyph", "anaglyph.png"}};
+  }
+  if (wantTop) {
+    std::vector<glm::dvec3> es;
+    for (const auto& [name, e] : eyes) es.push_back(e);
+    sim::TopViewOptions to;
+    to.width = a.topWidth;
+    write("top.png", sim::topView(g, es, to));
+  }
+  j["eyes"] = eyesJson;
+
+  if (!sweep.empty()) {
+    json sj = json::array();
+    std::vector<ImageRGBA> thumbs, gifFrames;
+    double worst = 0.0;
+    int worstAt = -1;
+    for (std::size_t k = 0; k < sweep.size(); ++k) {
+      char name[32];
+      std::snprintf(name, sizeof name, "sweep_%03zu", k);
+      sim::EyeResult r = sim::simulateEye(g, in.frames, sweep[k], name);
+      write(std::string("sweep/") + name + ".png", r.perceived);
+      json e = sim::eyeJson(g, r);
+      e.erase("visible_intervals");
+      e["tearing"].erase("seams");
+      e["ortho"] = std::string("sweep/") + name + ".png";
+      sj.push_back(e);
+      if (r.tearing.offsetPx.count && r.tearing.offsetPx.worst > worst) worst = r.tearing.offsetPx.worst, worstAt = static_cast<int>(k);
+      thumbs.push_back(r.perceived);
+      gifFrames.push_back(sim::fitWidth(r.perceived, 480));
+    }
+    int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(sweep.size()))));
+    write("sweep_contact.png", sim::contactSheet(thumbs, cols, 200));
+    sim::writeAnimatedGif(out / "sweep.gif", gifFrames, a.sweepFps);
+    outputs.push_back("sweep.gif");
+    j["sweep"] = {{"positions", sweep.size()},
+                  {"zones", a.sweepZones},
+                  {"zone_period_at_eye_distance_mm", sim::zonePeriodAt(g, centre.z)},
+                  {"from_x_mm", sweep.front().x},
+                  {"to_x_mm", sweep.back().x},
+                  {"animation", "sweep.gif"},
+                  {"frames_per_second", a.sweepFps},
+                  {"contact_sheet", "sweep_contact.png"},
+                  {"worst_seam_offset_px", worstAt >= 0 ? json(worst) : json(nullptr)},
+                  {"worst_at", worstAt >= 0 ? json(worstAt) : json(nullptr)},
+                  {"eyes", sj}};
+    char line[200];
+    std::snprintf(line, sizeof line, "sweep: %zu eye positions, x %.1f to %.1f mm (%.3g zones) -> sweep/, sweep.gif, sweep_contact.png\n",
+                  sweep.size(), sweep.front().x, sweep.back().x, a.sweepZones);
+    summary += line;
+  }
+  j["warnings"] = in.warnings;
+  outputs.push_back("simulate.json");
+  j["outputs"] = outputs;
+  {
+    std::ofstream f(out / "simulate.json");
+    f << j.dump(2) << "\n";
+    if (!f) throw InputError(concat((out / "simulate.json").string(), ": cannot write the report"));
+  }
+  std::printf("%s, %zu frames %dx%d (%s)\n%s-> %s\n", g.name.c_str(), in.frames.size(), g.screenWidthPx,
+              g.screenHeightPx, in.kind.c_str(), summary.c_str(), out.c_str());
+  return kOk;
+}
+
+}  // namespace
+
+void addSimulateCommand(CLI::App& app, Action& action) {
+  auto a = std::make_shared<SimulateArgs>();
+  auto* cmd = app.add_subcommand(
+      "simulate", "simulate what an eye sees on a scanning-slit display: orthographic, perspective and top views, "
+                  "stereo, an eye sweep, tearing metrics and the difference against an ideal view");
+  addSimulatorInputOptions(*cmd, a->input);
+  const char* e = "Eyes";
+  cmd->add_option("--eye", a->eye, "X,Y,Z eye position in display mm (screen z = 0, shutter z = D, eye z > D; "
+                                   "default: the design eye (c, y_e, V))")
+      ->group(e);
+  cmd->add_option("--ipd", a->ipdMm, "interpupillary distance, mm: two eyes at --eye -/+ ipd/2 in x (stereo, anaglyph)")
+      ->group(e);
+  cmd->add_option("--sweep", a->sweep, "an eye sweep of N positions in x across --sweep-zones zone periods, centred on --eye")
+      ->group(e);
+  cmd->add_option("--sweep-zones", a->sweepZones, "zone periods the sweep spans")->capture_default_str()->group(e);
+  cmd->add_option("--sweep-fps", a->sweepFps, "frames per second of sweep.gif")->capture_default_str()->group(e);
+  const char* o = "Output";
+  cmd->add_option("--view", a->view, "ortho, perspective, top or all")->capture_default_str()->group(o);
+  cmd->add_option("--ideal", a->ideal, "an ideal view image from the eye (e.g. slitview render --eye X,Y,Z): writes "
+                                       "ideal.png, difference.png and the metrics against it")
+      ->group(o);
+  cmd->add_option("--fov", a->fovDeg, "perspective view: vertical field of view, degrees (default: fit the screen)")->group(o);
+  cmd->add_option("--size", a->size, "perspective view: image size WxH (default: the screen's, at most 1024 wide)")->group(o);
+  cmd->add_option("--diff-gain", a->diffGain, "gain of difference.png")->capture_default_str()->group(o);
+  cmd->add_option("--top-width", a->topWidth, "width of top.png, pixels")->capture_default_str()->group(o);
+  cmd->add_option("--out", a->out, "output folder")->required()->group(o);
+  cmd->footer("Writes ortho.png, perspective.png, top.png and simulate.json into --out (with --ipd: ortho_left/right, "
+              "perspective_left/right, stereo.png, anaglyph.png; with --ideal: ideal.png, difference.png; with "
+              "--sweep: sweep/sweep_NNN.png, sweep.gif, sweep_contact.png). See docs/simulator.md.");
+  cmd->callback([a, &action] { action = [a] { return runSimulate(*a); }; });
+}
+
 }  // namespace slitview::app

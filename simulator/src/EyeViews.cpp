@@ -85,6 +85,12 @@ OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye) {
 }
 
 ImageRGBA orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map) {
+  ImageRGBA out;
+  orthoView(frames, map, out);
+  return out;
+}
+
+void orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map, ImageRGBA& out) {
   if (static_cast<int>(frames.size()) != map.phases)
     throw SettingsError(concat("eye view: ", frames.size(), " frames for a display with R = ", map.phases,
                                " shutter phases (one frame per phase)"));
@@ -106,7 +112,11 @@ ImageRGBA orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map) {
     if (!runs.empty() && runs.back().frame == kind && kind != -2) runs.back().x1 = x + 1;
     else runs.push_back({x, x + 1, kind});
   }
-  ImageRGBA out(map.width, map.height);
+  if (out.width != map.width || out.height != map.height) {
+    out.width = map.width;
+    out.height = map.height;
+    out.pixels.resize(static_cast<std::size_t>(map.width) * map.height);
+  }
   const std::size_t W = static_cast<std::size_t>(map.width);
   for (int y = 0; y < map.height; ++y) {
     glm::vec4* o = out.pixels.data() + y * W;
@@ -128,7 +138,6 @@ ImageRGBA orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map) {
       }
     }
   }
-  return out;
 }
 
 // --- perspective ---------------------------------------------------------------

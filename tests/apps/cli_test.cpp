@@ -159,3 +159,97 @@ TEST(Cli, ClipPlanesThatRemoveEverythingGiveAnEmptyImage) {
   auto img = slitview::readImage(out / "render.exr");
   for (const auto& p : img.pixels) ASSERT_EQ(p, glm::vec4(0.0f));
 }
+
+namespace {
+// A small display for command-line tests: 16 slits, 4 phases, 96x72 pixels.
+std::filesystem::path writeSmallDisplay(const std::filesystem::path& dir) {
+  auto file = dir / "small.json";
+  std::ofstream(file) << R"({"name": "small", "screen_width_mm": 200, "screen_height_mm": 150,
+    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
+    "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,
+    "zone_centre_mm": 0, "eye_height_mm": 0})";
+  return file;
+}
+}  // namespace
+
+TEST(Cli, RenderDisplayWritesViewsFramesQuiltAndRecord) {
+  auto dir = slitview::test::outputDir("cli_render_display");
+  auto display = writeSmallDisplay(dir);
+  auto out = dir / "out";
+  auto r = runSlitview({"render", "phantom:shepp-logan:32", "--tf", "phantom-steps", "--display", display.string(),
+                        "--model", "hybrid", "--views", "8", "--strips", "--out", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (int v = 0; v < 8; ++v) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02d.png", v);
+    EXPECT_TRUE(std::filesystem::exists(out / "views" / name)) << name;
+  }
+  for (int k = 0; k < 4; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%02d.png", k);
+    EXPECT_TRUE(std::filesystem::exists(out / "frames" / name)) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out / "frames" / "frame_04.png"));
+  // 8 views of 96x72: a 4x2 quilt (multiview::quiltLayout), aspect 96/72 = 1.33.
+  EXPECT_TRUE(std::filesystem::exists(out / "quilt_qs4x2a1.33.png"));
+  auto j = nlohmann::json::parse(std::ifstream(out / "render.json"));
+  EXPECT_EQ(j["views"], 8);
+  EXPECT_EQ(j["model"], "hybrid");
+  EXPECT_EQ(j["display"]["slits"], 16);
+  EXPECT_EQ(j["per_view"].size(), 8u);
+  EXPECT_TRUE(j["per_view"][0]["matrix"].is_null());  // hybrid has no 4x4 matrix
+  EXPECT_EQ(j["per_view"][0]["centre_of_projection_mm"].size(), 3u);
+  EXPECT_LT(j["pixel_share"].get<double>(), 1.0);
+  EXPECT_GT(j["pixels_rendered"].get<double>(), 0.0);
+  auto frame = slitview::readImage(out / "frames" / "frame_00.png");
+  EXPECT_EQ(frame.width, 96);
+  EXPECT_EQ(frame.height, 72);
+}
+
+TEST(Cli, RenderSlitModelRecordsAMatrixPerView) {
+  auto dir = slitview::test::outputDir("cli_render_display_slit");
+  auto display = writeSmallDisplay(dir);
+  auto r = runSlitview({"render", "phantom:shepp-logan:24", "--tf", "phantom-steps", "--display", display.string(),
+                        "--model", "slit", "--method", "reference", "--no-quilt", "--out", (dir / "out").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto j = nlohmann::json::parse(std::ifstream(dir / "out" / "render.json"));
+  EXPECT_EQ(j["views"], 16);  // one per slit by default
+  EXPECT_EQ(j["per_view"][3]["matrix"].size(), 4u);
+  EXPECT_TRUE(j["quilt"].is_null());
+  EXPECT_DOUBLE_EQ(j["pixel_share"].get<double>(), 1.0);
+}
+
+TEST(Cli, RenderIdealViewFromAnEye) {
+  auto dir = slitview::test::outputDir("cli_render_ideal");
+  auto display = writeSmallDisplay(dir);
+  auto r = runSlitview({"render", "phantom:shepp-logan:24", "--tf", "phantom-steps", "--display", display.string(),
+                        "--eye", "30,0,400", "--out", (dir / "out").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto img = slitview::readImage(dir / "out" / "ideal.png");
+  EXPECT_EQ(img.width, 96);
+  auto j = nlohmann::json::parse(std::ifstream(dir / "out" / "ideal.json"));
+  EXPECT_EQ(j["ideal"]["eye_mm"], nlohmann::json({30.0, 0.0, 400.0}));
+}
+
+TEST(Cli, RenderDisplayRefusesBadGeometryAndViews) {
+  auto dir = slitview::test::outputDir("cli_render_display_bad");
+  auto bad = dir / "bad.json";
+  std::ofstream(bad) << R"({"name": "bad", "screen_width_mm": 200, "screen_height_mm": 150,
+    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
+    "shutter_distance_mm": 60, "viewing_distance_mm": 40, "regions": 4,
+    "zone_centre_mm": 0, "eye_height_mm": 0})";
+  auto r = runSlitview({"render", "phantom:shepp-logan:16", "--display", bad.string(), "--out", (dir / "o").string()});
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_NE(r.err.find("viewing_distance_mm"), std::string::npos) << r.err;
+  auto display = writeSmallDisplay(dir);
+  r = runSlitview({"render", "phantom:shepp-logan:16", "--display", display.string(), "--views", "17", "--out",
+                   (dir / "o").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  r = runSlitview({"render", "phantom:shepp-logan:16", "--display", display.string(), "--model", "lenticular", "--out",
+                   (dir / "o").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("lenticular"), std::string::npos) << r.err;
+  r = runSlitview({"render", "phantom:shepp-logan:16", "--display", "no-such-preset", "--out", (dir / "o").string()});
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_NE(r.err.find("no-such-preset"), std::string::npos) << r.err;
+}

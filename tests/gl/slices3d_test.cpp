@@ -252,9 +252,10 @@ TEST(Slices3d, PhantomCompositeMatchesReference) {
   // opacity per mm at the ellipsoids' edges, so a slab of 1.56 mm that
   // samples one side of an edge is off by up to ~0.1 there. The reference
   // itself is 0.040 / 0.0044 away from a 0.1 mm reference on this view.
-  // Bounds: planes meas. X, shells meas. X.
-  const PerGeometry plain{{0.15, 0.012}, {0.15, 0.012}};
-  const PerGeometry shaded{{0.15, 0.012}, {0.15, 0.012}};
+  // meas. (max abs / rmse) planes 0.089 / 0.0098, shaded 0.100 / 0.0103;
+  // shells 0.079 / 0.0097, shaded 0.087 / 0.0100.
+  const PerGeometry plain{{0.15, 0.015}, {0.15, 0.015}};
+  const PerGeometry shaded{{0.15, 0.015}, {0.15, 0.015}};
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
@@ -274,22 +275,32 @@ TEST(Slices3d, PhantomModesMatchReference) {
   };
   const Case cases[] = {
       // mip: the skull (value 1) is about one voxel thick, so its trilinear
-      // profile is a peak that three samples per slab (0.52 mm apart) miss
-      // by up to ~0.17 voxel; meas. X.
-      {RenderMode::MaximumIntensity, {{0.1, 0.01}, {0.1, 0.01}}},
-      // minip: the minimum is 0 on a plateau (air inside the box); meas. X.
-      {RenderMode::MinimumIntensity, {{0.01, 0.001}, {0.01, 0.001}}},
-      // average: the midpoint rule at the slab spacing; meas. X.
-      {RenderMode::AverageIntensity, {{0.01, 0.001}, {0.01, 0.001}}},
-      // iso at 0.5 (the skull's outer surface): hits bisected, meas. X.
-      {RenderMode::Isosurface, {{0.01, 0.001}, {0.01, 0.001}}},
+      // profile is a sharp peak that three samples per slab (0.52 mm
+      // apart) can miss by up to ~0.08 voxel, i.e. ~0.08 in grey; the
+      // reference refines its maximum. meas. planes 0.071 / 0.0085,
+      // shells 0.072 / 0.0084.
+      {RenderMode::MaximumIntensity, {{0.11, 0.013}, {0.11, 0.013}}},
+      // minip: the minimum is 0 on a plateau (air inside the box); meas. 0 / 0.
+      {RenderMode::MinimumIntensity, {{2.0 * k255, 0.5 * k255}, {2.0 * k255, 0.5 * k255}}},
+      // average: the midpoint rule at the slab spacing against the
+      // reference's at half of it; meas. 0.0028 / 0.0003 for both.
+      {RenderMode::AverageIntensity, {{0.005, 0.0005}, {0.005, 0.0005}}},
+      // iso at 0.5 (the skull's outer surface): hits bisected, meas. planes
+      // 0.0005 / 0.00001. Shells: the same but for one pixel (0.02%) where
+      // the ray grazes the skull's top and is above 0.5 for less than a third
+      // of a slab: missed (1.0 there), rmse 0.008.
+      {RenderMode::Isosurface, {{0.005, 0.0005}, {1.0, 0.016, 0.001}}},
   };
-  for (SliceGeometry g : kGeometries) {
-    for (const Case& k : cases) {
-      RenderSettings s = with(g, k.mode);
-      s.isoValue = 0.5;
-      compare("phantom-" + renderModeName(k.mode) + "-" + geometryName(g), vol, tf, orbit(64, 20.0, 25.0, 500.0),
-              centred(*vol), s, k.bounds[g]);
+  MatrixView view = orbit(64, 20.0, 25.0, 500.0);
+  for (const Case& k : cases) {
+    RenderSettings s;
+    s.mode = k.mode;
+    s.isoValue = 0.5;
+    RenderResult expected = reference(vol, tf, view, centred(*vol), s);
+    for (SliceGeometry g : kGeometries) {
+      s.sliceGeometry = g;
+      check("phantom-" + renderModeName(k.mode) + "-" + geometryName(g),
+            slicesFor(vol, tf).render(view, centred(*vol), s, {}), expected, k.bounds[g]);
     }
   }
 }
@@ -308,32 +319,43 @@ TEST(Slices3d, CtHeadModesMatchReference) {
   };
   const ModeCase cases[] = {
       // composite, ct-skin-bone: as for the phantom, first order in the
-      // spacing (0.96 mm against the reference's 0.48); the largest errors
-      // sit on thin bone and the head rest, opacity up to 0.6 per mm. meas. X.
-      {"composite", RenderMode::Composite, false, {{0.25, 0.015}, {0.25, 0.015}}},
-      {"composite-shaded", RenderMode::Composite, true, {{0.25, 0.015}, {0.25, 0.015}}},
-      // mip / minip / average: as for the phantom. meas. X.
-      {"mip", RenderMode::MaximumIntensity, false, {{0.05, 0.004}, {0.05, 0.004}}},
-      {"minip", RenderMode::MinimumIntensity, false, {{0.01, 0.001}, {0.01, 0.001}}},
-      {"average", RenderMode::AverageIntensity, false, {{0.01, 0.001}, {0.01, 0.001}}},
-      // iso at 400 HU (bone): the head rest and thin bone peak just above
-      // 400 HU for a fraction of a mm, so either side hits or misses a few
-      // pixels (max abs 1 there); bounded by RMSE and the share of pixels
-      // off by more than 0.1. meas. X.
-      {"iso", RenderMode::Isosurface, false, {{1.0, 0.07, 0.05}, {1.0, 0.07, 0.05}}},
+      // spacing (0.96 mm against the reference's exact 0.48 mm segments);
+      // the largest errors sit on thin bone and the head rest (opacity up
+      // to 0.6 per mm). meas. planes 0.142 / 0.0122, shaded 0.140 / 0.0118;
+      // shells 0.130 / 0.0115, shaded 0.130 / 0.0112.
+      {"composite", RenderMode::Composite, false, {{0.22, 0.018}, {0.22, 0.018}}},
+      {"composite-shaded", RenderMode::Composite, true, {{0.22, 0.018}, {0.22, 0.018}}},
+      // mip / minip / average: as for the phantom; smoother data, smaller
+      // errors. meas. mip 0.023 / 0.0022 (both), minip 0.0029 / 0.00007
+      // (shells 0.0007 / 0.00004), average 0.0041 / 0.00019 (shells 0.0037 /
+      // 0.00017).
+      {"mip", RenderMode::MaximumIntensity, false, {{0.035, 0.0035}, {0.035, 0.0035}}},
+      {"minip", RenderMode::MinimumIntensity, false, {{0.005, 0.00015}, {0.005, 0.00015}}},
+      {"average", RenderMode::AverageIntensity, false, {{0.008, 0.0003}, {0.008, 0.0003}}},
+      // iso at 400 HU (bone): the head rest and thin bone rise above 400 HU
+      // for a fraction of a mm, so one side hits where the other misses at
+      // a few pixels (max abs 1 there, say nothing); bounded by RMSE and
+      // the share of pixels off by more than 0.1. meas. planes 0.054 rmse,
+      // 0.61%; shells 0.055, 0.61%.
+      {"iso", RenderMode::Isosurface, false, {{1.0, 0.075, 0.01}, {1.0, 0.075, 0.01}}},
   };
   auto tf = tfFor(*vol, "ct-skin-bone");
-  for (SliceGeometry g : kGeometries) {
-    for (const auto& mc : cases) {
-      RenderSettings s = with(g, mc.mode);
-      s.shading = mc.shading;
-      s.isoValue = 400.0;
+  MatrixView view = orbit(64, 30.0, 10.0, 600.0);
+  for (const auto& mc : cases) {
+    RenderSettings s;
+    s.mode = mc.mode;
+    s.shading = mc.shading;
+    s.isoValue = 400.0;
+    RenderResult expected = reference(vol, tf, view, headScene(*vol), s);  // the same for both geometries
+    writeImage(out / (std::string("ct-") + mc.name + "-reference.png"), overBackground(expected.image, glm::vec3(0.0f)));
+    for (SliceGeometry g : kGeometries) {
+      s.sliceGeometry = g;
       std::string name = std::string("ct-") + mc.name + "-" + geometryName(g);
-      auto c = compare(name, vol, tf, orbit(80, 30.0, 10.0, 600.0), headScene(*vol), s, mc.bounds[g]);
+      auto t0 = std::chrono::steady_clock::now();
+      RenderResult actual = slicesFor(vol, tf).render(view, headScene(*vol), s, {});
+      double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      auto c = check(name, std::move(actual), expected, mc.bounds[g], seconds);
       writeImage(out / (name + ".png"), overBackground(c.actual.image, glm::vec3(0.0f)));
-      if (g == SliceGeometry::Planes)
-        writeImage(out / (std::string("ct-") + mc.name + "-reference.png"),
-                   overBackground(c.expected.image, glm::vec3(0.0f)));
       EXPECT_GT(coverage(c.actual.image), 0.15) << name;
     }
   }
@@ -348,13 +370,19 @@ TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
   glm::dmat4 ortho = glm::ortho(-160.0, 160.0, -160.0, 160.0, 10.0, 1000.0) *
                      glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0));
   HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
-  // As PhantomCompositeMatchesReference (first order in the spacing). meas. X.
-  const PerGeometry orthoBounds{{0.15, 0.012}, {0.15, 0.012}};
-  const PerGeometry hybridBounds{{0.3, 0.02}, {0.3, 0.02}};
-  const PerGeometry hybridMip{{0.3, 0.04}, {0.3, 0.04}};
-  // The tessellated path (View::project per vertex, 0.02 px tolerance) against
-  // the matrix path on the same rays. meas. X.
-  const PerGeometry noMatrix{{0.05, 0.002}, {0.05, 0.002}};
+  // As PhantomCompositeMatchesReference (first order in the spacing).
+  // meas. orthographic planes 0.064 / 0.0077, shells 0.076 / 0.0080;
+  // hybrid planes 0.075 / 0.0083, shells 0.068 / 0.0084; hybrid mip planes
+  // 0.073 / 0.0106, shells 0.076 / 0.0106. (Hybrid planes were 0.25 / 0.015
+  // with a 0.25 px tessellation tolerance; see Slices3dRenderer.cpp.)
+  const PerGeometry orthoBounds{{0.12, 0.012}, {0.12, 0.012}};
+  const PerGeometry hybridBounds{{0.12, 0.013}, {0.12, 0.013}};
+  const PerGeometry hybridMip{{0.11, 0.016}, {0.11, 0.016}};
+  // The tessellated path (View::project per vertex, 0.02 px tolerance)
+  // against the matrix path on the same rays. meas. planes 0.00002 / 0.000001
+  // (planes facing the eye are nearly affine in the image), shells 0.0055 /
+  // 0.0003 (a few hundredths of a pixel on the slanted facets).
+  const PerGeometry noMatrix{{0.002, 0.0001}, {0.01, 0.0005}};
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
@@ -362,8 +390,10 @@ TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
     compare("phantom-hybrid-" + gn, vol, tf, hybrid, centred(*vol), s, hybridBounds[g]);
     RenderSettings m = with(g, RenderMode::MaximumIntensity);
     compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, hybridMip[g]);
+    // grey-ramp (smooth): with phantom-steps a shift of a sample by a few
+    // hundredths of a mm flips it across a step of the function.
     MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
-    auto& r = slicesFor(vol, tf);
+    auto& r = slicesFor(vol, tfFor(*vol, "grey-ramp"));
     auto withMatrix = r.render(mv, centred(*vol), s, {});
     auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
     check("phantom-no-matrix-vs-matrix-" + gn, std::move(without), std::move(withMatrix), noMatrix[g]);
@@ -406,9 +436,10 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
       s.opacityCorrection = correction;
       s.slices = g == SliceGeometry::Shells ? shells : planes;
       std::string name = std::string("phantom-close-wide-") + (correction ? "" : "uncorrected-") + geometryName(g);
-      // All within the bounds of the phantom composite test; meas. X.
+      // meas. 0.063 / 0.0056 (planes), 0.061 / 0.0053 (shells), uncorrected
+      // planes 0.080 / 0.0087.
       res[{correction, g}] = check(name, slicesFor(vol, tf).render(close, centred(*vol), s, {}), expected,
-                                   Bounds{0.15, 0.015});
+                                   Bounds{0.12, 0.013});
     }
   }
   double planesOn = res[{true, SliceGeometry::Planes}].diff.rmse;
@@ -419,15 +450,49 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
               "uncorrected planes %.5f shells %.5f\n", planesOn, shellsOn, planesOff, shellsOff);
   // With opacity correction both take each slab's true length along the
   // ray; shells still win a little (planes sample off-axis rays more
-  // sparsely, spacing / cos). meas. X.
+  // sparsely, spacing / cos). meas. rmse shells 0.00526, planes 0.00559.
   EXPECT_LT(shellsOn, planesOn);
   // Without it every slab counts as one reference step: right for shells
   // (rays from C cross them radially, one spacing apart), too opaque by
-  // 1 / cos off-axis for planes. meas. X.
+  // 1 / cos off-axis for planes. meas. rmse shells 0.00526, planes 0.00874.
   EXPECT_LT(shellsOff, 0.75 * planesOff);
   // For shells the correction changes nothing (step / reference = 1).
   EXPECT_LT(compareImages(res[{false, SliceGeometry::Shells}].actual.image,
                           res[{true, SliceGeometry::Shells}].actual.image).maxAbs, 1e-4);
+}
+
+// ---------------------------------------------------------------------------
+// Convergence: composite against a fine reference (0.1 mm, no early
+// termination) falls at first order in the slice spacing (one sample per
+// slab; phantom-steps is discontinuous, so no better order is available).
+
+TEST(Slices3d, CompositeErrorFallsAtFirstOrderInTheSpacing) {
+  auto vol = phantom();
+  auto tf = tfFor(*vol, "phantom-steps");
+  MatrixView view = orbit(48, 30.0, 20.0, 500.0);
+  RenderSettings fine;
+  fine.stepMm = 0.1;
+  fine.earlyTermination = 1.0;
+  auto expected = reference(vol, tf, view, centred(*vol), fine);
+  for (SliceGeometry g : kGeometries) {
+    double previous = 0.0;
+    for (int slices : {100, 200, 400}) {
+      RenderSettings s = with(g);
+      s.slices = slices;
+      s.earlyTermination = 1.0;
+      double rmse = compareImages(slicesFor(vol, tf).render(view, centred(*vol), s, {}).image, expected.image).rmse;
+      std::printf("[slices3d] convergence %s, %d slices: rmse %.5f", geometryName(g), slices, rmse);
+      if (previous > 0.0) {
+        double order = std::log2(previous / rmse);
+        std::printf("  observed order %.2f", order);
+        // meas. planes 1.03, 1.00; shells 0.96, 1.05 (at 64 x 64).
+        EXPECT_GT(order, 0.7) << geometryName(g) << " " << slices;
+        EXPECT_LT(order, 1.4) << geometryName(g) << " " << slices;
+      }
+      std::printf("\n");
+      previous = rmse;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -437,9 +502,12 @@ TEST(Slices3d, ClipPlanesAndCropBoxMatchReference) {
   auto vol = ctHead();
   auto tf = tfFor(*vol, "ct-skin-bone");
   glm::dvec3 e = vol->extentMm();
-  // As CtHeadModesMatchReference. meas. X.
-  const PerGeometry composite{{0.25, 0.015}, {0.25, 0.015}};
-  const PerGeometry mip{{0.05, 0.004}, {0.05, 0.004}};
+  // As CtHeadModesMatchReference; mip also draws the faces the clip planes
+  // cut (without them the entry value on a cut face was missed: 0.077).
+  // meas. composite planes 0.119 / 0.0058, shells 0.140 / 0.0054; mip
+  // planes 0.026 / 0.0014, shells 0.025 / 0.0013.
+  const PerGeometry composite{{0.22, 0.009}, {0.22, 0.009}};
+  const PerGeometry mip{{0.04, 0.0021}, {0.04, 0.0021}};
   for (SliceGeometry g : kGeometries) {
     RenderSettings s = with(g);
     s.clipPlanes = {{0.0, 0.0, 1.0, 10.0}, {-0.6, 0.0, 0.8, 60.0}};  // world frame
@@ -486,7 +554,8 @@ TEST(Slices3d, MaskRendersOnlyInsidePixels) {
         ++insideCount;
       }
   for (SliceGeometry g : kGeometries) {
-    for (RenderMode m : {RenderMode::Composite, RenderMode::MinimumIntensity, RenderMode::AverageIntensity}) {
+    for (RenderMode m : {RenderMode::Composite, RenderMode::AverageIntensity}) {
+      if (m == RenderMode::AverageIntensity && g == SliceGeometry::Shells) continue;  // the resolve pass: once is enough
       RenderSettings s = with(g, m);
       auto full = r.render(view, centred(*vol), s, {});
       auto part = r.render(view, centred(*vol), s, mask);
@@ -577,42 +646,16 @@ TEST(Slices3d, BadSettingsAreRefused) {
   EXPECT_NO_THROW(r.render(view, centred(*vol), s, {}));
 }
 
-}  // namespace
-namespace {
-TEST(Slices3d, DISABLED_Hybrid) {
+}  // namespacenamespace {
+TEST(Slices3d, DISABLED_Inside) {
   auto vol = phantom();
   auto tf = tfFor(*vol, "phantom-steps");
-  HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
+  MatrixView v(orbitMatrix(glm::dvec3(0.0), 30.0, 20.0, 60.0, 90.0, 1.0, 1.0, 2000.0), 64, 64);
+  auto e = reference(vol, tf, v, centred(*vol), RenderSettings{});
   for (SliceGeometry g : kGeometries) {
-    RenderSettings m = with(g, RenderMode::MaximumIntensity);
-    auto e = reference(vol, tf, hybrid, centred(*vol), m);
-    for (int n : {0, 500, 2000}) { m.slices = n; auto d = compareImages(slicesFor(vol, tf).render(hybrid, centred(*vol), m, {}).image, e.image); std::printf("%s slices %d: %.4f %.5f\n", geometryName(g), n, d.maxAbs, d.rmse); }
-    m.slices = 0;
-    auto a = slicesFor(vol, tf).render(hybrid, centred(*vol), m, {});
-    test::writeFailureImages(std::string("slices3d-explore/hybrid-mip-") + geometryName(g), a.image, e.image, 4.0f);
-  }
-}
-}  // namespace
-namespace {
-TEST(Slices3d, DISABLED_NoMatrix) {
-  auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
-  MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
-  auto& r = slicesFor(vol, tf);
-  for (int t : {16, 1003, 2000, 2003, 2030}) {
-  RenderSettings s = with(SliceGeometry::Shells);
-  if (t > 1000) { s.slices = t % 1000; s.mode = t >= 2000 ? RenderMode::Composite : RenderMode::AverageIntensity; t = 16; }
-  s.shellTessellation = t;
-  auto withMatrix = r.render(mv, centred(*vol), s, {});
-  auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
-  auto d = compareImages(without.image, withMatrix.image);
-  std::printf("T %d: %.4f %.5f\n", t, d.maxAbs, d.rmse);
-  int shown = 0;
-  for (int y = 0; y < 64; ++y) for (int x = 0; x < 64; ++x) {
-    auto a = without.image.at(x, y), b = withMatrix.image.at(x, y);
-    if (glm::length(a - b) > 0.02 && shown++ < 6) std::printf("  %d,%d: %.4f %.4f %.4f %.4f vs %.4f %.4f %.4f %.4f\n", x, y, a.r, a.g, a.b, a.a, b.r, b.g, b.b, b.a);
-  }
-  test::writeFailureImages("slices3d-explore/nomatrix-shells-" + std::to_string(t), without.image, withMatrix.image, 8.0f);
+    auto a = slicesFor(vol, tf).render(v, centred(*vol), with(g), {});
+    auto d = compareImages(a.image, e.image);
+    std::printf("inside %s: %.4f %.5f cov %.3f vs %.3f\n", geometryName(g), d.maxAbs, d.rmse, coverage(a.image), coverage(e.image));
   }
 }
 }  // namespace

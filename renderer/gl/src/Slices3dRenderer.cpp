@@ -39,6 +39,10 @@
 //    Early termination (settings.earlyTermination) is not applied: blending
 //    cannot stop a pixel, so every surface is composited (the image differs
 //    from one that stops at 0.99 by at most 1 - earlyTermination).
+//  - mip, minip, average also draw the faces of the (cropped, clipped) box:
+//    their samples are where rays enter and leave, and a ray that crosses
+//    the box between two surfaces is still covered (average: at a weight of
+//    1e-6 of a slab, so they only count where no slab does).
 //  - mip: GL_MAX of (g, g, g, 1) straight into the target (alpha 1 = the ray
 //    met the box); each fragment takes the extremum of three samples spread
 //    over its slab (at -1/3, 0, 1/3 of the step along the ray). minip: GL_MAX of (1 - g, ., ., 1) into a scratch target,
@@ -127,12 +131,19 @@ float stepAlongRay(vec3 d) {
   }
   return uSurfaceSpacing / max(abs(dot(d, n)), 1e-3);
 }
+bool insidePlanesTolerant(vec3 p) {
+  for (int i = 0; i < uClipCount; ++i)
+    if (dot(uClipPlanes[i].xyz, p) + uClipPlanes[i].w < -1e-3 * length(uClipPlanes[i].xyz)) return false;
+  return true;
+}
 vec3 toVolume(vec3 pWorld) { return (uWorldToVolume * vec4(pWorld, 1.0)).xyz; }
 bool isoHit(vec3 pWorld) { return inside(pWorld) && sampleValue(toVolume(pWorld)) >= uIsoValue; }
 
 void main() {
   if (masked()) discard;
-  if (uFaces ? !insidePlanes(vWorld) : !inside(vWorld)) discard;  // faces lie on the box by construction
+  // Faces lie on the box or a clip plane by construction: only the clip
+  // planes are tested, with a little slack for the face's own plane.
+  if (uFaces ? !insidePlanesTolerant(vWorld) : !inside(vWorld)) discard;
   if (uRayMode == 1 && dot(vWorld - uEye, uRayDir) < 0.0) discard;  // before the rays' start
   vec3 pVol = toVolume(vWorld);
   float v = sampleValue(pVol);
@@ -570,6 +581,26 @@ void Slices3dRenderer::drawFaces(const FrameSetup& f, const Frame& fr, const Box
     }
   }
   tess.flush();
+  // The faces that the clip planes cut: each plane's section of the box,
+  // clipped by the other planes.
+  const auto& planes = f.settings->clipPlanes;
+  for (std::size_t i = 0; i < planes.size(); ++i) {
+    glm::dvec3 n(planes[i]);
+    double len = glm::length(n);
+    glm::dvec3 nu = n / len;
+    glm::dvec3 helper = std::abs(nu.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
+    glm::dvec3 u = glm::normalize(glm::cross(helper, nu)), v = glm::cross(nu, u);
+    std::vector<glm::dvec3> poly = planeSection(box, nu, -planes[i].w / len, u, v);
+    for (std::size_t j = 0; j < planes.size() && poly.size() >= 3; ++j)
+      if (j != i) poly = clipPolygon(poly, planes[j]);
+    for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+      if (fr.rays == RayModel::PerVertex)
+        tess.add(poly[0], poly[k], poly[k + 1]);
+      else
+        for (const glm::dvec3* p : {&poly[0], &poly[k], &poly[k + 1]}) vertices.push_back({glm::vec3(*p)});
+    }
+    tess.flush();
+  }
   drawWorldTriangles(vertices, f);
 }
 
@@ -752,8 +783,10 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
     drawShells(f, fr, box);
   else
     drawPlanes(f, fr, box);
-  // mip, minip, average: the box's faces as well, so that a ray that crosses
-  // the box between two surfaces (near its silhouette) still counts as covered.
+  // mip, minip, average: the box's faces (and those cut by the clip planes)
+  // as well, so that a ray that crosses the box between two surfaces (near
+  // its silhouette) still counts as covered, and the values where rays enter
+  // and leave are among the samples.
   if (s.mode == RenderMode::MaximumIntensity || s.mode == RenderMode::MinimumIntensity ||
       s.mode == RenderMode::AverageIntensity)
     drawFaces(f, fr, box);

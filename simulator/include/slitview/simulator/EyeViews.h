@@ -83,6 +83,8 @@ OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye);
 // result is opaque (alpha 1): light reaching the eye. SettingsError when the
 // frames do not fit the map.
 ImageRGBA orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map);
+// The same into `out`, reusing its storage (a sweep, a benchmark).
+void orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map, ImageRGBA& out);
 
 // --- perspective ------------------------------------------------------------
 struct PerspectiveOptions {

@@ -1,0 +1,62 @@
+// The simulator's inputs: shutter frames (a folder, a list of files, or the
+// frames/ folder of `slitview render --display`), or N views plus the
+// display's slit -> view rule (composed with multiview::composeFrames, the
+// same code the renderer uses), or a quilt (multiview::readQuilt); and a
+// display geometry (multiview::loadDisplayGeometry: preset or JSON file).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "slitview/multiview/DisplayGeometry.h"
+#include "slitview/multiview/Projection.h"
+#include "slitview/renderer/Image.h"
+
+namespace slitview::simulator {
+
+// Image files a folder holds, in natural order (frame_2 before frame_10).
+// When it holds several formats, only the first of png, exr, tif, tiff,
+// jpg, jpeg, bmp, tga, hdr, webp is taken (a render with --exr writes both
+// PNG and EXR frames). InputError naming the folder when it is missing or
+// holds no image.
+std::vector<std::filesystem::path> listImages(const std::filesystem::path& folder);
+
+// Natural order of file names: digit runs compare as numbers.
+bool naturalLess(const std::string& a, const std::string& b);
+
+// Reads images that must all have the same size; InputError naming the file
+// that differs (and the first file) or that cannot be read.
+std::vector<ImageRGBA> readSameSize(const std::vector<std::filesystem::path>& files);
+
+struct InputSpec {
+  std::vector<std::string> frames;  // a folder, or image files (sorted as given)
+  std::string views;                // a folder of N views, view 0 first
+  std::string model;                // for views / quilt: slit, hybrid or eye ("" = render.json's, else hybrid)
+  std::string quilt;                // a quilt file NAME_qs{c}x{r}a{aspect}.png
+  int quiltViews = 0;               // views in the quilt (0 = every tile)
+  std::string display = "desktop-48";  // preset or JSON file
+};
+
+struct LoadedInput {
+  multiview::DisplayGeometry geometry;  // the display; pixel size set to the images' when they differ
+  std::vector<ImageRGBA> frames;        // R shutter frames, opaque (composited over black)
+  std::string kind;                     // "frames", "views" or "quilt"
+  std::vector<std::string> files;       // what was read
+  std::string model;                    // views / quilt: the projection model used
+  int views = 0;                        // views / quilt: N
+  std::vector<std::string> warnings;    // geometry warnings, size adaptation
+};
+
+// Exactly one of frames, views or quilt. SettingsError for none or several,
+// an unknown model or impossible geometry; InputError naming the file or
+// folder for unreadable images, sizes that differ, a frame count that is
+// not R, a view count the model does not allow.
+LoadedInput loadInput(const InputSpec& spec);
+
+// An image file of the screen's pixel size (e.g. the ideal view from
+// `slitview render --eye`), composited over black. InputError naming the file
+// when it cannot be read or its size is not width x height.
+ImageRGBA readScreenImage(const std::filesystem::path& file, int width, int height, const std::string& what);
+
+}  // namespace slitview::simulator

@@ -1,0 +1,203 @@
+#include "slitview/simulator/Report.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "slitview/renderer/Error.h"
+
+namespace slitview::simulator {
+
+using nlohmann::json;
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+}  // namespace
+
+EyeResult simulateEye(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const glm::dvec3& eye,
+                      const std::string& name, const ImageRGBA* ideal, const TearingOptions& options) {
+  EyeResult r;
+  r.name = name;
+  r.eye = eye;
+  r.map = orthoMap(g, eye);
+  r.perceived = orthoView(frames, r.map);
+  r.zone = eyeZone(g, eye);
+  r.tearing = measureTearing(g, frames, r.map, ideal, &r.perceived, options);
+  return r;
+}
+
+json finiteOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json cleanRegionJson(const DisplayGeometry& g, double z) {
+  json j;
+  j["distance_mm"] = z;
+  auto r = g.cleanRegion(z);
+  j["exists"] = r.has_value();
+  if (!r) {
+    j["bounded"] = true;
+    j["lo_mm"] = nullptr;
+    j["hi_mm"] = nullptr;
+    j["width_mm"] = 0.0;
+    j["note"] = "no eye position at this distance sees every slit inside its own strip";
+    return j;
+  }
+  bool bounded = std::isfinite(r->lo) && std::isfinite(r->hi);
+  j["bounded"] = bounded;
+  j["lo_mm"] = finiteOrNull(r->lo);
+  j["hi_mm"] = finiteOrNull(r->hi);
+  j["width_mm"] = finiteOrNull(r->width());
+  j["note"] = bounded ? "eye positions x from which every visible slit interval lies inside its slit's strip"
+                      : "unbounded: one strip per phase spans the screen (R = n), every eye position is clean; null "
+                        "ends are infinite";
+  return j;
+}
+
+std::string cleanRegionText(const DisplayGeometry& g, double z) {
+  auto r = g.cleanRegion(z);
+  if (!r) return "none (outside the clean diamond)";
+  if (!std::isfinite(r->lo) && !std::isfinite(r->hi)) return "everywhere (unbounded: R = n)";
+  auto end = [](double v) { return std::isfinite(v) ? fmt("%.1f", v) : std::string(v < 0 ? "-inf" : "inf"); };
+  std::string w = std::isfinite(r->width()) ? fmt("%.1f mm wide", r->width()) : std::string("unbounded");
+  return "x in [" + end(r->lo) + ", " + end(r->hi) + "] mm (" + w + ")";
+}
+
+json definitionsJson() {
+  return {
+      {"seam_offset",
+       "seam offset between adjacent views: shift of the picture right of a seam against the picture left of it, "
+       "found by aligning the two sides' shutter frames around the seam (1D cross-correlation over the rows, "
+       "parabolic sub-pixel peak); screen px (and mm). Expected p|z|/(D - z) mm for content at depth z in slit "
+       "views, 0 on the screen plane"},
+      {"intensity_jump", "mean luminance change across a seam once the seam offset is taken out, in [0, 1]"},
+      {"ideal_jump",
+       "jump against the ideal view: change across a seam of the displacement of the perceived picture against the "
+       "ideal view from the eye (each side aligned with the ideal image by a shift and a scale); screen px (and mm). "
+       "Expected p|z|e_z/(D|e_z - z|) mm (g = 0), w|z|e_z/(D|e_z - z|) across a gap"},
+      {"ideal", "the perceived (orthographic) view against the ideal view over all pixels: RMSE and largest "
+                "difference over R, G, B; share of pixels whose largest channel difference exceeds the threshold"},
+      {"worst", "largest |value| over the seams measured (null when none)"},
+      {"mean", "mean |value| over the seams measured (null when none)"},
+      {"clean_region", "eye positions at the eye's distance from which every visible slit interval lies inside its "
+                       "slit's strip (DisplayGeometry::cleanRegion); null ends are infinite"}};
+}
+
+json statsJson(const JumpStats& s, double mmPerPx, bool lengths) {
+  json j;
+  j["seams_measured"] = s.count;
+  if (lengths) {
+    j["worst_px"] = s.count ? json(s.worst) : json(nullptr);
+    j["mean_px"] = s.count ? json(s.mean) : json(nullptr);
+    j["worst_mm"] = s.count ? json(s.worst * mmPerPx) : json(nullptr);
+    j["mean_mm"] = s.count ? json(s.mean * mmPerPx) : json(nullptr);
+  } else {
+    j["worst"] = s.count ? json(s.worst) : json(nullptr);
+    j["mean"] = s.count ? json(s.mean) : json(nullptr);
+  }
+  return j;
+}
+
+json tearingJson(const TearingReport& r) {
+  json j;
+  int measured = 0;
+  for (const auto& s : r.seams) measured += s.measured;
+  j["seams_total"] = r.seams.size();
+  j["seams_measured"] = measured;
+  j["seam_offset"] = statsJson(r.offsetPx, r.mmPerPx, true);
+  j["intensity_jump"] = statsJson(r.intensity, r.mmPerPx, false);
+  if (r.ideal) {
+    j["ideal_jump"] = statsJson(r.idealJumpPx, r.mmPerPx, true);
+    j["ideal"] = {{"rmse", r.ideal->rmse},
+                  {"max_abs", r.ideal->maxAbs},
+                  {"share_over_threshold", r.ideal->shareOver},
+                  {"threshold", r.ideal->threshold}};
+  } else {
+    j["ideal_jump"] = nullptr;
+    j["ideal"] = nullptr;
+  }
+  json seams = json::array();
+  for (const auto& s : r.seams) {
+    json k;
+    k["left_slit"] = s.leftSlit;
+    k["right_slit"] = s.rightSlit;
+    k["left_frame"] = s.leftFrame;
+    k["right_frame"] = s.rightFrame;
+    k["left_source_slit"] = s.leftSourceSlit;
+    k["right_source_slit"] = s.rightSourceSlit;
+    k["position_mm"] = s.positionMm();
+    k["gap_mm"] = s.gapMm();
+    k["measured"] = s.measured;
+    k["offset_px"] = s.measured ? json(s.offsetPx) : json(nullptr);
+    k["offset_mm"] = s.measured ? json(s.offsetPx * r.mmPerPx) : json(nullptr);
+    k["correlation"] = s.correlation;
+    k["at_search_limit"] = s.atSearchLimit;
+    k["intensity_jump"] = s.measured ? json(s.intensityJump) : json(nullptr);
+    if (r.ideal) {
+      k["ideal_measured"] = s.idealMeasured;
+      k["ideal_jump_px"] = s.idealMeasured ? json(s.idealJumpPx) : json(nullptr);
+      k["ideal_jump_mm"] = s.idealMeasured ? json(s.idealJumpPx * r.mmPerPx) : json(nullptr);
+      k["ideal_left_px"] = s.idealMeasured ? json(s.idealLeftPx) : json(nullptr);
+      k["ideal_right_px"] = s.idealMeasured ? json(s.idealRightPx) : json(nullptr);
+      k["ideal_scale_left"] = s.idealScaleLeft;
+      k["ideal_scale_right"] = s.idealScaleRight;
+      k["ideal_correlation"] = s.idealCorrelation;
+    }
+    seams.push_back(k);
+  }
+  j["seams"] = seams;
+  return j;
+}
+
+json eyeJson(const DisplayGeometry& g, const EyeResult& r) {
+  json j;
+  j["name"] = r.name;
+  j["position_mm"] = {r.eye.x, r.eye.y, r.eye.z};
+  j["visible_slits"] = r.map.visible.size();
+  j["blank"] = r.map.blank();
+  j["zone"] = {{"clean_region", cleanRegionJson(g, r.eye.z)},
+               {"in_clean_region", r.zone.inClean},
+               {"repeat", r.zone.repeat},
+               {"in_clean_region_of_repeat", r.zone.inCleanRepeat},
+               {"zone_period_mm", r.zone.periodMm}};
+  json vis = json::array();
+  for (const auto& v : r.map.visible)
+    vis.push_back({{"slit", v.slit}, {"frame", v.frame}, {"lo_mm", v.screenMm.lo}, {"hi_mm", v.screenMm.hi}});
+  j["visible_intervals"] = vis;
+  j["tearing"] = tearingJson(r.tearing);
+  return j;
+}
+
+std::string eyeSummary(const DisplayGeometry& g, const EyeResult& r) {
+  const auto& t = r.tearing;
+  int measured = 0;
+  for (const auto& s : t.seams) measured += s.measured;
+  std::string out = r.name + " (" + fmt("%.1f", r.eye.x) + ", " + fmt("%.1f", r.eye.y) + ", " + fmt("%.1f", r.eye.z) +
+                    ") mm: " + std::to_string(r.map.visible.size()) + " slits visible, " +
+                    std::to_string(t.seams.size()) + " seams (" + std::to_string(measured) + " measured)" +
+                    (r.map.blank() ? "; the shutter blocks the whole screen (black view)" : "") + "\n";
+  out += "  clean region at z = " + fmt("%.0f", r.eye.z) + " mm: " + cleanRegionText(g, r.eye.z);
+  if (r.zone.inClean) out += "; the eye is inside it\n";
+  else if (r.zone.inCleanRepeat) out += "; the eye is in its repeat " + std::to_string(r.zone.repeat) + " (same pictures, next zone)\n";
+  else out += "; the eye is outside it\n";
+  auto px = [&](const JumpStats& s) {
+    if (!s.count) return std::string("none measured");
+    return "worst " + fmt("%.2f", s.worst) + " px (" + fmt("%.2f", s.worst * t.mmPerPx) + " mm), mean " +
+           fmt("%.2f", s.mean) + " px";
+  };
+  out += "  seam offset between adjacent views: " + px(t.offsetPx) + "\n";
+  if (t.intensity.count)
+    out += "  intensity jump across seams: worst " + fmt("%.4f", t.intensity.worst) + ", mean " +
+           fmt("%.4f", t.intensity.mean) + "\n";
+  if (t.ideal) {
+    out += "  jump against the ideal view: " + px(t.idealJumpPx) + "\n";
+    out += "  perceived against ideal: RMSE " + fmt("%.4f", t.ideal->rmse) + ", max " + fmt("%.3f", t.ideal->maxAbs) +
+           ", " + fmt("%.2f", 100.0 * t.ideal->shareOver) + "% of pixels over " + fmt("%.4f", t.ideal->threshold) + "\n";
+  }
+  return out;
+}
+
+}  // namespace slitview::simulator
