@@ -28,7 +28,8 @@ methods=(reference raycast slices2d slices3d splat)
   echo
   echo "The CT head (\`default\`, 256x256x108) rendered by every method in every mode, $size,"
   echo "made by \`scripts/render_gallery.sh\`. Each image's command is under it; the time is the"
-  echo "render call on this machine (llvmpipe: GL runs on the CPU here)."
+  echo "render call on this machine (llvmpipe: GL runs on the CPU here), taken while other jobs ran:"
+  echo "docs/benchmarks.md has the timings that compare methods."
   echo
 } > "$doc"
 
