@@ -1,25 +1,29 @@
 // slices3d (3D-texture slicing: view-aligned planes and spherical shells)
 // against the CPU reference renderer: every mode with both proxy
 // geometries on the Shepp-Logan phantom and on the CT head (downsampled 2x
-// for speed), orthographic and hybrid (no matrix) views, clipping and
-// cropping, masks, one volume upload for several views, shells against
-// planes for a close, wide-angle camera, and settings errors.
+// for speed), orthographic, hybrid (no matrix) and matrix-less views, a
+// camera inside the volume, first-order convergence in the slice spacing,
+// clipping and cropping, masks, one volume upload for several views, the
+// sample count, shells against planes for a close, wide-angle camera, and
+// settings errors.
 //
 // Tolerances: measured on Mesa llvmpipe (OSMesa), then set with a margin of
-// about 1.5-2x over the measured value; the measured value is stated with
-// each bound ("meas." below, max abs / RMSE). Every comparison prints its
-// errors ("[slices3d] ..."). Where the errors come from:
-//  - composite: slices sample at half a voxel (the reference at a quarter,
-//    exactly per segment), at a phase fixed by the slice positions rather
-//    than the ray's entry; plus early termination (the reference stops at
-//    alpha 0.99, slicing composites everything: up to 0.01 in any channel);
-//  - mip / minip: the extremum between two slices is missed (the reference
-//    refines it); iso: a hit is bisected between two slices, but a feature
-//    thinner than a slab can be missed, and edge pixels differ where a
-//    slice's sample lands just inside or outside the surface;
-//  - the box's silhouette: a pixel whose ray clips a corner of the box for
-//    less than one slab gets no fragment (alpha 0 against 1 for mip/average).
-// Writes a PNG of each mode of the CT head under
+// about 1.5x over the measured value (more where the measured value is
+// tiny); the measured value is stated with each bound ("meas.", max abs /
+// RMSE). Every comparison prints its errors ("[slices3d] ..."). Where the
+// errors come from:
+//  - composite: one sample per slab of half a voxel (the reference:
+//    exact segments of a quarter voxel), at a phase set by the slices, not
+//    the ray's entry: first order in the spacing, largest where the
+//    transfer function jumps; plus early termination (the reference stops
+//    at alpha 0.99, slicing composites everything: up to 0.01);
+//  - mip / minip: an extremum between samples is missed (the reference
+//    refines it); average: midpoint rule at twice the reference's step;
+//  - iso: hits are bisected, but a feature that rises above the iso value
+//    for less than a third of a slab can be missed by one side or the
+//    other: a few pixels differ by up to 1, so iso is bounded by RMSE and
+//    the share of pixels off by more than 0.1, not by max abs.
+// Writes a PNG of each mode of the CT head (and the reference's) under
 // build-<name>/tests/output/slices3d/.
 #include <gtest/gtest.h>
 
@@ -347,8 +351,14 @@ TEST(Slices3d, CtHeadModesMatchReference) {
     s.shading = mc.shading;
     s.isoValue = 400.0;
     RenderResult expected = reference(vol, tf, view, headScene(*vol), s);  // the same for both geometries
-    writeImage(out / (std::string("ct-") + mc.name + "-reference.png"), overBackground(expected.image, glm::vec3(0.0f)));
+    writeImage(out / (std::string("ct-") + mc.name + "-reference.png"),
+               overBackground(expected.image, glm::vec3(0.0f)));
     for (SliceGeometry g : kGeometries) {
+      // minip and average with shells are covered on the phantom; left out
+      // here to keep the run short.
+      if (g == SliceGeometry::Shells &&
+          (mc.mode == RenderMode::MinimumIntensity || mc.mode == RenderMode::AverageIntensity))
+        continue;
       s.sliceGeometry = g;
       std::string name = std::string("ct-") + mc.name + "-" + geometryName(g);
       auto t0 = std::chrono::steady_clock::now();
@@ -388,8 +398,10 @@ TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
     RenderSettings s = with(g);
     compare("phantom-orthographic-" + gn, vol, tf, MatrixView(ortho, 64, 64), centred(*vol), s, orthoBounds[g]);
     compare("phantom-hybrid-" + gn, vol, tf, hybrid, centred(*vol), s, hybridBounds[g]);
-    RenderSettings m = with(g, RenderMode::MaximumIntensity);
-    compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, hybridMip[g]);
+    if (g == SliceGeometry::Planes) {  // (shells: the same projected path as composite)
+      RenderSettings m = with(g, RenderMode::MaximumIntensity);
+      compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, hybridMip[g]);
+    }
     // grey-ramp (smooth): with phantom-steps a shift of a sample by a few
     // hundredths of a mm flips it across a step of the function.
     MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
@@ -459,6 +471,22 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
   // For shells the correction changes nothing (step / reference = 1).
   EXPECT_LT(compareImages(res[{false, SliceGeometry::Shells}].actual.image,
                           res[{true, SliceGeometry::Shells}].actual.image).maxAbs, 1e-4);
+}
+
+// The camera inside the volume (60 mm from the centre of the 200 mm cube,
+// 90 degree field of view): shells become a whole cube-sphere around the
+// eye; planes still work here because every ray is within ~55 degrees of
+// their axis. meas. planes 0.048 / 0.0103, shells 0.036 / 0.0088.
+TEST(Slices3d, CameraInsideTheVolumeMatchesReference) {
+  auto vol = phantom();
+  auto tf = tfFor(*vol, "phantom-steps");
+  MatrixView inside(orbitMatrix(glm::dvec3(0.0), 30.0, 20.0, 60.0, 90.0, 1.0, 1.0, 2000.0), 64, 64);
+  auto expected = reference(vol, tf, inside, centred(*vol), RenderSettings{});
+  for (SliceGeometry g : kGeometries) {
+    auto c = check(std::string("phantom-camera-inside-") + geometryName(g),
+                   slicesFor(vol, tf).render(inside, centred(*vol), with(g), {}), expected, Bounds{0.08, 0.015});
+    EXPECT_EQ(coverage(c.actual.image), 1.0);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -555,7 +583,7 @@ TEST(Slices3d, MaskRendersOnlyInsidePixels) {
       }
   for (SliceGeometry g : kGeometries) {
     for (RenderMode m : {RenderMode::Composite, RenderMode::AverageIntensity}) {
-      if (m == RenderMode::AverageIntensity && g == SliceGeometry::Shells) continue;  // the resolve pass: once is enough
+      if (m == RenderMode::AverageIntensity && g == SliceGeometry::Shells) continue;  // the resolve pass: once
       RenderSettings s = with(g, m);
       auto full = r.render(view, centred(*vol), s, {});
       auto part = r.render(view, centred(*vol), s, mask);
@@ -646,16 +674,4 @@ TEST(Slices3d, BadSettingsAreRefused) {
   EXPECT_NO_THROW(r.render(view, centred(*vol), s, {}));
 }
 
-}  // namespacenamespace {
-TEST(Slices3d, DISABLED_Inside) {
-  auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
-  MatrixView v(orbitMatrix(glm::dvec3(0.0), 30.0, 20.0, 60.0, 90.0, 1.0, 1.0, 2000.0), 64, 64);
-  auto e = reference(vol, tf, v, centred(*vol), RenderSettings{});
-  for (SliceGeometry g : kGeometries) {
-    auto a = slicesFor(vol, tf).render(v, centred(*vol), with(g), {});
-    auto d = compareImages(a.image, e.image);
-    std::printf("inside %s: %.4f %.5f cov %.3f vs %.3f\n", geometryName(g), d.maxAbs, d.rmse, coverage(a.image), coverage(e.image));
-  }
-}
 }  // namespace

@@ -23,8 +23,10 @@
 //    centre) that holds the box's corners; when C is inside the box or a
 //    corner is more than about 75 degrees off that axis, a whole cube-sphere.
 //    Fragments outside the box or the clip planes are discarded (inside()).
-//    Matrix views transform a shared direction mesh in the vertex shader (one
-//    draw per radius); views without a matrix go through drawWorldTriangles.
+//    Cells that cannot meet the box (or lie beyond a clip plane) on a given
+//    shell are culled on the CPU. Matrix views draw all shells in one call,
+//    (direction, radius) vertices placed by the vertex shader; views without
+//    a matrix go through drawWorldTriangles.
 //
 // Per fragment: the trilinear value (sampleValue), post-classification, and
 // opacity correction for the true length of the ray between this proxy
@@ -45,9 +47,10 @@
 //    1e-6 of a slab, so they only count where no slab does).
 //  - mip: GL_MAX of (g, g, g, 1) straight into the target (alpha 1 = the ray
 //    met the box); each fragment takes the extremum of three samples spread
-//    over its slab (at -1/3, 0, 1/3 of the step along the ray). minip: GL_MAX of (1 - g, ., ., 1) into a scratch target,
-//    resolved to g. average: additive (w g, w) with w the step length along
-//    the ray into the scratch target, resolved to sum(w g) / sum(w).
+//    over its slab (at -1/3, 0, 1/3 of the step along the ray). minip: the
+//    same with GL_MAX of (1 - g, ., ., 1) into a scratch target, resolved
+//    to g. average: additive (w g, w) with w the step length along the ray
+//    into the scratch target, resolved to sum(w g) / sum(w).
 //  - iso: front to back 'under' blending of opaque hits. Each fragment
 //    answers for the ray from the previous surface (one step back along the
 //    ray) to itself: unless the previous surface's point is already a hit
@@ -60,23 +63,33 @@
 // planes do not cut the volume (the reference has no near/far either);
 // perspective rays start at C, so planes behind it are skipped; orthographic
 // rays start on the near plane, so geometry in front of it is skipped or
-// discarded. Known limitation: planes need C outside the box (rays leaving C
-// away from n meet planes in the wrong order); shells have no such limit.
+// discarded. The fragment program is compiled once per mode (MODE), so that
+// a mode does not pay for the others' loops on a software rasteriser.
+//
+// Known limitations: planes need every ray within 90 degrees of n (always
+// so with C outside the box; inside it only for moderate fields of view):
+// a ray leaving C backwards meets no plane (planes behind C are skipped).
+// Shells have no such limit. No depth image (RenderResult::depth is left
+// empty). Shells at the default 64 segments per 90 degrees make many small
+// triangles, which a software rasteriser shades block by block: on llvmpipe
+// a 64 x 64 shell image costs several times a plane image.
 //
 // RenderStats.samples: fragments that reached the blending stage (a
 // GL_SAMPLES_PASSED query: inside the box, the clip planes and the mask),
-// one volume sample each (mip, minip: 3), plus 6 per fragment for the gradient when shading
-// (an upper bound: fragments of zero opacity skip it); iso: 4 per fragment
-// (here, one step back, two in between) plus 16 per pixel (the bisection and
-// the gradient of about one hit per pixel).
+// one volume sample each (mip, minip: 3), plus 6 per fragment for the
+// gradient when shading (an upper bound: fragments of zero opacity skip
+// it); iso: 4 per fragment (here, one step back, two in between) plus 16
+// per pixel (the bisection and the gradient of about one hit per pixel).
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "GlVolumeRenderer.h"
-#include "slitview/renderer/Error.h"
 
 namespace slitview::gl {
 
@@ -84,15 +97,16 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Shells for views with a matrix: each vertex is a unit direction from the
+// centre and the radius of its shell.
 const char* const kShellVertexShader = R"(#version 330 core
-layout(location = 0) in vec3 aDir;
+layout(location = 0) in vec4 aDirRadius;
 uniform mat4 uViewMatrix;
 uniform vec3 uShellCentre;
-uniform float uRadius;
 out vec3 vWorld;
 out vec4 vExtra;
 void main() {
-  vec3 w = uShellCentre + uRadius * aDir;
+  vec3 w = uShellCentre + aDirRadius.w * aDirRadius.xyz;
   vWorld = w;
   vExtra = vec4(0.0);
   gl_Position = uViewMatrix * vec4(w, 1.0);
@@ -103,12 +117,13 @@ const char* const kSliceFragment = R"(
 in vec3 vWorld;
 in vec4 vExtra;
 out vec4 fragColor;
-uniform int uMode;          // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
+// MODE (defined before this text): 0 composite, 1 mip, 2 minip, 3 average, 4 iso
 uniform int uGeometry;      // 0 planes, 1 shells
 uniform vec3 uCentre;       // centre of projection: the shells' centre
 uniform vec3 uPlaneNormal;  // planes: unit normal, away from the viewer
 uniform float uSurfaceSpacing;  // mm between consecutive surfaces, along n or radially
-uniform int uRayMode;       // 0 perspective from uEye, 1 parallel uRayDir from the plane through uEye, 2 per vertex
+uniform int uRayMode;       // 0 perspective from uEye; 1 parallel (uRayDir) from the plane
+                            // through uEye; 2 per vertex (vExtra.xyz), views without a matrix
 uniform vec3 uEye;
 uniform vec3 uRayDir;
 uniform bool uShading;
@@ -137,7 +152,13 @@ bool insidePlanesTolerant(vec3 p) {
   return true;
 }
 vec3 toVolume(vec3 pWorld) { return (uWorldToVolume * vec4(pWorld, 1.0)).xyz; }
-bool isoHit(vec3 pWorld) { return inside(pWorld) && sampleValue(toVolume(pWorld)) >= uIsoValue; }
+// Not before the ray's start (the eye, or the near plane for parallel rays).
+bool onRay(vec3 p, vec3 d) {
+  return uRayMode == 2 || dot(p - uEye, uRayMode == 1 ? uRayDir : d) >= 0.0;
+}
+bool isoHit(vec3 pWorld, vec3 d) {
+  return inside(pWorld) && onRay(pWorld, d) && sampleValue(toVolume(pWorld)) >= uIsoValue;
+}
 
 void main() {
   if (masked()) discard;
@@ -149,53 +170,53 @@ void main() {
   float v = sampleValue(pVol);
   vec3 d = rayDirection();
   float stepMm = stepAlongRay(d);
-  if (uMode == 0) {
-    vec4 c = classify(v);
-    if (c.a <= 0.0) { fragColor = vec4(0.0); return; }
-    float a = correctOpacity(c.a, stepMm);
-    vec3 rgb = c.rgb;
-    if (uShading) rgb = shade(rgb, gradientWorld(pVol), -d);
-    fragColor = vec4(rgb * a, a);
-  } else if (uMode == 1 || uMode == 2) {
-    // The extremum over three samples spread over this surface's slab
-    // (offsets -1/3, 0, 1/3 of the step along the ray): a peak between two
-    // surfaces is missed by at most a sixth of the step, not half of it.
-    float s = uMode == 1 ? 1.0 : -1.0;
-    float best = s * v;
-    if (!uFaces) {
-      for (int k = -1; k <= 1; k += 2) {
-        vec3 q = vWorld + d * (float(k) * stepMm / 3.0);
-        if (inside(q)) best = max(best, s * sampleValue(toVolume(q)));
-      }
+#if MODE == 0
+  vec4 c = classify(v);
+  if (c.a <= 0.0) { fragColor = vec4(0.0); return; }
+  float a = correctOpacity(c.a, stepMm);
+  vec3 rgb = c.rgb;
+  if (uShading) rgb = shade(rgb, gradientWorld(pVol), -d);
+  fragColor = vec4(rgb * a, a);
+#elif MODE == 1 || MODE == 2
+  // The extremum over three samples spread over this surface's slab
+  // (offsets -1/3, 0, 1/3 of the step along the ray): a peak between two
+  // surfaces is missed by at most a sixth of the step, not half of it.
+  float s = MODE == 1 ? 1.0 : -1.0;
+  float best = s * v;
+  if (!uFaces) {
+    for (int k = -1; k <= 1; k += 2) {
+      vec3 q = vWorld + d * (float(k) * stepMm / 3.0);
+      if (inside(q) && onRay(q, d)) best = max(best, s * sampleValue(toVolume(q)));
     }
-    float g = uMode == 1 ? greyOf(best) : 1.0 - greyOf(-best);
-    fragColor = vec4(g, g, g, 1.0);
-  } else if (uMode == 3) {
-    float w = uFaces ? 1e-6 * stepMm : stepMm;  // faces: a fallback for rays that meet no slice
-    fragColor = vec4(greyOf(v) * w, w, 0.0, 1.0);
-  } else {
-    // This surface answers for the ray from the previous surface (one step
-    // back) to here, sampled at three points; the first hit is bisected.
-    vec3 prev = vWorld - d * stepMm;
-    if (isoHit(prev)) { fragColor = vec4(0.0); return; }  // a hit there already: this one is hidden
-    vec3 a = prev, b = vWorld;
-    bool found = false;
-    for (int j = 1; j <= 3 && !found; ++j) {
-      vec3 q = j == 3 ? vWorld : prev + d * (stepMm * float(j) / 3.0);
-      if (j == 3 ? v >= uIsoValue : isoHit(q)) {
-        b = q;
-        found = true;
-      } else {
-        a = q;
-      }
-    }
-    if (!found) { fragColor = vec4(0.0); return; }
-    for (int i = 0; i < 10; ++i) {
-      vec3 m = 0.5 * (a + b);
-      if (isoHit(m)) b = m; else a = m;
-    }
-    fragColor = vec4(shade(uIsoColour, gradientWorld(toVolume(b)), -d), 1.0);
   }
+  float g = MODE == 1 ? greyOf(best) : 1.0 - greyOf(-best);
+  fragColor = vec4(g, g, g, 1.0);
+#elif MODE == 3
+  float w = uFaces ? 1e-6 * stepMm : stepMm;  // faces: a fallback for rays that meet no slice
+  fragColor = vec4(greyOf(v) * w, w, 0.0, 1.0);
+#else
+  // This surface answers for the ray from the previous surface (one step
+  // back) to here, sampled at three points; the first hit is bisected.
+  vec3 prev = vWorld - d * stepMm;
+  if (isoHit(prev, d)) { fragColor = vec4(0.0); return; }  // a hit there already: this one is hidden
+  vec3 a = prev, b = vWorld;
+  bool found = false;
+  for (int j = 1; j <= 3 && !found; ++j) {
+    vec3 q = j == 3 ? vWorld : prev + d * (stepMm * float(j) / 3.0);
+    if (j == 3 ? v >= uIsoValue : isoHit(q, d)) {
+      b = q;
+      found = true;
+    } else {
+      a = q;
+    }
+  }
+  if (!found) { fragColor = vec4(0.0); return; }
+  for (int i = 0; i < 10; ++i) {
+    vec3 m = 0.5 * (a + b);
+    if (isoHit(m, d)) b = m; else a = m;
+  }
+  fragColor = vec4(shade(uIsoColour, gradientWorld(toVolume(b)), -d), 1.0);
+#endif
 }
 )";
 
@@ -447,7 +468,8 @@ ShellMesh shellMesh(const Box& box, const glm::dvec3& c, bool cInside, int perQu
 
 // Which cells of a shell mesh can meet the box on the shell of radius r:
 // the cell's bounding ball, taken to the volume frame, against the box grown
-// by the ball's radius there (conservative for any affine scene transform).
+// by the ball's radius there (conservative for any affine scene transform),
+// and against each clip plane.
 class ShellCuller {
  public:
   ShellCuller(const ShellMesh& mesh, const FrameSetup& f, const glm::dvec3& c) : mesh_(mesh) {
@@ -462,17 +484,33 @@ class ShellCuller {
     norm_ = std::sqrt(fro);
     lo_ = f.boxMinVol;
     hi_ = f.boxMaxVol;
+    for (const glm::dvec4& plane : f.settings->clipPlanes) {
+      glm::dvec3 n(plane);
+      Plane cp{glm::dot(n, c) + plane.w, glm::length(n), {}};
+      cp.alongAxis.reserve(mesh.axis.size());
+      for (const auto& ax : mesh.axis) cp.alongAxis.push_back(glm::dot(n, ax));
+      planes_.push_back(std::move(cp));
+    }
   }
   bool meets(std::size_t cell, double r) const {
     glm::dvec3 p = cVol_ + r * axisVol_[cell];
-    double grow = r * mesh_.reach[cell] * norm_;
+    double reach = r * mesh_.reach[cell];
+    double grow = reach * norm_;
     for (int k = 0; k < 3; ++k)
       if (p[k] < lo_[k] - grow || p[k] > hi_[k] + grow) return false;
+    for (const Plane& cp : planes_)  // the whole ball on the removed side
+      if (cp.atCentre + r * cp.alongAxis[cell] < -reach * cp.normLength) return false;
     return true;
   }
 
  private:
+  struct Plane {
+    double atCentre;                 // plane function at the shells' centre
+    double normLength;               // |n|
+    std::vector<double> alongAxis;   // n . axis, per cell
+  };
   const ShellMesh& mesh_;
+  std::vector<Plane> planes_;
   glm::dvec3 cVol_{0.0}, lo_{0.0}, hi_{0.0};
   std::vector<glm::dvec3> axisVol_;
   double norm_ = 1.0;
@@ -483,14 +521,12 @@ class Slices3dRenderer final : public GlVolumeRenderer {
   explicit Slices3dRenderer(GlContext& context) : GlVolumeRenderer(context) {
     glGenVertexArrays(1, &shellVao_);
     glGenBuffers(1, &shellVbo_);
-    glGenBuffers(1, &shellIbo_);
     quad_.emplace();
     checkGlError("Slices3dRenderer()");
   }
   ~Slices3dRenderer() override {
     if (glApiOwner() != &context()) return;  // the context is gone; it took the objects with it
     if (shellVbo_) glDeleteBuffers(1, &shellVbo_);
-    if (shellIbo_) glDeleteBuffers(1, &shellIbo_);
     if (shellVao_) glDeleteVertexArrays(1, &shellVao_);
     if (query_) glDeleteQueries(1, &query_);
     scratch_.reset();
@@ -510,12 +546,15 @@ class Slices3dRenderer final : public GlVolumeRenderer {
     glm::dvec3 normal{0.0};   // planes
     double spacing = 1.0;
   };
+  // The slicing program for one mode (a variant per mode keeps the others'
+  // loops out of the software rasteriser's way), world or shell vertices.
+  GLuint sliceProgram(bool shellVertices, RenderMode mode);
   void setSliceUniforms(GLuint prog, const FrameSetup& f, const Frame& fr, int geometry) const;
   void drawPlanes(const FrameSetup& f, Frame& fr, const Box& box);
   void drawShells(const FrameSetup& f, Frame& fr, const Box& box);
   void drawFaces(const FrameSetup& f, const Frame& fr, const Box& box);
 
-  GLuint shellVao_ = 0, shellVbo_ = 0, shellIbo_ = 0, query_ = 0;
+  GLuint shellVao_ = 0, shellVbo_ = 0, query_ = 0;
   std::optional<Framebuffer> scratch_;
   std::optional<FullscreenQuad> quad_;
 };
@@ -539,12 +578,18 @@ std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double d
   return {count, range / count};
 }
 
+GLuint Slices3dRenderer::sliceProgram(bool shellVertices, RenderMode mode) {
+  int m = modeIndex(mode);
+  std::string name = std::string(shellVertices ? "slices3d-shells-" : "slices3d-world-") + std::to_string(m);
+  std::string body = "#define MODE " + std::to_string(m) + "\n" + kSliceFragment;
+  return program(name, shellVertices ? kShellVertexShader : kWorldVertexShader, body.c_str());
+}
+
 void Slices3dRenderer::setSliceUniforms(GLuint prog, const FrameSetup& f, const Frame& fr, int geometry) const {
   glUseProgram(prog);
   setCommonUniforms(prog, f);
   auto loc = [&](const char* n) { return glGetUniformLocation(prog, n); };
   const RenderSettings& s = *f.settings;
-  glUniform1i(loc("uMode"), modeIndex(s.mode));
   glUniform1i(loc("uGeometry"), geometry);
   glm::vec3 eye(fr.eye), normal(fr.normal), rayDir(fr.rayDir);
   glUniform3fv(loc("uCentre"), 1, &eye[0]);
@@ -564,7 +609,7 @@ void Slices3dRenderer::setSliceUniforms(GLuint prog, const FrameSetup& f, const 
 void Slices3dRenderer::drawFaces(const FrameSetup& f, const Frame& fr, const Box& box) {
   static constexpr int kFaces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
                                        {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
-  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  GLuint prog = sliceProgram(false, f.settings->mode);
   setSliceUniforms(prog, f, fr, 0);
   glUniform1i(glGetUniformLocation(prog, "uFaces"), 1);
   std::vector<WorldVertex> vertices;
@@ -615,7 +660,7 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
   auto [count, spacing] = surfaceSpacing(dmin, dmax, f.settings->slices, defaultStepMm(volume(), *f.scene));
   if (count == 0) return;
   fr.spacing = spacing;
-  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  GLuint prog = sliceProgram(false, f.settings->mode);
   setSliceUniforms(prog, f, fr, 0);
 
   glm::dvec3 helper = std::abs(n.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
@@ -665,46 +710,37 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
   const std::size_t cells = mesh.axis.size();
 
   if (fr.rays != RayModel::PerVertex) {
-    // One direction mesh, moved to each radius by the vertex shader; per
-    // shell an index range of the cells that can meet the box.
-    std::vector<GLuint> indices;
-    std::vector<std::pair<std::size_t, std::size_t>> ranges(count);  // first, count
+    // The cells that can meet the box, shell by shell (nearest first), as
+    // (direction, radius) vertices moved into place by the vertex shader:
+    // one draw call for all shells (a call per shell costs more than the
+    // triangles on a software rasteriser).
+    std::vector<glm::vec4> vertices;
     for (int k = 0; k < count; ++k) {
       double r = rmin + (k + 0.5) * spacing;
-      ranges[k].first = indices.size();
+      auto rf = static_cast<float>(r);
       for (std::size_t cell = 0; cell < cells; ++cell)
         if (culler.meets(cell, r))
-          for (GLuint i = 0; i < 6; ++i) indices.push_back(static_cast<GLuint>(6 * cell) + i);
-      ranges[k].second = indices.size() - ranges[k].first;
+          for (std::size_t i = 6 * cell; i < 6 * cell + 6; ++i) vertices.emplace_back(mesh.dirs[i], rf);
     }
-    if (indices.empty()) return;
-    GLuint prog = program("slices3d-shells", kShellVertexShader, kSliceFragment);
+    if (vertices.empty()) return;
+    GLuint prog = sliceProgram(true, f.settings->mode);
     setSliceUniforms(prog, f, fr, 1);
     glm::mat4 m(*f.view->matrix());
     glm::vec3 centre(c);
     glUniformMatrix4fv(glGetUniformLocation(prog, "uViewMatrix"), 1, GL_FALSE, &m[0][0]);
     glUniform3fv(glGetUniformLocation(prog, "uShellCentre"), 1, &centre[0]);
-    GLint radius = glGetUniformLocation(prog, "uRadius");
     glBindVertexArray(shellVao_);
     glBindBuffer(GL_ARRAY_BUFFER, shellVbo_);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(mesh.dirs.size() * sizeof(glm::vec3)), mesh.dirs.data(),
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(glm::vec4)), vertices.data(),
                  GL_STREAM_DRAW);
     glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(glm::vec3), nullptr);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, shellIbo_);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(GLuint)), indices.data(),
-                 GL_STREAM_DRAW);
-    for (int k = 0; k < count; ++k) {  // nearest first
-      if (ranges[k].second == 0) continue;
-      glUniform1f(radius, static_cast<float>(rmin + (k + 0.5) * spacing));
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(ranges[k].second), GL_UNSIGNED_INT,
-                     reinterpret_cast<const void*>(ranges[k].first * sizeof(GLuint)));
-    }
+    glVertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, sizeof(glm::vec4), nullptr);
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
     glBindVertexArray(0);
     return;
   }
   // No matrix: every shell's vertices projected on the CPU.
-  GLuint prog = program("slices3d-planes", kWorldVertexShader, kSliceFragment);
+  GLuint prog = sliceProgram(false, f.settings->mode);
   setSliceUniforms(prog, f, fr, 1);
   std::vector<WorldVertex> vertices;
   ProjectedTessellator tess(*f.view, vertices);
@@ -714,7 +750,7 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
       if (!culler.meets(cell, r)) continue;
       for (std::size_t i = 6 * cell; i < 6 * cell + 6; i += 3)
         tess.add(c + r * glm::dvec3(mesh.dirs[i]), c + r * glm::dvec3(mesh.dirs[i + 1]),
-                      c + r * glm::dvec3(mesh.dirs[i + 2]));
+                 c + r * glm::dvec3(mesh.dirs[i + 2]));
     }
     tess.flush();
     if (vertices.size() > (1u << 18) || k + 1 == count) {  // draws stay in order
@@ -812,7 +848,8 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
   GLuint64 passed = 0;
   glGetQueryObjectui64v(query_, GL_QUERY_RESULT, &passed);
   double fragments = static_cast<double>(passed);
-  if (s.mode == RenderMode::Isosurface) return 4.0 * fragments + 16.0 * std::min(fragments, double(f.width) * f.height);
+  double pixels = static_cast<double>(f.width) * f.height;
+  if (s.mode == RenderMode::Isosurface) return 4.0 * fragments + 16.0 * std::min(fragments, pixels);
   if (s.mode == RenderMode::Composite && s.shading) return 7.0 * fragments;
   if (s.mode == RenderMode::MaximumIntensity || s.mode == RenderMode::MinimumIntensity) return 3.0 * fragments;
   return fragments;
