@@ -92,6 +92,19 @@ class GlVolumeRenderer : public Renderer {
   std::vector<std::pair<std::string, GLuint>> programs_;
 };
 
+// The mode as the integer the methods' shaders switch on: composite 0, mip 1,
+// minip 2, average 3, iso 4.
+inline int glslModeIndex(RenderMode m) {
+  switch (m) {
+    case RenderMode::Composite: return 0;
+    case RenderMode::MaximumIntensity: return 1;
+    case RenderMode::MinimumIntensity: return 2;
+    case RenderMode::AverageIntensity: return 3;
+    case RenderMode::Isosurface: return 4;
+  }
+  return 0;
+}
+
 // Factories, one per method file.
 std::unique_ptr<Renderer> createRaycastRenderer(GlContext& context);
 std::unique_ptr<Renderer> createSlices2dRenderer(GlContext& context);

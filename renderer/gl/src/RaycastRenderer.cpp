@@ -350,17 +350,6 @@ void main() {
 }
 )";
 
-int modeIndex(RenderMode m) {
-  switch (m) {
-    case RenderMode::Composite: return 0;
-    case RenderMode::MaximumIntensity: return 1;
-    case RenderMode::MinimumIntensity: return 2;
-    case RenderMode::AverageIntensity: return 3;
-    case RenderMode::Isosurface: return 4;
-  }
-  return 0;
-}
-
 class RaycastRenderer final : public GlVolumeRenderer {
  public:
   explicit RaycastRenderer(GlContext& context) : GlVolumeRenderer(context) {
@@ -435,7 +424,7 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glm::vec3 brickMm(glm::dvec3(brickSize_) * vol.spacingMm);
     glUniform3fv(loc("uBrickMm"), 1, &brickMm[0]);
     glUniform3i(loc("uBrickCount"), brickCount_.x, brickCount_.y, brickCount_.z);
-    glUniform1i(loc("uMode"), modeIndex(s.mode));
+    glUniform1i(loc("uMode"), glslModeIndex(s.mode));
     glUniform1f(loc("uStep"), static_cast<float>(step));
     glUniform1f(loc("uEarlyTermination"), static_cast<float>(s.earlyTermination));
     glUniform1i(loc("uShading"), s.shading ? 1 : 0);

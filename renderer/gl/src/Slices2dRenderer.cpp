@@ -227,17 +227,6 @@ void main() {
 }
 )";
 
-int modeIndex(RenderMode m) {
-  switch (m) {
-    case RenderMode::Composite: return 0;
-    case RenderMode::MaximumIntensity: return 1;
-    case RenderMode::MinimumIntensity: return 2;
-    case RenderMode::AverageIntensity: return 3;
-    case RenderMode::Isosurface: return 4;
-  }
-  return 0;
-}
-
 class Slices2dRenderer final : public GlVolumeRenderer {
  public:
   explicit Slices2dRenderer(GlContext& context) : GlVolumeRenderer(context) {}
@@ -391,7 +380,7 @@ double Slices2dRenderer::draw(const FrameSetup& f) {
   // reference's segment ends, so that every ray crossing the box meets a
   // slice (coverage) and cut faces are sampled where they are; the end
   // slices sit a hair inside the box so that inside() keeps them.
-  const int mode = modeIndex(s.mode);
+  const int mode = glslModeIndex(s.mode);
   const bool ends = mode != 0;
   const int count = ends ? cells + 1 : cells;
 

@@ -559,17 +559,6 @@ class Slices3dRenderer final : public GlVolumeRenderer {
   std::optional<FullscreenQuad> quad_;
 };
 
-int modeIndex(RenderMode m) {
-  switch (m) {
-    case RenderMode::Composite: return 0;
-    case RenderMode::MaximumIntensity: return 1;
-    case RenderMode::MinimumIntensity: return 2;
-    case RenderMode::AverageIntensity: return 3;
-    case RenderMode::Isosurface: return 4;
-  }
-  return 0;
-}
-
 // Evenly spaced surfaces over [lo, hi]: count and spacing.
 std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double defaultStep) {
   double range = hi - lo;
@@ -579,7 +568,7 @@ std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double d
 }
 
 GLuint Slices3dRenderer::sliceProgram(bool shellVertices, RenderMode mode) {
-  int m = modeIndex(mode);
+  int m = glslModeIndex(mode);
   std::string name = std::string(shellVertices ? "slices3d-shells-" : "slices3d-world-") + std::to_string(m);
   std::string body = "#define MODE " + std::to_string(m) + "\n" + kSliceFragment;
   return program(name, shellVertices ? kShellVertexShader : kWorldVertexShader, body.c_str());
