@@ -17,6 +17,8 @@ packages=(
   # data and tools
   invesalius-examples python3-pydicom mricron-data
   python3-matplotlib python3-numpy
+  # the VTK peer of `slitview bench` (Debian's VTK renders through GLX: Xvfb headless)
+  python3-vtk9 xvfb
 )
 
 missing=()

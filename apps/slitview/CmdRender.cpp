@@ -45,25 +45,11 @@ struct RenderCmdArgs {
   bool noQuilt = false;
 };
 
-// The patient rotation of sceneForVolume without its centring: a 3x3 that
-// maps volume axes to display axes.
-glm::dmat3 orientationOf(const Volume& volume, const std::string& orient) {
-  glm::dmat4 m = sceneForVolume(volume, orient).volumeToWorld;
-  return glm::dmat3(m);
-}
-
-// The scene for a display: the volume turned by --orient, then fitted into
-// the screen with the depth budget (multiview::fitScene) and turned by
-// --rotate-y / --rotate-x.
+// The scene for a display (displayScene, Commands.h) with this command's
+// --orient, --rotate-y and --rotate-x.
 Scene displayScene(const Volume& volume, const RenderCmdArgs& a, const multiview::DisplayGeometry& g,
                    const multiview::DepthRange& budget) {
-  glm::dmat3 r = orientationOf(volume, a.orient);
-  glm::dvec3 e = volume.extentMm();
-  glm::dvec3 rotated = glm::abs(r[0]) * e.x + glm::abs(r[1]) * e.y + glm::abs(r[2]) * e.z;
-  multiview::SceneTransform fit = multiview::fitScene(rotated, g, budget.frontMm, budget.backMm, a.rotateYDeg, a.rotateXDeg);
-  glm::dmat4 toRotatedBox = glm::translate(glm::dmat4(1.0), 0.5 * rotated) * glm::dmat4(r) *
-                            glm::translate(glm::dmat4(1.0), -0.5 * e);
-  return Scene{fit.volumeToWorld(rotated) * toRotatedBox};
+  return app::displayScene(volume, a.orient, g, budget, a.rotateYDeg, a.rotateXDeg);
 }
 
 nlohmann::json matrixJson(const glm::dmat4& m) {
@@ -241,6 +227,24 @@ int runRender(const RenderCmdArgs& a) {
 }
 
 }  // namespace
+
+// The patient rotation of sceneForVolume without its centring: a 3x3 that
+// maps volume axes to display axes.
+static glm::dmat3 orientationOf(const Volume& volume, const std::string& orient) {
+  glm::dmat4 m = sceneForVolume(volume, orient).volumeToWorld;
+  return glm::dmat3(m);
+}
+
+Scene displayScene(const Volume& volume, const std::string& orient, const multiview::DisplayGeometry& g,
+                   const multiview::DepthRange& budget, double rotateYDeg, double rotateXDeg) {
+  glm::dmat3 r = orientationOf(volume, orient);
+  glm::dvec3 e = volume.extentMm();
+  glm::dvec3 rotated = glm::abs(r[0]) * e.x + glm::abs(r[1]) * e.y + glm::abs(r[2]) * e.z;
+  multiview::SceneTransform fit = multiview::fitScene(rotated, g, budget.frontMm, budget.backMm, rotateYDeg, rotateXDeg);
+  glm::dmat4 toRotatedBox = glm::translate(glm::dmat4(1.0), 0.5 * rotated) * glm::dmat4(r) *
+                            glm::translate(glm::dmat4(1.0), -0.5 * e);
+  return Scene{fit.volumeToWorld(rotated) * toRotatedBox};
+}
 
 Scene sceneForVolume(const Volume& volume, const std::string& orient) {
   glm::dvec3 c = 0.5 * volume.extentMm();

@@ -10,6 +10,11 @@
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/Volume.h"
 
+namespace slitview::multiview {
+struct DisplayGeometry;
+struct DepthRange;
+}  // namespace slitview::multiview
+
 namespace slitview::app {
 
 using Action = std::function<int()>;
@@ -23,6 +28,7 @@ void addInfoCommand(CLI::App& app, Action& action);
 void addRenderCommand(CLI::App& app, Action& action);
 void addSimulateCommand(CLI::App& app, Action& action);      // CmdSimulate.cpp
 void addCheckTearingCommand(CLI::App& app, Action& action);  // CmdCheckTearing.cpp
+void addBenchCommand(CLI::App& app, Action& action);         // CmdBench.cpp
 
 // VOLUME and the raw-file options, shared by every command that loads a volume.
 struct VolumeArgs {
@@ -39,6 +45,13 @@ Volume loadVolumeFromArgs(const VolumeArgs& args);
 // looks at the viewer, head up; "volume" keeps the volume axes. Both centre
 // the volume box on the origin.
 Scene sceneForVolume(const Volume& volume, const std::string& orient);
+// The scene for a display (CmdRender.cpp; `render --display`, `bench`): the
+// volume turned by `orient` (as sceneForVolume), fitted into the screen with
+// the depth budget (multiview::fitScene: its depth within [-back, front],
+// its projection from the design eye inside the screen) and turned by
+// rotateYDeg about the vertical axis, then rotateXDeg about x.
+Scene displayScene(const Volume& volume, const std::string& orient, const multiview::DisplayGeometry& g,
+                   const multiview::DepthRange& budget, double rotateYDeg = 0.0, double rotateXDeg = 0.0);
 
 // Shared option helpers.
 // Parse "WxH" (e.g. 512x512); throws SettingsError naming the option.

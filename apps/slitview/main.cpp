@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   app::addRenderCommand(app, action);
   app::addSimulateCommand(app, action);
   app::addCheckTearingCommand(app, action);
+  app::addBenchCommand(app, action);
 
   try {
     app.parse(argc, argv);

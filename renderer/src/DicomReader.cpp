@@ -18,6 +18,12 @@
 // GDCM cannot decode is refused by name; truncated files are refused.
 // Geometry: direction columns = row cosine, column cosine, slice normal;
 // origin = position of the first slice; frame LPS.
+// Robustness: GDCM is lenient (it pads truncated pixel data) and, built with
+// assertions as in Debian, aborts or crashes on some malformed files. So each
+// file's element structure is walked first (lengths inside the file, VRs as
+// the dictionary says, codestream sizes as Rows/Columns say), and the series
+// is read in a forked child process with a capped address space: a crash
+// there becomes an InputError (SLITVIEW_DICOM_IN_PROCESS=1 reads in-process).
 #include <gdcmDataSet.h>
 #include <gdcmDict.h>
 #include <gdcmDicts.h>
@@ -29,11 +35,10 @@
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
 #include <gdcmUIDs.h>
+#include <zlib.h>
 
 #include <algorithm>
-#include <array>
 #include <bit>
-#include <set>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -41,13 +46,13 @@
 #include <fstream>
 #include <map>
 #include <mutex>
-#include <numeric>
 #include <optional>
-#include <sstream>
+#include <set>
 #include <streambuf>
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -206,6 +211,30 @@ struct Layout {
 // many seconds; so files must pass this before GDCM reads them. Bytes after
 // the Pixel Data (some files carry megabytes of zeros, which GDCM parses
 // slowly as empty elements) are left out of `usable`.
+// Inflates a raw deflate stream (the deflated transfer syntax); an error text
+// when it is corrupt, truncated, or inflates past the memory limit.
+std::optional<std::string> inflateRaw(const unsigned char* data, std::size_t size, std::vector<unsigned char>& out) {
+  z_stream zs{};
+  if (inflateInit2(&zs, -15) != Z_OK) return std::string("cannot initialise zlib");
+  const std::size_t cap = volumeMemoryLimitBytes() * 2;
+  zs.next_in = const_cast<Bytef*>(data);
+  zs.avail_in = static_cast<uInt>(std::min<std::size_t>(size, std::size_t(1) << 31));
+  int rc = Z_OK;
+  while (rc == Z_OK) {
+    const std::size_t before = out.size();
+    out.resize(before + (std::size_t(1) << 20));
+    zs.next_out = out.data() + before;
+    zs.avail_out = 1u << 20;
+    rc = inflate(&zs, Z_NO_FLUSH);
+    out.resize(out.size() - zs.avail_out);
+    if (out.size() > cap) rc = Z_MEM_ERROR;
+  }
+  inflateEnd(&zs);
+  if (rc == Z_STREAM_END) return std::nullopt;
+  if (rc == Z_BUF_ERROR) return std::string("the deflated data set is truncated");
+  return std::string("the deflated data set is corrupt");
+}
+
 class StructureScan {
  public:
   explicit StructureScan(const std::vector<unsigned char>& b) : b_(b), n_(b.size()) {}
@@ -219,13 +248,17 @@ class StructureScan {
       explicit_ = true;
       // Meta group 0002: explicit VR little endian.
       inMeta_ = true;
+      std::optional<std::size_t> metaEnd;  // from the group length (0002,0000)
       while (p + 8 <= n_ && u16(p) == 0x0002) {
         const std::size_t at = p;
         std::uint32_t len = 0;
         p = element(p, 0, false, &len);
+        if (u16(at + 2) == 0x0000 && len == 4) metaEnd = p + u32(at + 8);
         if (u16(at + 2) == 0x0010) ts = text(at + (longVr(at + 4) ? 12 : 8), len);
       }
       inMeta_ = false;
+      if (metaEnd && *metaEnd > n_) fail(p, "the file meta information is truncated");
+      if (p >= n_) fail(p, "the file ends after the file meta information (no data set)");
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
@@ -234,7 +267,16 @@ class StructureScan {
               n_};
     if (!ts.empty() && gdcm::TransferSyntax::GetTSType(ts.c_str()) == gdcm::TransferSyntax::TS_END)
       return {concat("unknown transfer syntax '", ts, "'"), n_};
-    if (ts == "1.2.840.10008.1.2.1.99") return {std::nullopt, n_};  // deflated: GDCM inflates and checks
+    if (ts == "1.2.840.10008.1.2.1.99") {
+      // Deflated explicit VR little endian: walk the inflated data set.
+      std::vector<unsigned char> inflated;
+      if (auto err = inflateRaw(b_.data() + p, n_ - p, inflated)) return {err, n_};
+      // GDCM reads the whole inflated data set, so all of it must be sound.
+      StructureScan inner(inflated);
+      inner.stopAtPixelData_ = false;
+      Layout l = inner.walk(0, false, true);
+      return {l.error, n_};
+    }
     const std::size_t start = p;
     bool tryBig = ts == "1.2.840.10008.1.2.2";
     bool tryExplicit = !(ts == "1.2.840.10008.1.2" || ts == "1.2.840.113619.5.2");
@@ -242,6 +284,8 @@ class StructureScan {
       tryBig = u16le(p) != 0x0008 && u16be(p) == 0x0008;
       tryExplicit = validVr(p + 4);
     }
+    rle_ = ts == "1.2.840.10008.1.2.5";
+    jpegLike_ = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0;  // JPEG, JPEG-LS, JPEG 2000
     Layout first = walk(start, tryBig, tryExplicit);
     if (!first.error || !ts.empty()) {
       // A data set in the other VR encoding than its transfer syntax says
@@ -265,8 +309,11 @@ class StructureScan {
     big_ = big;
     explicit_ = explicitVr;
     pixelEnd_.reset();
+    fragments_.clear();
     try {
       elements(start, n_, 0, false);
+      if (rle_) checkRleFragments();
+      if (jpegLike_) checkCodestreamSizes();
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
@@ -316,6 +363,85 @@ class StructureScan {
     fail(p, concat("element ", tagName(g, e), " has VR ", vrText, ", expected ", gdcm::VR::GetVRString(dictVr)));
   }
 
+  // RLE frames (fragments after the offset table) start with a 64-byte
+  // header: the segment count (1..15) and increasing segment offsets inside
+  // the fragment. GDCM's RLE decoder crashes on bad ones.
+  // A JPEG, JPEG-LS or JPEG 2000 frame must be as large as Rows x Columns
+  // say: a corrupt size in the codestream would have the codec allocate (and
+  // fill) whatever it declares.
+  void checkCodestreamSizes() const {
+    if (!rows_ || !cols_) return;
+    for (std::size_t i = 1; i < fragments_.size(); ++i) {
+      const auto [at, len] = fragments_[i];
+      std::optional<std::pair<std::uint32_t, std::uint32_t>> size;  // width, height
+      const char* what = "JPEG";
+      if (len >= 4 && b_[at] == 0xff && b_[at + 1] == 0xd8) {
+        std::size_t q = at + 2;
+        const std::size_t end = at + len;
+        while (q + 4 <= end && !size) {
+          if (b_[q] != 0xff) break;
+          const unsigned m = b_[q + 1];
+          if (m == 0xff) {
+            ++q;
+            continue;
+          }
+          if ((m >= 0xd0 && m <= 0xd7) || m == 0x01) {
+            q += 2;
+            continue;
+          }
+          const std::size_t segment = (std::size_t(b_[q + 2]) << 8) | b_[q + 3];
+          const bool sof = (m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc) || m == 0xf7;
+          if (sof && q + 9 <= end) {
+            what = m == 0xf7 ? "JPEG-LS" : "JPEG";
+            const std::uint32_t h = (std::uint32_t(b_[q + 5]) << 8) | b_[q + 6];
+            const std::uint32_t w = (std::uint32_t(b_[q + 7]) << 8) | b_[q + 8];
+            if (h != 0) size = std::make_pair(w, h);  // 0: height given later (DNL)
+            break;
+          }
+          if (m == 0xda || segment < 2) break;  // start of scan: no frame header found
+          q += 2 + segment;
+        }
+      } else {
+        // JPEG 2000: the SIZ marker segment follows SOC (FF4F FF51), possibly inside JP2 boxes.
+        const std::size_t limit = std::min<std::size_t>(len, 4096);
+        for (std::size_t q = at; q + 4 + 38 <= at + len && q < at + limit; ++q) {
+          if (b_[q] != 0xff || b_[q + 1] != 0x4f || b_[q + 2] != 0xff || b_[q + 3] != 0x51) continue;
+          auto be32 = [&](std::size_t o) {
+            return (std::uint32_t(b_[o]) << 24) | (std::uint32_t(b_[o + 1]) << 16) | (std::uint32_t(b_[o + 2]) << 8) |
+                   b_[o + 3];
+          };
+          const std::uint32_t x = be32(q + 8), y = be32(q + 12), x0 = be32(q + 16), y0 = be32(q + 20);
+          what = "JPEG 2000";
+          size = std::make_pair(x >= x0 ? x - x0 : 0u, y >= y0 ? y - y0 : 0u);
+          break;
+        }
+      }
+      if (size && (size->first != *cols_ || size->second != *rows_))
+        fail(at, concat("the ", what, " codestream of a frame is ", size->first, "x", size->second,
+                        " but Columns x Rows say ", *cols_, "x", *rows_));
+    }
+  }
+
+  void checkRleFragments() const {
+    for (std::size_t i = 1; i < fragments_.size(); ++i) {
+      const auto [at, len] = fragments_[i];
+      if (len < 64) fail(at, "an RLE fragment is shorter than its 64-byte header");
+      const std::uint32_t segments = u32le(at);
+      if (segments < 1 || segments > 15) fail(at, concat("an RLE fragment declares ", segments, " segments"));
+      std::uint32_t previous = 0;
+      for (std::uint32_t k = 0; k < segments; ++k) {
+        const std::uint32_t offset = u32le(at + 4 + 4 * k);
+        if ((k == 0 && offset != 64) || offset < previous || offset >= len)
+          fail(at, concat("an RLE fragment has a bad segment offset ", offset));
+        previous = offset;
+      }
+    }
+  }
+  std::uint32_t u32le(std::size_t p) const {
+    return (std::uint32_t(b_[p + 3]) << 24) | (std::uint32_t(b_[p + 2]) << 16) | (std::uint32_t(b_[p + 1]) << 8) |
+           b_[p];
+  }
+
   [[noreturn]] void fail(std::size_t p, const std::string& why) const {
     throw Malformed{concat(why, " (at byte ", p, "; truncated or corrupt file)")};
   }
@@ -329,7 +455,7 @@ class StructureScan {
   // depth 0 the walk stops after the Pixel Data. Returns the position after.
   std::size_t elements(std::size_t p, std::size_t end, int depth, bool inItem) {
     while (p < end) {
-      if (depth == 0 && pixelEnd_) return p;
+      if (depth == 0 && pixelEnd_ && stopAtPixelData_) return p;
       if (p + 8 > end) fail(p, "an element header runs past the end");
       if (u16(p) == 0xfffe && u16(p + 2) == 0xe00d && inItem) return p + 8;
       std::uint32_t len = 0;
@@ -384,6 +510,8 @@ class StructureScan {
       q += len;
     }
     if (pixelData) pixelEnd_ = q;
+    if (depth == 0 && g == 0x0028 && (e == 0x0010 || e == 0x0011) && len == 2)
+      (e == 0x0010 ? rows_ : cols_) = u16(p + hdr);
     return q;
   }
 
@@ -405,6 +533,7 @@ class StructureScan {
           fail(q, fragments ? std::string("a Pixel Data fragment runs past the end of the file")
                             : concat("an item of ", tagName(g, e), " runs past the end of the file"));
         if (dataSets && ilen > 0) elements(q + 8, q + 8 + ilen, depth + 1, false);
+        if (fragments) fragments_.push_back({q + 8, ilen});
         q += 8 + ilen;
       }
     }
@@ -431,6 +560,11 @@ class StructureScan {
   bool big_ = false;
   bool explicit_ = true;
   bool inMeta_ = false;
+  bool stopAtPixelData_ = true;
+  bool rle_ = false;
+  bool jpegLike_ = false;
+  std::optional<std::uint32_t> rows_, cols_;
+  std::vector<std::pair<std::size_t, std::uint32_t>> fragments_;  // (offset, length) of Pixel Data items
   std::optional<std::size_t> pixelEnd_;
 };
 
@@ -669,6 +803,24 @@ class GuardedImageReader : public gdcm::ImageReader {
       de.SetByteValue("1 ", 2);
       ds.Replace(de);
     }
+    // GDCM asserts that RescaleSlope is non-zero; we apply our own rescale
+    // (from the header pass) to the stored values, so make it harmless.
+    const gdcm::Tag slope(0x0028, 0x1053);
+    if (ds.FindDataElement(slope) || ds.FindDataElement(gdcm::Tag(0x0028, 0x1052))) {
+      auto v = nums(ds, slope);
+      if (v.size() != 1 || v[0] == 0.0) {
+        gdcm::DataElement de(slope);
+        de.SetVR(gdcm::VR::DS);
+        de.SetByteValue("1 ", 2);
+        ds.Replace(de);
+      }
+    }
+    // GDCM reads NumberOfFrames offsets from GridFrameOffsetVector unchecked.
+    const gdcm::Tag offsets(0x3004, 0x000c);
+    if (ds.FindDataElement(offsets)) {
+      auto n = nums(ds, frames);
+      if (n.size() != 1 || nums(ds, offsets).size() != static_cast<std::size_t>(n[0])) ds.Remove(offsets);
+    }
     return gdcm::ImageReader::ReadImage(ms);
   }
 };
@@ -793,6 +945,30 @@ std::string fmtPos(const glm::dvec3& p) { return concat("(", p.x, ", ", p.y, ", 
 }  // namespace
 
 namespace {
+
+// In the forked reader: caps its address space at what it has plus `extra`
+// bytes, so that a corrupt length that slipped through makes an allocation
+// fail (an error) instead of swapping the machine to a halt. Not under
+// AddressSanitizer, which reserves terabytes of address space.
+bool gIsolatedChild = false;
+
+void limitChildMemory(std::size_t extra) {
+#if !defined(__SANITIZE_ADDRESS__)
+  if (!gIsolatedChild) return;
+  std::ifstream statm("/proc/self/statm");
+  std::size_t pages = 0;
+  if (!(statm >> pages)) return;
+  const std::size_t have = pages * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+  const rlim_t limit = static_cast<rlim_t>(have + extra + (std::size_t(1) << 30));
+  rlimit current{};
+  if (::getrlimit(RLIMIT_AS, &current) == 0 && current.rlim_cur != RLIM_INFINITY && current.rlim_cur < limit) return;
+  rlimit next{limit, current.rlim_max};
+  if (current.rlim_max != RLIM_INFINITY && current.rlim_max < limit) next.rlim_cur = current.rlim_max;
+  ::setrlimit(RLIMIT_AS, &next);
+#else
+  (void)extra;
+#endif
+}
 
 Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std::string& where) {
   quietGdcm();
@@ -923,6 +1099,7 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
   Volume v;
   v.dims = glm::ivec3(first.cols, first.rows, static_cast<int>(slices.size()));
   checkVolumeSize(v.dims, where);
+  limitChildMemory(v.voxelCount() * sizeof(float) * 3);
   v.spacingMm = glm::dvec3(first.pixelSpacing.x, first.pixelSpacing.y, sliceSpacing);
   v.direction = glm::dmat3(rowCos, colCos, normal);
   v.originMm = slices.front().position.value_or(first.position.value_or(glm::dvec3(0.0)));
@@ -1072,6 +1249,11 @@ Volume readSeriesIsolated(const std::vector<fs::path>& filesOrFolder, const std:
   if (pid == 0) {  // child: read, send, leave without running exit handlers
     ::close(fds[0]);
     ::signal(SIGPIPE, SIG_IGN);
+    // Codec libraries and GDCM's assertions write to stderr; our errors
+    // travel through the pipe.
+    if (int devNull = ::open("/dev/null", O_WRONLY); devNull >= 0) ::dup2(devNull, 2);
+    gIsolatedChild = true;
+    limitChildMemory(2 * volumeMemoryLimitBytes());  // tightened once the size is known
     PipeWriter w(fds[1]);
     try {
       Volume v = readSeriesInProcess(filesOrFolder, where);

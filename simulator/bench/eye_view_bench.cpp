@@ -39,6 +39,18 @@ const std::vector<ImageRGBA>& frames() {
   return f;
 }
 
+// The baseline (DESIGN.md, Performance: a ratio against a baseline taken in
+// the same run): copying one 1920x1080 RGBA float frame into a fresh image,
+// the least any eye view must do.
+void BM_CopyFrameBaseline(benchmark::State& state) {
+  const auto& f = frames();
+  for (auto _ : state) {
+    ImageRGBA im = f[3];
+    benchmark::DoNotOptimize(im.pixels.data());
+  }
+}
+BENCHMARK(BM_CopyFrameBaseline)->Unit(benchmark::kMillisecond);
+
 // Map and image, as each eye position needs.
 void BM_OrthoView(benchmark::State& state) {
   auto g = geometry();

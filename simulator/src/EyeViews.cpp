@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <thread>
 
 #include "slitview/renderer/Error.h"
 
@@ -118,26 +121,59 @@ void orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map, ImageR
     out.pixels.resize(static_cast<std::size_t>(map.width) * map.height);
   }
   const std::size_t W = static_cast<std::size_t>(map.width);
-  for (int y = 0; y < map.height; ++y) {
-    glm::vec4* o = out.pixels.data() + y * W;
+  // Each run starts in another frame's row: prefetch a few rows ahead, or
+  // every run start (and every mixed column) waits for memory.
+  constexpr int kAhead = 12;
+  auto prefetchRow = [&](int y) {
     for (const Run& r : runs) {
-      if (r.frame == -1) {
-        for (int x = r.x0; x < r.x1; ++x) o[x] = glm::vec4(0.0f, 0.0f, 0.0f, 1.0f);
-      } else if (r.frame >= 0) {
+      if (r.frame >= 0) {
         const glm::vec4* s = frames[r.frame].pixels.data() + y * W;
-        for (int x = r.x0; x < r.x1; ++x) o[x] = glm::vec4(s[x].r, s[x].g, s[x].b, 1.0f);
-      } else {
-        for (int x = r.x0; x < r.x1; ++x) {
-          glm::vec3 c(0.0f);
-          for (int k = map.first[x]; k < map.first[x + 1]; ++k) {
-            const ColumnSource& cs = map.sources[k];
-            c += cs.weight * glm::vec3(frames[cs.frame].pixels[y * W + x]);
+        for (int x = r.x0; x < r.x1; x += 4) __builtin_prefetch(s + x);
+      } else if (r.frame == -2) {
+        for (int x = r.x0; x < r.x1; ++x)
+          for (int k = map.first[x]; k < map.first[x + 1]; ++k)
+            __builtin_prefetch(frames[map.sources[k].frame].pixels.data() + y * W + x);
+      }
+    }
+  };
+  auto rowsFrom = [&](int y0, int y1) {
+    for (int y = y0; y < std::min(y1, y0 + kAhead); ++y) prefetchRow(y);
+    for (int y = y0; y < y1; ++y) {
+      if (y + kAhead < y1) prefetchRow(y + kAhead);
+      glm::vec4* o = out.pixels.data() + y * W;
+      for (const Run& r : runs) {
+        if (r.frame == -1) {
+          for (int x = r.x0; x < r.x1; ++x) o[x] = glm::vec4(0.0f, 0.0f, 0.0f, 1.0f);
+        } else if (r.frame >= 0) {
+          // Copy the run, then make it opaque (the run is in cache by then).
+          const glm::vec4* s = frames[r.frame].pixels.data() + y * W;
+          std::memcpy(o + r.x0, s + r.x0, sizeof(glm::vec4) * static_cast<std::size_t>(r.x1 - r.x0));
+          for (int x = r.x0; x < r.x1; ++x) o[x].a = 1.0f;
+        } else {
+          for (int x = r.x0; x < r.x1; ++x) {
+            glm::vec3 c(0.0f);
+            for (int k = map.first[x]; k < map.first[x + 1]; ++k) {
+              const ColumnSource& cs = map.sources[k];
+              c += cs.weight * glm::vec3(frames[cs.frame].pixels[y * W + x]);
+            }
+            o[x] = glm::vec4(c, 1.0f);
           }
-          o[x] = glm::vec4(c, 1.0f);
         }
       }
     }
+  };
+  // Bands of rows on a few threads for large screens (the copy is memory bound).
+  const std::size_t pixels = W * static_cast<std::size_t>(map.height);
+  int threads = std::getenv("SV_THREADS") ? std::atoi(std::getenv("SV_THREADS")) : (pixels >= (1u << 19) ? static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u)) : 1);
+  if (threads == 1) {
+    rowsFrom(0, map.height);
+    return;
   }
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t)
+    pool.emplace_back(rowsFrom, map.height * t / threads, map.height * (t + 1) / threads);
+  rowsFrom(0, map.height / threads);
+  for (auto& th : pool) th.join();
 }
 
 // --- perspective ---------------------------------------------------------------

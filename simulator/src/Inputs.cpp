@@ -34,10 +34,11 @@ bool holdsImages(const fs::path& folder) {
   return false;
 }
 
-// A folder, or its `sub` folder when the folder itself holds no image (the
-// output folder of `slitview render --display`).
+// A folder, or its `sub` folder when that holds images (the output folder
+// of `slitview render --display` has frames/, views/ and a quilt).
 fs::path descend(const fs::path& folder, const char* sub) {
-  if (!holdsImages(folder) && fs::is_directory(folder / sub)) return folder / sub;
+  std::error_code ec;
+  if (fs::is_directory(folder / sub, ec) && holdsImages(folder / sub)) return folder / sub;
   return folder;
 }
 

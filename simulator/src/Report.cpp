@@ -131,6 +131,7 @@ json tearingJson(const TearingReport& r) {
     k["position_mm"] = s.positionMm();
     k["gap_mm"] = s.gapMm();
     k["measured"] = s.measured;
+    if (!s.note.empty()) k["note"] = s.note;
     k["offset_px"] = s.measured ? json(s.offsetPx) : json(nullptr);
     k["offset_mm"] = s.measured ? json(s.offsetPx * r.mmPerPx) : json(nullptr);
     k["correlation"] = s.correlation;

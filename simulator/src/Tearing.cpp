@@ -28,14 +28,23 @@ struct Patch {
   int width() const { return x1 - x0; }
 };
 
-Patch extract(const ImageRGBA& im, int x0, int x1, const std::vector<int>& rows) {
+// Luminance of columns [x0, x1) ∩ [lo + 2, hi - 2), smoothed across x by a
+// binomial kernel [1 4 6 4 1] / 16 (sigma 1 px) that reads only columns in
+// [lo, hi) (the strip the side comes from): thin anti-aliased features then
+// look alike whatever their sub-pixel phase, which keeps the correlation
+// peak high and single, and no other view leaks in.
+Patch extract(const ImageRGBA& im, int x0, int x1, int lo, int hi, const std::vector<int>& rows) {
   Patch p;
-  p.x0 = x0;
-  p.x1 = std::max(x0, x1);
+  p.x0 = std::max(x0, lo + 2);
+  p.x1 = std::max(p.x0, std::min(x1, hi - 2));
   p.rows = static_cast<int>(rows.size());
-  p.v.resize(static_cast<std::size_t>(p.width()) * p.rows);
-  for (int x = p.x0; x < p.x1; ++x)
-    for (int r = 0; r < p.rows; ++r) p.v[static_cast<std::size_t>(x - x0) * p.rows + r] = luminance(im.at(x, rows[r]));
+  p.v.assign(static_cast<std::size_t>(p.width()) * p.rows, 0.0f);
+  static const float k[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
+  for (int x = p.x0; x < p.x1; ++x) {
+    float* dst = p.v.data() + static_cast<std::size_t>(x - p.x0) * p.rows;
+    for (int t = -2; t <= 2; ++t)
+      for (int r = 0; r < p.rows; ++r) dst[r] += k[t + 2] * luminance(im.at(x + t, rows[r]));
+  }
   return p;
 }
 
@@ -113,38 +122,64 @@ double idealNcc(const Patch& A, const Patch& I, double edge, double d, double s,
     for (int r = 0; r < A.rows; ++r) sums.add(a[r], (1.0 - t) * b0[r] + t * b1[r]);
     ++used;
   }
-  if (used < minOverlap) return kNaN;
+  // Most of the window must land inside the ideal image: a fit must not win
+  // by pushing columns out of it.
+  if (used < minOverlap || 4 * used < 3 * A.width()) return kNaN;
   return sums.ncc(minVar);
 }
 
-IdealFit fitIdeal(const Patch& A, const Patch& I, double edge, const TearingOptions& o, int minOverlap, double minVar) {
-  IdealFit best;
-  best.r = -2.0;
-  const int K = 31;
+// Both sides of a seam against the ideal view, one scale for both (the
+// content at the seam is at one depth): for each scale the best shift of
+// each side; the scale with the best sum of the two correlations wins; then
+// scale and shifts are refined (0.2 px steps, then a parabola). The coarse search runs
+// on a quarter of the rows (the *c patches), the refinement on all (*f).
+struct IdealSide {
+  const Patch& coarse;
+  const Patch& fine;
+  double edge;
+  int minOverlap;
+};
+
+std::pair<IdealFit, IdealFit> fitIdealPair(const IdealSide& A, const IdealSide& B, const Patch& Ic, const Patch& If,
+                                           const TearingOptions& o, double minVar) {
+  auto bestShift = [&](const Patch& P, const Patch& I, double edge, double s, int minOverlap, double d0, double d1,
+                       double step) {
+    IdealFit f;
+    f.r = -2.0;
+    for (double d = d0; d <= d1 + 1e-9; d += step) {
+      double r = idealNcc(P, I, edge, d, s, minOverlap, minVar);
+      if (std::isfinite(r) && r > f.r) f = {true, d, s, r};
+    }
+    return f;
+  };
+  const int K = 21;
   double lmin = std::log(o.minScale), lmax = std::log(o.maxScale);
   double step = (lmax - lmin) / (K - 1);
+  IdealFit bestA, bestB;
+  double bestSum = -10.0;
   for (int k = 0; k < K; ++k) {
     double s = std::exp(lmin + step * k);
-    for (int d = -o.idealMaxShiftPx; d <= o.idealMaxShiftPx; ++d) {
-      double r = idealNcc(A, I, edge, d, s, minOverlap, minVar);
-      if (std::isfinite(r) && r > best.r) best = {true, static_cast<double>(d), s, r};
-    }
+    IdealFit a = bestShift(A.coarse, Ic, A.edge, s, A.minOverlap, -o.idealMaxShiftPx, o.idealMaxShiftPx, 1.0);
+    IdealFit b = bestShift(B.coarse, Ic, B.edge, s, B.minOverlap, -o.idealMaxShiftPx, o.idealMaxShiftPx, 1.0);
+    if (a.ok && b.ok && a.r + b.r > bestSum) bestSum = a.r + b.r, bestA = a, bestB = b;
   }
-  if (!best.ok) return best;
-  // Refine: scale within one coarse step, shift within one pixel, 0.1 px.
-  IdealFit fine = best;
-  for (int j = -6; j <= 6; ++j) {
-    double s = best.scale * std::exp(step * j / 6.0);
-    for (int t = -10; t <= 10; ++t) {
-      double d = best.shift + 0.1 * t;
-      double r = idealNcc(A, I, edge, d, s, minOverlap, minVar);
-      if (std::isfinite(r) && r > fine.r) fine = {true, d, s, r};
-    }
+  if (!bestA.ok || !bestB.ok) return {IdealFit{}, IdealFit{}};
+  double s0 = bestA.scale, dA = std::round(bestA.shift), dB = std::round(bestB.shift);
+  bestSum = -10.0;
+  for (int j = -4; j <= 4; ++j) {
+    double s = s0 * std::exp(step * j / 4.0);
+    IdealFit a = bestShift(A.fine, If, A.edge, s, A.minOverlap, dA - 1.0, dA + 1.0, 0.2);
+    IdealFit b = bestShift(B.fine, If, B.edge, s, B.minOverlap, dB - 1.0, dB + 1.0, 0.2);
+    if (a.ok && b.ok && a.r + b.r > bestSum) bestSum = a.r + b.r, bestA = a, bestB = b;
   }
-  double rm = idealNcc(A, I, edge, fine.shift - 0.1, fine.scale, minOverlap, minVar);
-  double rp = idealNcc(A, I, edge, fine.shift + 0.1, fine.scale, minOverlap, minVar);
-  fine.shift += 0.1 * parabolicOffset(rm, fine.r, rp);
-  return fine;
+  if (bestSum <= -10.0) return {IdealFit{}, IdealFit{}};
+  auto polish = [&](IdealFit f, const IdealSide& side) {
+    double rm = idealNcc(side.fine, If, side.edge, f.shift - 0.2, f.scale, side.minOverlap, minVar);
+    double rp = idealNcc(side.fine, If, side.edge, f.shift + 0.2, f.scale, side.minOverlap, minVar);
+    f.shift += 0.2 * parabolicOffset(rm, f.r, rp);
+    return f;
+  };
+  return {polish(bestA, A), polish(bestB, B)};
 }
 
 }  // namespace
@@ -189,8 +224,13 @@ TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRG
   for (int k = 0; k < g.regions; ++k) strips.push_back(multiview::phaseStrips(g, k));
   std::vector<int> rows = spreadRows(map.height, o.maxRows);
   std::vector<int> idealRows = spreadRows(map.height, o.idealMaxRows);
-  Patch idealLum;
-  if (ideal) idealLum = extract(*ideal, 0, W, idealRows);
+  std::vector<int> coarseRows;
+  for (std::size_t k = 0; k < idealRows.size(); k += 4) coarseRows.push_back(idealRows[k]);
+  Patch idealLum, idealCoarse;
+  if (ideal) {
+    idealLum = extract(*ideal, 0, W, 0, W, idealRows);
+    idealCoarse = extract(*ideal, 0, W, 0, W, coarseRows);
+  }
 
   const double eps = 0.25 * g.mmPerPixelX();
   std::vector<double> offsets, intensities, idealJumps;
@@ -213,26 +253,71 @@ TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRG
     // Seam offset: frame A around its edge against frame B around its edge.
     int eA = static_cast<int>(std::lround(g.pixelX(s.leftEdgeMm)));
     int eB = static_cast<int>(std::lround(g.pixelX(s.rightEdgeMm)));
-    Patch A = extract(frames[s.leftFrame], std::max({0, runA.x0, eA - o.windowPx}),
-                      std::min({W, runA.x1, eA + o.windowPx}), rows);
-    Patch B = extract(frames[s.rightFrame], std::max({0, runB.x0, eB - o.windowPx}),
-                      std::min({W, runB.x1, eB + o.windowPx}), rows);
+    Patch A = extract(frames[s.leftFrame], eA - o.windowPx, eA + o.windowPx, runA.x0, runA.x1, rows);
+    Patch B = extract(frames[s.rightFrame], eB - o.windowPx, eB + o.windowPx, runB.x0, runB.x1, rows);
+    // Near the screen edges a side may have fewer columns than half the
+    // window: then three quarters of the narrower side must overlap, and
+    // never fewer than minColumns.
+    const int overlap = std::max(o.minColumns, std::min(minOverlap, 3 * std::min(A.width(), B.width()) / 4));
     std::vector<double> r(static_cast<std::size_t>(2 * o.maxShiftPx + 1), kNaN);
     int best = 0;
     double bestR = -2.0;
+    // The peak is picked on the correlation weighted by sqrt(overlap / the
+    // largest overlap any shift has), so that a shift matching only a few
+    // columns (chance agreement of a short stretch) does not win; then the
+    // nearest local maximum of the correlation itself is taken.
+    auto overlapAt = [&](int d) { return std::max(0, std::min(A.x1, B.x1 - d) - std::max(A.x0, B.x0 - d)); };
+    int maxOverlap = 0;
+    for (int d = -o.maxShiftPx; d <= o.maxShiftPx; ++d) maxOverlap = std::max(maxOverlap, overlapAt(d));
+    double bestScore = -2.0;
+    bool anyOverlap = false;
     for (int d = -o.maxShiftPx; d <= o.maxShiftPx; ++d) {
-      double v = shiftSums(A, B, d, minOverlap).ncc(minVar);
+      Sums sums = shiftSums(A, B, d, overlap);
+      anyOverlap = anyOverlap || sums.n > 0;
+      double v = sums.ncc(minVar);
       r[d + o.maxShiftPx] = v;
-      if (std::isfinite(v) && v > bestR) bestR = v, best = d;
+      if (!std::isfinite(v)) continue;
+      double score = v * std::sqrt(static_cast<double>(overlapAt(d)) / std::max(maxOverlap, 1));
+      if (score > bestScore) bestScore = score, bestR = v, best = d;
     }
+    // From the shift picked, climb to the local maximum of the correlation itself.
     if (bestR > -2.0) {
+      for (;;) {
+        int next = best;
+        double nextR = bestR;
+        for (int d : {best - 1, best + 1}) {
+          if (d < -o.maxShiftPx || d > o.maxShiftPx) continue;
+          double v = r[d + o.maxShiftPx];
+          if (std::isfinite(v) && v > nextR) next = d, nextR = v;
+        }
+        if (next == best) break;
+        best = next;
+        bestR = nextR;
+      }
+    }
+    if (!anyOverlap) {
+      s.note = concat("not measured: the frames hold too little of a side (", A.width(), " and ", B.width(),
+                      " columns of the two strips; at least ", o.minColumns,
+                      " must overlap): a seam at the screen edge");
+    } else if (bestR <= -2.0) {
+      s.note = "not measured: no structure on one side (flat)";
+    } else {
       s.correlation = bestR;
       double rm = best > -o.maxShiftPx ? r[best - 1 + o.maxShiftPx] : kNaN;
       double rp = best < o.maxShiftPx ? r[best + 1 + o.maxShiftPx] : kNaN;
       s.offsetPx = best + parabolicOffset(rm, bestR, rp);
       s.atSearchLimit = std::abs(best) == o.maxShiftPx;
-      s.intensityJump = shiftSums(A, B, best, minOverlap).meanDiff();
+      s.intensityJump = shiftSums(A, B, best, overlap).meanDiff();
       s.measured = bestR >= o.minCorrelation;
+      if (!s.measured) s.note = concat("not measured: correlation peak ", bestR, " under ", o.minCorrelation);
+      // A best shift next to one the strips' overlap does not allow is no
+      // peak: the true one lies beyond what the frames hold.
+      bool cutOff = (best > -o.maxShiftPx && !std::isfinite(rm)) || (best < o.maxShiftPx && !std::isfinite(rp));
+      if (s.measured && cutOff) {
+        s.measured = false;
+        s.note = "not measured: the best shift is at the end of the shifts the two strips' overlap allows "
+                 "(a seam near the screen edge)";
+      }
     }
     if (s.measured) {
       offsets.push_back(s.offsetPx);
@@ -242,12 +327,14 @@ TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRG
     // Against the ideal view: each side's frame around its edge, shift and scale.
     if (ideal) {
       double pA = g.pixelX(s.leftEdgeMm), pB = g.pixelX(s.rightEdgeMm);
-      Patch IA = extract(frames[s.leftFrame], std::max({0, runA.x0, eA - o.idealWindowPx}),
-                         std::min({W, runA.x1, eA + o.idealWindowPx}), idealRows);
-      Patch IB = extract(frames[s.rightFrame], std::max({0, runB.x0, eB - o.idealWindowPx}),
-                         std::min({W, runB.x1, eB + o.idealWindowPx}), idealRows);
-      IdealFit fa = fitIdeal(IA, idealLum, pA, o, minOverlapIdeal, minVar);
-      IdealFit fb = fitIdeal(IB, idealLum, pB, o, minOverlapIdeal, minVar);
+      int x0A = eA - o.idealWindowPx, x1A = eA + o.idealWindowPx, x0B = eB - o.idealWindowPx, x1B = eB + o.idealWindowPx;
+      Patch IA = extract(frames[s.leftFrame], x0A, x1A, runA.x0, runA.x1, idealRows);
+      Patch IB = extract(frames[s.rightFrame], x0B, x1B, runB.x0, runB.x1, idealRows);
+      Patch CA = extract(frames[s.leftFrame], x0A, x1A, runA.x0, runA.x1, coarseRows);
+      Patch CB = extract(frames[s.rightFrame], x0B, x1B, runB.x0, runB.x1, coarseRows);
+      IdealSide sa{CA, IA, pA, std::max(o.minColumns, std::min(minOverlapIdeal, IA.width()))};
+      IdealSide sb{CB, IB, pB, std::max(o.minColumns, std::min(minOverlapIdeal, IB.width()))};
+      auto [fa, fb] = fitIdealPair(sa, sb, idealCoarse, idealLum, o, minVar);
       if (fa.ok && fb.ok) {
         s.idealLeftPx = -fa.shift;
         s.idealRightPx = -fb.shift;
@@ -255,7 +342,7 @@ TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRG
         s.idealScaleLeft = fa.scale;
         s.idealScaleRight = fb.scale;
         s.idealCorrelation = std::min(fa.r, fb.r);
-        s.idealMeasured = s.idealCorrelation >= o.minCorrelation;
+        s.idealMeasured = s.idealCorrelation >= o.idealMinCorrelation;
         if (s.idealMeasured) idealJumps.push_back(s.idealJumpPx);
       }
     }

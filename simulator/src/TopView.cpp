@@ -29,7 +29,13 @@ ImageRGBA topView(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes,
   double pad = 0.06 * (xmax - xmin);
   xmin -= pad;
   xmax += pad;
-  zmax *= 1.06;
+  // Down to the far tip of the clean diamond (closed form) where it is finite
+  // and not too far away.
+  {
+    double k = V * (R * g.pitch() - g.slitWidth()) / D;
+    if (k < W) zmax = std::max(zmax, std::min(V * W / (W - k), 2.0 * zmax));
+  }
+  zmax *= 1.04;
   const double sx = (o.width - 2.0 * margin) / (xmax - xmin);
 
   // Vertical layout: phase band, per-eye screen bars, then z = 0 downwards.

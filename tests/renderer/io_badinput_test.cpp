@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 
@@ -198,6 +199,41 @@ TEST(IoBadInput, CorruptGzipStream) {
   mha.insert(mha.end(), junk.begin(), junk.end());
   writeBytes(dir / "bad.mha", mha);
   expectRefused((dir / "bad.mha").string(), (dir / "bad.mha").string(), {"compressed"});
+}
+
+TEST(IoBadInput, DicomCorruptCompressedPixelData) {
+  fs::path src = test::pydicomTestFiles();
+  fs::path dir = outDir("dicom_corrupt_codec");
+  auto find = [](const std::vector<unsigned char>& b, std::initializer_list<unsigned char> pat) {
+    return std::search(b.begin(), b.end(), pat.begin(), pat.end()) - b.begin();
+  };
+  // A JPEG 2000 codestream whose SIZ height is corrupt: the codec would
+  // allocate gigabytes; it must be refused before decoding.
+  if (fs::exists(src / "693_J2KI.dcm")) {
+    auto b = readBytes(src / "693_J2KI.dcm");
+    auto at = static_cast<std::size_t>(find(b, {0xff, 0x4f, 0xff, 0x51}));
+    ASSERT_LT(at + 16, b.size());
+    b[at + 12] = 0x00, b[at + 13] = 0xbc, b[at + 14] = 0x00, b[at + 15] = 0x00;  // Ysiz = 12320768
+    writeBytes(dir / "j2k.dcm", b);
+    expectRefused((dir / "j2k.dcm").string(), (dir / "j2k.dcm").string(), {"JPEG 2000", "codestream", "512x512"});
+  }
+  // An RLE frame header with a nonsense segment count (GDCM's decoder crashes on it).
+  if (fs::exists(src / "MR_small_RLE.dcm")) {
+    auto b = readBytes(src / "MR_small_RLE.dcm");
+    // The frame follows the (empty) basic offset table item: FFFE,E000 00000000 FFFE,E000 <len> <header>.
+    auto at = static_cast<std::size_t>(find(b, {0xfe, 0xff, 0x00, 0xe0, 0x00, 0x00, 0x00, 0x00, 0xfe, 0xff, 0x00, 0xe0}));
+    ASSERT_LT(at + 20, b.size());
+    b[at + 18] = 0x4e;  // segment count 2 -> 0x004e0002
+    writeBytes(dir / "rle.dcm", b);
+    expectRefused((dir / "rle.dcm").string(), (dir / "rle.dcm").string(), {"RLE", "segments"});
+  }
+  // A corrupt deflated data set.
+  if (fs::exists(src / "image_dfl.dcm")) {
+    auto b = readBytes(src / "image_dfl.dcm");
+    for (std::size_t i = b.size() / 2; i < b.size() / 2 + 16; ++i) b[i] ^= 0xa5;
+    writeBytes(dir / "dfl.dcm", b);
+    expectRefused((dir / "dfl.dcm").string(), (dir / "dfl.dcm").string(), {});
+  }
 }
 
 // ---- conflicting or invalid header fields -----------------------------------------------

@@ -30,8 +30,8 @@ bool naturalLess(const std::string& a, const std::string& b);
 std::vector<ImageRGBA> readSameSize(const std::vector<std::filesystem::path>& files);
 
 struct InputSpec {
-  std::vector<std::string> frames;  // a folder, or image files (sorted as given)
-  std::string views;                // a folder of N views, view 0 first
+  std::vector<std::string> frames;  // a folder (its frames/ subfolder when that holds images), or image files in phase order
+  std::string views;                // a folder of N views, view 0 first (its views/ subfolder when that holds images)
   std::string model;                // for views / quilt: slit, hybrid or eye ("" = render.json's, else hybrid)
   std::string quilt;                // a quilt file NAME_qs{c}x{r}a{aspect}.png
   int quiltViews = 0;               // views in the quilt (0 = every tile)

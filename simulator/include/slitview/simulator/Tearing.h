@@ -16,9 +16,9 @@
 //    screen plane.
 //  - jump against the ideal view: perceived minus ideal is a sawtooth, zero at
 //    each visible interval's centre; its jump at the seam is measured by
-//    aligning each side (its frame around its edge) with the ideal image,
-//    a shift and a scale per side (content off the screen plane is scaled
-//    differently in a slit view and in the ideal view), and taking the
+//    aligning each side (its frame around its edge) with the ideal image by
+//    a shift per side and one scale for both (content off the screen plane
+//    is scaled differently in a slit view and in the ideal view), taking the
 //    difference of the two displacements at the edges. Expected
 //    p |z| e_z / (D |e_z - z|) (g = 0), w |z| e_z / (D |e_z - z|) across a gap.
 //
@@ -26,11 +26,14 @@
 // side to the right once the offset is taken out (0 when views differ by a
 // shift only). The worst and mean of |value| over the seams measured. A seam
 // is not measured when either side has no structure (luminance standard
-// deviation under minContrast) or the correlation peak is under
-// minCorrelation; it is then left out of the worst and mean.
+// deviation under minContrast), the correlation peak is under
+// minCorrelation, or the frames hold fewer than minColumns columns of one
+// side (a seam a few pixels from the screen edge, where the outermost
+// strip ends); it is then left out of the worst and mean, with a note.
 #pragma once
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "slitview/simulator/EyeViews.h"
@@ -41,12 +44,14 @@ struct TearingOptions {
   int windowPx = 32;          // seam offset: columns each side of the seam correlated
   int maxShiftPx = 24;        // seam offset: largest shift searched
   int maxRows = 256;          // rows used (evenly spread)
-  int idealWindowPx = 12;     // ideal: columns each side of an edge
+  int idealWindowPx = 16;     // ideal: columns each side of an edge
   int idealMaxShiftPx = 16;   // ideal: largest shift searched
   int idealMaxRows = 64;
   double minScale = 0.4;      // ideal: scales searched (ideal against view)
   double maxScale = 2.5;
-  double minCorrelation = 0.5;
+  int minColumns = 8;         // fewest columns a match may rest on (seams at the screen edge may have fewer: not measured)
+  double minCorrelation = 0.8;  // a true match of the same picture is near 1; chance ones of a short stretch about 0.5
+  double idealMinCorrelation = 0.6;  // ideal: lower (the two pictures differ in scale and resampling)
   double minContrast = 1e-3;  // luminance standard deviation
   double idealThreshold = 2.0 / 255.0;  // share of pixels over this difference
 };
@@ -67,6 +72,7 @@ struct SeamMeasure {
   double correlation = 0.0;    // peak normalised cross-correlation
   bool atSearchLimit = false;  // the peak is at +-maxShiftPx (true offset may be larger)
   double intensityJump = 0.0;  // right minus left mean luminance, aligned
+  std::string note;            // why a seam was not measured ("" when it was)
 
   // Jump against the ideal view (only with an ideal image).
   bool idealMeasured = false;
