@@ -181,14 +181,13 @@ def sweep_chart(record, out, key, xkey, xlabel, title, name, logx=False, invert=
         k = (r["method"], r["config"])
         if k not in series:
             series.append(k)
-    dashes = {}
+    used = {}
+    styles = ["-", "--", ":", "-."]
     for m, cfg in series:
         pts = sorted([r for r in rows if r["method"] == m and r["config"] == cfg], key=lambda r: r[xkey])
         colour, marker = style(m)
-        ls = "-"
-        if m in dashes:
-            ls = "--"
-        dashes[m] = True
+        ls = styles[used.get(m, 0) % len(styles)]
+        used[m] = used.get(m, 0) + 1
         ax.plot([r[xkey] for r in pts], [max(FLOOR, r["rmse"] or FLOOR) for r in pts], marker=marker, ms=4,
                 c=colour, ls=ls, label="%s, %s" % (m, cfg))
     ax.set_yscale("log")
@@ -263,22 +262,29 @@ def vtk_chart(record, out):
         times.append(r["frame_median_s"])
         errs.append(r["error_vs_reference"]["rmse"] or 0.0)
         colours.append(style(r["renderer"].replace("slitview ", ""))[0])
+    box_errs = [None] * len(errs)
     for name, m in v["mappers"].items():
         labels.append("VTK\n%s" % name.replace("_", "-"))
         times.append(m["frame_median_s"])
         errs.append(m["error_vs_reference"]["rmse"] or 0.0)
+        box_errs.append((m.get("error_vs_reference_on_vtk_box") or {}).get("rmse"))
         colours.append(COLOURS["vtk"])
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2))
     axes[0].bar(range(len(times)), times, color=colours)
     axes[0].set_yscale("log")
     axes[0].set_ylabel("wall time per %d-view frame, s" % v["views"])
     axes[1].bar(range(len(errs)), [max(FLOOR, e) for e in errs], color=colours)
+    bx = [i for i, e in enumerate(box_errs) if positive(e)]
+    if bx:
+        axes[1].bar(bx, [box_errs[i] for i in bx], width=0.4, color="none", edgecolor="k", hatch="///",
+                    label="VTK against the reference cropped to VTK's box")
+        axes[1].legend(fontsize=7)
     axes[1].set_yscale("log")
     axes[1].set_ylabel("RMSE against slitview's reference")
     axes[1].axhline(2.0 / 255.0, c="k", ls=":", lw=0.8)
     for ax in axes:
         ax.set_xticks(range(len(labels)))
-        ax.set_xticklabels(labels, fontsize=6.5, rotation=0)
+        ax.set_xticklabels(labels, fontsize=6.5, rotation=35, ha="right")
         ax.grid(True, axis="y", which="both", alpha=0.25)
     fig.suptitle("slitview and VTK %s on the same %d pinhole views of %d x %d (CT head)" % (
         v.get("vtk_version", ""), v["views"], v["size_px"][0], v["size_px"][1]), fontsize=9)

@@ -29,7 +29,7 @@ Plan makePlan(bool quick) {
   Plan p;
   p.quick = quick;
   if (quick) {
-    p.views = 4;
+    p.views = 2;
     p.frameSize = 48;
     p.phantomVoxels = 32;
     p.maxReps = 2;

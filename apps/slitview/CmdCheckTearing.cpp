@@ -26,6 +26,8 @@ void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec);
 json simulatorInputJson(const sim::LoadedInput& in);
 glm::dvec3 parseEyeOption(const std::string& text, const multiview::DisplayGeometry& g);
 void printWarnings(const std::vector<std::string>& warnings);
+void addTearingOptions(CLI::App& cmd, sim::TearingOptions& o);
+void checkTearingOptions(const sim::TearingOptions& o);
 
 namespace {
 
@@ -41,6 +43,7 @@ struct CheckArgs {
   double maxIdealJumpPx = -1.0;
   std::string report;
   std::string out;
+  sim::TearingOptions tearing;
 };
 
 std::string num(double v, const char* f = "%.3f") {
@@ -62,6 +65,8 @@ int runCheck(const CheckArgs& a) {
     throw SettingsError("--ideal compares one eye with its ideal view; leave out --ipd and --sweep");
   if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
   if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
+  if (a.sweep > 0 && a.ipdMm > 0.0) throw SettingsError("check-tearing: give --ipd or --sweep, not both");
+  checkTearingOptions(a.tearing);
 
   sim::LoadedInput in = sim::loadInput(a.input);
   printWarnings(in.warnings);
@@ -88,7 +93,7 @@ int runCheck(const CheckArgs& a) {
   std::string lines;
   int seamsMeasured = 0;
   for (const auto& [name, e] : eyes) {
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal);
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal, a.tearing);
     const auto& t = r.tearing;
     seamsMeasured += t.offsetPx.count;
     std::string where = name + " (" + num(e.x, "%.1f") + ", " + num(e.y, "%.1f") + ", " + num(e.z, "%.1f") + ") mm";
@@ -140,6 +145,7 @@ int runCheck(const CheckArgs& a) {
   j["display"] = json::parse(multiview::displayGeometryJson(g));
   j["input"] = simulatorInputJson(in);
   j["definitions"] = sim::definitionsJson();
+  j["tearing_settings"] = sim::tearingSettingsJson(g, a.tearing);
   j["clean_region_at_eye_distance"] = sim::cleanRegionJson(g, centre.z);
   j["clean_region_at_viewing_distance"] = sim::cleanRegionJson(g, g.viewingDistanceMm);
   j["eyes"] = eyesJson;
@@ -194,6 +200,7 @@ void addCheckTearingCommand(CLI::App& app, Action& action) {
   const char* o = "Output";
   cmd->add_option("--report", a->report, "write the JSON report to this file")->group(o);
   cmd->add_option("--out", a->out, "or into this folder as tearing.json")->group(o);
+  addTearingOptions(*cmd, a->tearing);
   cmd->callback([a, &action] { action = [a] { return runCheck(*a); }; });
 }
 

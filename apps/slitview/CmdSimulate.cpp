@@ -49,6 +49,26 @@ void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec) {
       ->capture_default_str();
 }
 
+void addTearingOptions(CLI::App& cmd, sim::TearingOptions& o) {
+  const char* t = "Tearing metrics";
+  cmd.add_option("--seam-window", o.windowPx, "columns each side of a seam correlated (0 = max(32, max shift + 16))")
+      ->group(t);
+  cmd.add_option("--max-shift", o.maxShiftPx, "largest seam offset searched, px (0 = max(24, 1.5 slit pitches))")->group(t);
+  cmd.add_option("--min-correlation", o.minCorrelation, "weakest correlation peak a seam offset is accepted with")
+      ->capture_default_str()
+      ->group(t);
+  cmd.add_option("--ideal-threshold", o.idealThreshold, "difference counted in the share of pixels over it (0..1)")
+      ->capture_default_str()
+      ->group(t);
+}
+
+void checkTearingOptions(const sim::TearingOptions& o) {
+  if (o.windowPx < 0 || (o.windowPx > 0 && o.windowPx < 4)) throw SettingsError("--seam-window: expected 0 (automatic) or at least 4 columns");
+  if (o.maxShiftPx < 0) throw SettingsError("--max-shift: expected 0 (automatic) or a positive number of pixels");
+  if (!(o.minCorrelation > -1.0 && o.minCorrelation <= 1.0)) throw SettingsError("--min-correlation: expected a number in (-1, 1]");
+  if (!(o.idealThreshold >= 0.0 && o.idealThreshold <= 1.0)) throw SettingsError("--ideal-threshold: expected a number in [0, 1]");
+}
+
 json simulatorInputJson(const sim::LoadedInput& in) {
   json j;
   j["kind"] = in.kind;
@@ -92,6 +112,7 @@ struct SimulateArgs {
   float diffGain = 4.0f;
   int topWidth = 900;
   std::string out;
+  sim::TearingOptions tearing;
 };
 
 int runSimulate(const SimulateArgs& a) {
@@ -103,6 +124,7 @@ int runSimulate(const SimulateArgs& a) {
   if (!a.ideal.empty() && (a.ipdMm > 0.0 || a.sweep > 0))
     throw SettingsError("--ideal compares one eye with its ideal view; leave out --ipd and --sweep");
   if (a.sweepFps < 1 || a.sweepFps > 100) throw SettingsError("--sweep-fps: expected 1 to 100");
+  checkTearingOptions(a.tearing);
 
   sim::LoadedInput in = sim::loadInput(a.input);
   printWarnings(in.warnings);
@@ -147,12 +169,13 @@ int runSimulate(const SimulateArgs& a) {
   j["clean_region_at_eye_distance"] = sim::cleanRegionJson(g, centre.z);
   j["clean_region_at_viewing_distance"] = sim::cleanRegionJson(g, g.viewingDistanceMm);
   j["zone_period_at_viewing_distance_mm"] = g.zonePeriod();
+  j["tearing_settings"] = sim::tearingSettingsJson(g, a.tearing);
 
   std::string summary;
   std::vector<sim::EyeResult> results;
   json eyesJson = json::array();
   for (const auto& [name, e] : eyes) {
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal);
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal, a.tearing);
     std::string suffix = eyes.size() > 1 ? "_" + name : "";
     json ej = sim::eyeJson(g, r);
     if (wantOrtho || eyes.size() > 1) {
@@ -199,7 +222,7 @@ int runSimulate(const SimulateArgs& a) {
     for (std::size_t k = 0; k < sweep.size(); ++k) {
       char name[32];
       std::snprintf(name, sizeof name, "sweep_%03zu", k);
-      sim::EyeResult r = sim::simulateEye(g, in.frames, sweep[k], name);
+      sim::EyeResult r = sim::simulateEye(g, in.frames, sweep[k], name, nullptr, a.tearing);
       write(std::string("sweep/") + name + ".png", r.perceived);
       json e = sim::eyeJson(g, r);
       e.erase("visible_intervals");
@@ -271,6 +294,7 @@ void addSimulateCommand(CLI::App& app, Action& action) {
   cmd->add_option("--diff-gain", a->diffGain, "gain of difference.png")->capture_default_str()->group(o);
   cmd->add_option("--top-width", a->topWidth, "width of top.png, pixels")->capture_default_str()->group(o);
   cmd->add_option("--out", a->out, "output folder")->required()->group(o);
+  addTearingOptions(*cmd, a->tearing);
   cmd->footer("Writes ortho.png, perspective.png, top.png and simulate.json into --out (with --ipd: ortho_left/right, "
               "perspective_left/right, stereo.png, anaglyph.png; with --ideal: ideal.png, difference.png; with "
               "--sweep: sweep/sweep_NNN.png, sweep.gif, sweep_contact.png). See docs/simulator.md.");

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
-#include <thread>
 
 #include "slitview/renderer/Error.h"
 
@@ -123,7 +121,7 @@ void orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map, ImageR
   const std::size_t W = static_cast<std::size_t>(map.width);
   // Each run starts in another frame's row: prefetch a few rows ahead, or
   // every run start (and every mixed column) waits for memory.
-  constexpr int kAhead = 12;
+  constexpr int kAhead = 4;
   auto prefetchRow = [&](int y) {
     for (const Run& r : runs) {
       if (r.frame >= 0) {
@@ -162,18 +160,7 @@ void orthoView(const std::vector<ImageRGBA>& frames, const OrthoMap& map, ImageR
       }
     }
   };
-  // Bands of rows on a few threads for large screens (the copy is memory bound).
-  const std::size_t pixels = W * static_cast<std::size_t>(map.height);
-  int threads = std::getenv("SV_THREADS") ? std::atoi(std::getenv("SV_THREADS")) : (pixels >= (1u << 19) ? static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u)) : 1);
-  if (threads == 1) {
-    rowsFrom(0, map.height);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t)
-    pool.emplace_back(rowsFrom, map.height * t / threads, map.height * (t + 1) / threads);
-  rowsFrom(0, map.height / threads);
-  for (auto& th : pool) th.join();
+  rowsFrom(0, map.height);
 }
 
 // --- perspective ---------------------------------------------------------------

@@ -153,6 +153,22 @@ json tearingJson(const TearingReport& r) {
   return j;
 }
 
+json tearingSettingsJson(const DisplayGeometry& g, const TearingOptions& options) {
+  TearingOptions o = resolvedOptions(g, options);
+  return {{"seam_window_px", o.windowPx},
+          {"max_shift_px", o.maxShiftPx},
+          {"rows", o.maxRows},
+          {"ideal_window_px", o.idealWindowPx},
+          {"ideal_max_shift_px", o.idealMaxShiftPx},
+          {"ideal_rows", o.idealMaxRows},
+          {"ideal_scales", {o.minScale, o.maxScale}},
+          {"min_columns", o.minColumns},
+          {"min_correlation", o.minCorrelation},
+          {"ideal_min_correlation", o.idealMinCorrelation},
+          {"min_contrast", o.minContrast},
+          {"ideal_threshold", o.idealThreshold}};
+}
+
 json eyeJson(const DisplayGeometry& g, const EyeResult& r) {
   json j;
   j["name"] = r.name;

@@ -195,9 +195,19 @@ JumpStats jumpStats(const std::vector<double>& values) {
   return s;
 }
 
+TearingOptions resolvedOptions(const DisplayGeometry& g, const TearingOptions& options) {
+  TearingOptions o = options;
+  double pPx = g.pitch() / g.mmPerPixelX();
+  if (o.maxShiftPx == 0) o.maxShiftPx = std::max(24, static_cast<int>(std::ceil(1.5 * pPx)));
+  if (o.windowPx == 0) o.windowPx = std::max(32, o.maxShiftPx + 16);
+  if (o.idealMaxShiftPx == 0) o.idealMaxShiftPx = std::max(16, static_cast<int>(std::ceil(pPx)));
+  return o;
+}
+
 TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const OrthoMap& map,
-                             const ImageRGBA* ideal, const ImageRGBA* perceived, const TearingOptions& o) {
+                             const ImageRGBA* ideal, const ImageRGBA* perceived, const TearingOptions& options) {
   g.validate();
+  const TearingOptions o = resolvedOptions(g, options);
   if (static_cast<int>(frames.size()) != g.regions || map.phases != g.regions || map.width != g.screenWidthPx ||
       map.height != g.screenHeightPx)
     throw SettingsError(concat("tearing: ", frames.size(), " frames and a ", map.width, "x", map.height,

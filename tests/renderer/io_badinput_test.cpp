@@ -220,10 +220,14 @@ TEST(IoBadInput, DicomCorruptCompressedPixelData) {
   // An RLE frame header with a nonsense segment count (GDCM's decoder crashes on it).
   if (fs::exists(src / "MR_small_RLE.dcm")) {
     auto b = readBytes(src / "MR_small_RLE.dcm");
-    // The frame follows the (empty) basic offset table item: FFFE,E000 00000000 FFFE,E000 <len> <header>.
-    auto at = static_cast<std::size_t>(find(b, {0xfe, 0xff, 0x00, 0xe0, 0x00, 0x00, 0x00, 0x00, 0xfe, 0xff, 0x00, 0xe0}));
-    ASSERT_LT(at + 20, b.size());
-    b[at + 18] = 0x4e;  // segment count 2 -> 0x004e0002
+    // Pixel Data (7FE0,0010) OB 0000 FFFFFFFF, the basic offset table item, then the frame item.
+    auto at = static_cast<std::size_t>(find(b, {0xe0, 0x7f, 0x10, 0x00, 'O', 'B'}));
+    ASSERT_LT(at + 24, b.size());
+    const std::size_t bot = at + 12;
+    const std::size_t botLength = b[bot + 4] | (b[bot + 5] << 8) | (b[bot + 6] << 16) | (std::size_t(b[bot + 7]) << 24);
+    const std::size_t header = bot + 8 + botLength + 8;
+    ASSERT_LT(header + 64, b.size());
+    b[header + 2] = 0x4e;  // segment count 2 -> 0x004e0002
     writeBytes(dir / "rle.dcm", b);
     expectRefused((dir / "rle.dcm").string(), (dir / "rle.dcm").string(), {"RLE", "segments"});
   }

@@ -41,6 +41,8 @@ std::string cleanRegionText(const DisplayGeometry& g, double z);
 nlohmann::json definitionsJson();
 nlohmann::json statsJson(const JumpStats& s, double mmPerPx, bool lengths);
 nlohmann::json tearingJson(const TearingReport& r);
+// The tearing settings used (automatic entries resolved for the geometry).
+nlohmann::json tearingSettingsJson(const DisplayGeometry& g, const TearingOptions& options);
 // The eye: position, zone, visible slits, tearing; perceived-image file when given.
 nlohmann::json eyeJson(const DisplayGeometry& g, const EyeResult& r);
 

@@ -41,11 +41,14 @@
 namespace slitview::simulator {
 
 struct TearingOptions {
-  int windowPx = 32;          // seam offset: columns each side of the seam correlated
-  int maxShiftPx = 24;        // seam offset: largest shift searched
+  // 0 = automatic: maxShiftPx = max(24, 1.5 p in pixels) (content behind the
+  // screen is offset by under p, in front up to z = 0.6 D by 1.5 p),
+  // windowPx = max(32, maxShiftPx + 16), idealMaxShiftPx = max(16, p in pixels).
+  int windowPx = 0;           // seam offset: columns each side of the seam correlated
+  int maxShiftPx = 0;         // seam offset: largest shift searched
   int maxRows = 256;          // rows used (evenly spread)
   int idealWindowPx = 16;     // ideal: columns each side of an edge
-  int idealMaxShiftPx = 16;   // ideal: largest shift searched
+  int idealMaxShiftPx = 0;    // ideal: largest shift searched (0 = automatic)
   int idealMaxRows = 64;
   double minScale = 0.4;      // ideal: scales searched (ideal against view)
   double maxScale = 2.5;
@@ -106,6 +109,9 @@ struct TearingReport {
 TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const OrthoMap& map,
                              const ImageRGBA* ideal = nullptr, const ImageRGBA* perceived = nullptr,
                              const TearingOptions& options = {});
+
+// The options with the automatic (0) entries filled in for the geometry.
+TearingOptions resolvedOptions(const DisplayGeometry& g, const TearingOptions& options);
 
 JumpStats jumpStats(const std::vector<double>& values);
 
