@@ -214,12 +214,14 @@ def sweep_slits(record, out):
         return
     rows = sw["rows"]
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.3))
-    for ax, varies, xkey, xlabel in ((axes[0], "slits", "slits", "slit count n (D = 100 mm)"),
+    nd = sw.get("slits_for_distance", 48)
+    d0 = sw.get("default_shutter_distance_mm", 100)
+    for ax, varies, xkey, xlabel in ((axes[0], "slits", "slits", "slit count n (D = %g mm)" % d0),
                                      (axes[1], "shutter_distance", "shutter_distance_mm",
-                                      "shutter distance D, mm (n = 48)")):
+                                      "shutter distance D, mm (n = %d)" % nd)):
         vr = [r for r in rows if r["varies"] == varies]
-        # n = 48, D = 100 belongs to both series
-        extra = [r for r in rows if r["varies"] == "slits" and r["slits"] == 48] if varies == "shutter_distance" else []
+        # (n, D = 100 mm) belongs to both series
+        extra = [r for r in rows if r["varies"] == "slits" and r["slits"] == nd] if varies == "shutter_distance" else []
         vr = vr + extra
         methods = []
         for r in vr:

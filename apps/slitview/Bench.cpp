@@ -39,8 +39,9 @@ Plan makePlan(bool quick) {
     p.tfWidthsHu = {400, 50};
     p.distanceRatios = {4, 1.5};
     p.slitScale = 0.16;  // 128 x 96 pixels
-    p.slitCounts = {16, 48};
+    p.slitCounts = {8, 16};
     p.shutterDistancesMm = {200};
+    p.slitsForDistance = 16;
     p.vtkFrameSize = 48;
     return p;
   }
@@ -206,7 +207,10 @@ BenchScene loadScene(const std::string& id, int phantomVoxels, const multiview::
     s.label = "CT head";
     s.spec = "default";
     s.tfName = "ct-skin-bone";
-    s.volume = std::make_shared<const Volume>(loadVolume(s.spec));
+    // Loaded once per run: every part uses it.
+    static std::shared_ptr<const Volume> head;
+    if (!head) head = std::make_shared<const Volume>(loadVolume(s.spec));
+    s.volume = head;
   } else if (id == "phantom") {
     s.label = "Shepp-Logan phantom";
     s.spec = concat("phantom:shepp-logan:", phantomVoxels);

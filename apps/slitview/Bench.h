@@ -29,7 +29,7 @@ struct Plan {
   bool quick = false;
   // Main sweep: N hybrid views of frameSize^2 pixels on the bench display.
   int views = 16;
-  int frameSize = 512;
+  int frameSize = 256;
   int phantomVoxels = 128;
   int maxReps = 3;          // timed repetitions per configuration (after a warm-up view)
   double repBudgetS = 20.0; // no further repetition once a configuration has used this long
@@ -40,9 +40,10 @@ struct Plan {
   std::vector<double> distanceRatios;  // camera distance / bounding-sphere radius
   // Slit geometry sweep: the default display's pixels scaled by slitScale.
   double slitScale = 0.5;
-  std::vector<int> slitCounts;
+  std::vector<int> slitCounts;          // at the default shutter distance
   std::vector<double> shutterDistancesMm;
-  int vtkFrameSize = 512;   // the peer renders the main frame's size
+  int slitsForDistance = 48;            // the slit count of the shutter-distance series
+  int vtkFrameSize = 256;   // the peer renders the main frame's size
 };
 Plan makePlan(bool quick);
 

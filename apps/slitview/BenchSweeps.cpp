@@ -229,8 +229,12 @@ void sweepSlitGeometry(SweepContext& c) {
   };
   std::vector<Geo> geos;
   for (int n : c.plan.slitCounts) geos.push_back({"slits", n, base.shutterDistanceMm});
-  for (double d : c.plan.shutterDistancesMm)
-    if (d != base.shutterDistanceMm) geos.push_back({"shutter_distance", base.slits, d});  // n = 48, D = 100 is in the first series
+  const int nD = c.plan.slitsForDistance;
+  for (double d : c.plan.shutterDistancesMm) {
+    bool inFirst = d == base.shutterDistanceMm &&
+                   std::find(c.plan.slitCounts.begin(), c.plan.slitCounts.end(), nD) != c.plan.slitCounts.end();
+    if (!inFirst) geos.push_back({"shutter_distance", nD, d});  // (n, D = 100) is in the first series
+  }
   // The reference and raycast only: the rasterising methods' geometry is
   // per view, and N = n views (up to 96) of them do not fit the run's time.
   std::vector<Probe> probes{probe("reference", "reference"), probe("raycast", "default")};
@@ -309,6 +313,8 @@ void sweepSlitGeometry(SweepContext& c) {
   }
   c.record["sweeps"]["slits"] = {{"scene", s.id},
                                  {"display", "desktop-48 with its slit count or shutter distance changed"},
+                                 {"slits_for_distance", nD},
+                                 {"default_shutter_distance_mm", base.shutterDistanceMm},
                                  {"size_px", {base.screenWidthPx, base.screenHeightPx}},
                                  {"model", "hybrid, N = n views, strips only"},
                                  {"eye", "design eye (c, y_e, V)"},
