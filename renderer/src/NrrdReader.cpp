@@ -18,6 +18,7 @@
 #include <map>
 #include <set>
 
+#include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -25,37 +26,11 @@ namespace fs = std::filesystem;
 
 namespace slitview {
 
-namespace detail {  // defined in VolumeIO.cpp
-std::vector<unsigned char> readFileBytes(const fs::path& file);
-std::vector<unsigned char> inflateBytes(const unsigned char* data, std::size_t size, const std::string& what,
-                                        std::size_t maxOut);
-}  // namespace detail
+using detail::lower;
+using detail::trim;
+using detail::words;
 
 namespace {
-
-std::string trim(const std::string& s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return s.substr(b, e - b);
-}
-
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-std::vector<std::string> words(const std::string& s) {
-  std::vector<std::string> out;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
-    std::size_t b = i;
-    while (i < s.size() && !std::isspace(static_cast<unsigned char>(s[i]))) ++i;
-    if (i > b) out.push_back(s.substr(b, i - b));
-  }
-  return out;
-}
 
 bool parseDouble(const std::string& s, double& out) {
   std::string t = lower(trim(s));
