@@ -25,13 +25,15 @@ echo "== the 48 views of the default display, its 4 shutter frames and the quilt
 echo "== the ideal view from the eye at $eye mm"
 "$sv" render default --display "$display" --eye "$eye" --out "$out/ideal"
 
-if "$sv" simulate --help >/dev/null 2>&1 && "$sv" simulate --help | grep -q -- --eye; then
-  echo "== what the eye sees: ortho, perspective and top views, a stereo pair, a sweep"
-  "$sv" simulate "$out/display/frames" --display "$display" --eye "$eye" --view all --ipd 63 \
-    --ideal "$out/ideal/ideal.png" --sweep 24 --out "$out/simulate"
-  echo "== the tearing report"
-  "$sv" check-tearing "$out/display/frames" --display "$display" --eye "$eye" --ideal "$out/ideal/ideal.png" \
-    --max-jump-px 1000 --report "$out/tearing.json" || true
-fi
+echo "== what the eye sees: ortho, perspective and top views, a stereo pair, a sweep across one zone"
+"$sv" simulate "$out/display/frames" --display "$display" --eye "$eye" --view all --ipd 63 \
+  --ideal "$out/ideal/ideal.png" --sweep 24 --out "$out/simulate"
+
+echo "== the tearing check a pipeline would gate on (exit 1 = a bound exceeded)"
+status=0
+"$sv" check-tearing "$out/display/frames" --display "$display" --eye "$eye" --ideal "$out/ideal/ideal.png" \
+  --max-jump-px 8 --max-rmse 0.05 --report "$out/tearing.json" || status=$?
+echo "check-tearing exit status: $status"
+if [ "$status" -gt 1 ]; then exit "$status"; fi
 
 echo "main job done: results under $out"

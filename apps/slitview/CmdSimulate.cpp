@@ -121,8 +121,6 @@ int runSimulate(const SimulateArgs& a) {
   if (a.fovDeg < 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179), or 0 to fit the screen");
   if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
   if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
-  if (!a.ideal.empty() && (a.ipdMm > 0.0 || a.sweep > 0))
-    throw SettingsError("--ideal compares one eye with its ideal view; leave out --ipd and --sweep");
   if (a.sweepFps < 1 || a.sweepFps > 100) throw SettingsError("--sweep-fps: expected 1 to 100");
   checkTearingOptions(a.tearing);
 
@@ -138,6 +136,9 @@ int runSimulate(const SimulateArgs& a) {
     sim::checkEye(g, l);
     sim::checkEye(g, r);
     eyes = {{"left", l}, {"right", r}};
+    // The ideal view is rendered from --eye: compare it with that eye's view,
+    // simulated as well (ortho.png) between the two of the pair.
+    if (!a.ideal.empty()) eyes.insert(eyes.begin() + 1, {"eye", centre});
   } else {
     eyes = {{"eye", centre}};
   }
@@ -175,10 +176,11 @@ int runSimulate(const SimulateArgs& a) {
   std::vector<sim::EyeResult> results;
   json eyesJson = json::array();
   for (const auto& [name, e] : eyes) {
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal, a.tearing);
-    std::string suffix = eyes.size() > 1 ? "_" + name : "";
+    bool compare = !ideal.empty() && name == "eye";
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing);
+    std::string suffix = name == "eye" ? "" : "_" + name;
     json ej = sim::eyeJson(g, r);
-    if (wantOrtho || eyes.size() > 1) {
+    if (wantOrtho || name != "eye") {
       write("ortho" + suffix + ".png", r.perceived);
       ej["ortho"] = "ortho" + suffix + ".png";
     }
@@ -190,7 +192,7 @@ int runSimulate(const SimulateArgs& a) {
       ej["perspective"] = {{"file", "perspective" + suffix + ".png"},
                            {"fov_y_deg", p.fovYDeg > 0 ? p.fovYDeg : sim::fitFovYDeg(g, e, aspect)}};
     }
-    if (!ideal.empty()) {
+    if (compare) {
       write("ideal.png", ideal);
       write("difference.png", sim::idealDifferenceImage(r.perceived, ideal, a.diffGain));
       ej["ideal_file"] = a.ideal;
@@ -200,9 +202,11 @@ int runSimulate(const SimulateArgs& a) {
     eyesJson.push_back(ej);
     results.push_back(std::move(r));
   }
-  if (results.size() == 2) {
-    write("stereo.png", sim::sideBySide(results[0].perceived, results[1].perceived));
-    write("anaglyph.png", sim::anaglyph(results[0].perceived, results[1].perceived));
+  if (a.ipdMm > 0.0) {
+    const ImageRGBA& left = results.front().perceived;
+    const ImageRGBA& right = results.back().perceived;
+    write("stereo.png", sim::sideBySide(left, right));
+    write("anaglyph.png", sim::anaglyph(left, right));
     j["stereo"] = {{"ipd_mm", a.ipdMm}, {"side_by_side", "stereo.png"}, {"anaglyph", "anaglyph.png"}};
   }
   if (wantTop) {
@@ -286,8 +290,9 @@ void addSimulateCommand(CLI::App& app, Action& action) {
   cmd->add_option("--sweep-fps", a->sweepFps, "frames per second of sweep.gif")->capture_default_str()->group(e);
   const char* o = "Output";
   cmd->add_option("--view", a->view, "ortho, perspective, top or all")->capture_default_str()->group(o);
-  cmd->add_option("--ideal", a->ideal, "an ideal view image from the eye (e.g. slitview render --eye X,Y,Z): writes "
-                                       "ideal.png, difference.png and the metrics against it")
+  cmd->add_option("--ideal", a->ideal, "an ideal view image from --eye (e.g. slitview render --eye X,Y,Z): writes "
+                                       "ideal.png, difference.png and the metrics against it (with --ipd, for the eye "
+                                       "at --eye between the two)")
       ->group(o);
   cmd->add_option("--fov", a->fovDeg, "perspective view: vertical field of view, degrees (default: fit the screen)")->group(o);
   cmd->add_option("--size", a->size, "perspective view: image size WxH (default: the screen's, at most 1024 wide)")->group(o);

@@ -9,6 +9,10 @@
 // Which figure each test checks is said in its name:
 //  - SeamOffset...: the offset between adjacent views across a seam,
 //    p |z| / (D - z) mm;
+//  - SeamOffsetOfRenderedBars...: the same figure with the bars made a
+//    volume and rendered into the views by slitview's reference renderer
+//    through multiview::renderFrame (strip-only, as `slitview render
+//    --display --strips` renders them);
 //  - IdealJump...: the jump of perceived minus ideal, p |z| e_z / (D |e_z - z|)
 //    (g = 0), w |z| e_z / (D |e_z - z|) across a gap.
 #include <gtest/gtest.h>
@@ -19,6 +23,9 @@
 #include "TestSupport.h"
 #include "slitview/multiview/Frames.h"
 #include "slitview/multiview/Projection.h"
+#include "slitview/multiview/RenderFrame.h"
+#include "slitview/renderer/Renderer.h"
+#include "slitview/renderer/TransferFunction.h"
 #include "slitview/simulator/EyeViews.h"
 #include "slitview/simulator/Report.h"
 #include "slitview/simulator/Tearing.h"
@@ -111,7 +118,79 @@ bool nearScreenEdge(const DisplayGeometry& g, const SeamMeasure& s, double offse
   return 0.5 * g.screenWidthMm - std::abs(s.positionMm()) <= 10.0 + offsetMm;
 }
 
+// The bar code as a volume: a slab 1 mm thick at depth z, 600 mm wide in
+// 0.5 mm voxels (wider than the screen, so that every view sees bars), 20 mm
+// high; the bars are runs of one to two voxels of value 1 on 0.
+struct BarVolume {
+  std::shared_ptr<const Volume> volume;
+  Scene scene;
+};
+
+BarVolume barVolume(double z, unsigned seed) {
+  auto v = std::make_shared<Volume>();
+  v->dims = glm::ivec3(1200, 4, 1);
+  v->spacingMm = glm::dvec3(0.5, 5.0, 1.0);
+  v->values.assign(v->voxelCount(), 0.0f);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> width(1, 2), gap(2, 8);
+  for (int x = gap(rng); x < v->dims.x; x += gap(rng)) {
+    int w = width(rng);
+    for (int i = x; i < std::min(v->dims.x, x + w); ++i)
+      for (int y = 0; y < v->dims.y; ++y) v->values[v->index(i, y, 0)] = 1.0f;
+    x += w;
+  }
+  v->updateRange();
+  v->source = "bar code";
+  v->format = "phantom";
+  BarVolume b;
+  b.scene = SceneTransform{glm::dvec3(0.0, 0.0, z), 1.0, 0.0, 0.0}.scene(v->extentMm());
+  b.volume = std::move(v);
+  return b;
+}
+
 }  // namespace
+
+TEST(Tearing, SeamOffsetOfRenderedBarsIsPitchTimesDepthOverDistance) {
+  // The known answer of SeamOffset... above, end to end: the bars rendered
+  // into the N views by slitview's reference renderer (strip-only, as
+  // `slitview render --display --strips`), the frames composed by
+  // renderFrame, then measured. p |z| / (D - z) within half a pixel.
+  DisplayGeometry g = desktop();
+  auto renderer = createReferenceRenderer();
+  renderer->setTransferFunction(TransferFunction::fromJsonText(
+      R"({"name": "bars", "reference_step_mm": 0.25, "points": [
+          {"value": 0.0, "rgba": [0, 0, 0, 0]}, {"value": 1.0, "rgba": [1, 1, 1, 0.9]}]})",
+      "bar transfer function"));
+  for (ProjectionModel model : {ProjectionModel::Slit, ProjectionModel::Hybrid}) {
+    for (double z : {-40.0, 20.0}) {
+      BarVolume bars = barVolume(z, 7);
+      renderer->setVolume(bars.volume);
+      auto frame = renderFrame(*renderer, g, bars.scene, RenderSettings{}, model, g.slits, true, DepthRange{60.0, 100.0});
+      ASSERT_EQ(static_cast<int>(frame.frames.size()), g.regions);
+      double expectPx = seamOffsetMm(g, z) / g.mmPerPixelX();
+      for (glm::dvec3 eye : {glm::dvec3(0, 0, 600), glm::dvec3(-45, 5, 600), glm::dvec3(20, 0, 520)}) {
+        ASSERT_TRUE(eyeZone(g, eye).inClean);
+        auto map = orthoMap(g, eye);
+        auto t = measureTearing(g, frame.frames, map);
+        SCOPED_TRACE(projectionModelName(model) + " z " + std::to_string(z) + " eye x " + std::to_string(eye.x) +
+                     " z " + std::to_string(eye.z));
+        int measured = 0;
+        for (const auto& s : t.seams) {
+          if (!s.measured && nearScreenEdge(g, s, seamOffsetMm(g, z))) continue;
+          ASSERT_TRUE(s.measured) << "seam at " << s.positionMm() << " mm: " << s.note;
+          EXPECT_NEAR(s.offsetPx, z < 0 ? expectPx : -expectPx, 0.5) << "seam at " << s.positionMm() << " mm";
+          ++measured;
+        }
+        EXPECT_GE(measured, static_cast<int>(t.seams.size()) - 6);
+        EXPECT_NEAR(t.offsetPx.mean, expectPx, 0.25);
+        if (HasFailure()) {
+          test::writeFailureImages("rendered_bars_" + projectionModelName(model), frame.frames[0], frame.frames[1]);
+          return;
+        }
+      }
+    }
+  }
+}
 
 TEST(Tearing, NoTearingForContentOnTheScreenPlane) {
   // Content at z = 0 lands on its own pixel in every view: no seam offset,
