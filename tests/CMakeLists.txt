@@ -5,6 +5,17 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SLITVIEW_TEST_OUTPUT ${CMAKE_BINARY_DIR}/tests/output)
+
+# tests/support: paths, the slitview binary, failure images (TestSupport) and
+# the GL method tests' fixtures (GlTestSupport), built once for every program.
+add_library(slitview_test_support STATIC support/TestSupport.cpp support/GlTestSupport.cpp)
+target_include_directories(slitview_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(slitview_test_support PUBLIC slitview_renderer_gl slitview_simulator slitview_multiview
+  slitview_renderer GTest::gtest nlohmann_json::nlohmann_json PRIVATE slitview_warnings)
+target_compile_definitions(slitview_test_support PUBLIC
+  SLITVIEW_TEST_OUTPUT="${SLITVIEW_TEST_OUTPUT}"
+  SLITVIEW_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SLITVIEW_BINARY="$<TARGET_FILE:slitview>")
 file(GLOB SLITVIEW_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_test.cpp)
 foreach(src ${SLITVIEW_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
@@ -12,14 +23,8 @@ foreach(src ${SLITVIEW_TEST_SOURCES})
   get_filename_component(module ${dir} NAME)
   string(REGEX REPLACE "_test$" "" name ${name})
   set(target test_${module}_${name})
-  add_executable(${target} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/TestSupport.cpp)
-  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(${target} PRIVATE slitview_renderer_gl slitview_simulator slitview_multiview slitview_renderer
-    slitview_warnings GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
-  target_compile_definitions(${target} PRIVATE
-    SLITVIEW_TEST_OUTPUT="${SLITVIEW_TEST_OUTPUT}"
-    SLITVIEW_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    SLITVIEW_BINARY="$<TARGET_FILE:slitview>")
+  add_executable(${target} ${src})
+  target_link_libraries(${target} PRIVATE slitview_test_support slitview_warnings GTest::gtest_main)
   add_dependencies(${target} slitview)
   gtest_discover_tests(${target} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "SLITVIEW_DATA_DIR=${SLITVIEW_DATA_DIR}")

@@ -48,7 +48,7 @@ Plan makePlan(bool quick) {
   // The full run: sized for about 15 minutes on the 2-core development
   // machine (docs/benchmarks.md says what was cut to get there).
   p.views = 16;
-  p.frameSize = 256;
+  p.frameSize = 512;
   p.phantomVoxels = 128;
   p.maxReps = 3;
   p.repBudgetS = 6.0;
@@ -59,7 +59,7 @@ Plan makePlan(bool quick) {
   p.slitScale = 0.5;  // 400 x 300 pixels, 1 mm
   p.slitCounts = {12, 24, 48, 96};
   p.shutterDistancesMm = {50, 200};
-  p.vtkFrameSize = 256;
+  p.vtkFrameSize = 512;
   return p;
 }
 

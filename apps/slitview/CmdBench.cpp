@@ -130,7 +130,7 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
   // Early termination at 0.99 alone leaves up to 0.01 = 2.55/255 against
   // the reference (which composites every segment): ET off at small steps.
   // These make their own convergence series.
-  for (double f : q ? D{2, 4} : s.phantom ? D{} : D{1, 2, 4, 8, 16}) {
+  for (double f : q ? D{2, 4} : s.phantom ? D{1} : D{1, 2, 4, 8, 16}) {
     add("raycast", f == 1 ? "ET off" : concat("step x", f, ", ET off"), "early_termination", 2.0,
         [&](RenderSettings& r) {
           r.stepMm = f * base;

@@ -56,16 +56,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace fs = std::filesystem;
 
 namespace slitview {
-
-namespace detail {  // defined in VolumeIO.cpp
-std::vector<unsigned char> readFileBytes(const fs::path& file);
-}  // namespace detail
 
 namespace {
 

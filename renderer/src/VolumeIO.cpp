@@ -17,21 +17,13 @@
 #include <cstring>
 #include <fstream>
 
+#include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Phantom.h"
 
 namespace fs = std::filesystem;
 
 namespace slitview {
-
-namespace detail {
-// Shared with the reader files (declared there): the bytes of a file as they
-// are, and inflation of a zlib or gzip stream in memory.
-std::vector<unsigned char> readFileBytes(const fs::path& file);
-std::vector<unsigned char> inflateBytes(const unsigned char* data, std::size_t size, const std::string& what,
-                                        std::size_t maxOut);
-std::size_t maxDecodedBytes();
-}  // namespace detail
 
 namespace {
 

@@ -50,6 +50,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "../../renderer/gl/src/GlVolumeRenderer.h"
+#include "GlTestSupport.h"
 #include "TestSupport.h"
 #include "slitview/gl/GlContext.h"
 #include "slitview/renderer/Error.h"
@@ -61,6 +62,15 @@ using namespace slitview;
 using namespace slitview::gl;
 
 namespace {
+
+using test::allZero;
+using test::coverage;
+
+gl::GlContext& context() { return test::glContext(); }
+std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }
+std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
+TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
+Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) { return test::centredScene(v, extra); }
 
 constexpr double k255 = 1.0 / 255.0;
 // Value perturbations for compareConditioned (see the top of the file):
@@ -78,45 +88,6 @@ constexpr double kRmseBound = 0.05 * k255;
 // most 0.07/255 and rmse 3e-6; bounds 0.5/255 and 0.02/255.
 constexpr double kModeMaxBound = 0.5 * k255;
 constexpr double kModeRmseBound = 0.02 * k255;
-
-gl::GlContext& context() {
-  static std::unique_ptr<GlContext> ctx = GlContext::create(Backend::OSMesa, 64, 64);
-  ctx->makeCurrent();
-  return *ctx;
-}
-
-std::shared_ptr<const Volume> phantom() {
-  static auto v = std::make_shared<const Volume>(makeSheppLogan(64));
-  return v;
-}
-
-// The CT head, every 2nd voxel along each axis (spacing doubled), still
-// int16 so that the GL texture is R16 like the full-size head's.
-std::shared_ptr<const Volume> ctHead() {
-  static std::shared_ptr<const Volume> v = [] {
-    Volume full = loadVolume("default");
-    Volume d = full;
-    d.dims = full.dims / 2;
-    d.spacingMm = full.spacingMm * 2.0;
-    d.values.resize(d.voxelCount());
-    for (int z = 0; z < d.dims.z; ++z)
-      for (int y = 0; y < d.dims.y; ++y)
-        for (int x = 0; x < d.dims.x; ++x) d.values[d.index(x, y, z)] = full.at(2 * x, 2 * y, 2 * z);
-    d.updateRange();
-    return std::make_shared<const Volume>(std::move(d));
-  }();
-  return v;
-}
-
-TransferFunction tfFor(const Volume& v, const std::string& preset) {
-  return TransferFunction::preset(preset).resolved(v.minValue, v.maxValue);
-}
-
-Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) {
-  Scene s;
-  s.volumeToWorld = extra * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
-  return s;
-}
 
 // The CT head upright: slices (volume z, towards the top of the head) up
 // the world's y, the face (volume -y) towards +z, where orbit views look from.
@@ -275,18 +246,6 @@ RenderResult compareConditioned(const std::string& name, const std::shared_ptr<c
   if (violations > 0 || maxStable > bound || rmse > rmseBound)
     test::writeFailureImages("raycast-failures/" + name, actual.image, expected.image);
   return actual;
-}
-
-double coverage(const ImageRGBA& im) {
-  double n = 0;
-  for (const auto& p : im.pixels) n += p.a > 0.0f ? 1.0 : 0.0;
-  return n / static_cast<double>(im.pixels.size());
-}
-
-bool allZero(const ImageRGBA& im) {
-  for (const auto& p : im.pixels)
-    if (p != glm::vec4(0.0f)) return false;
-  return true;
 }
 
 // ---------------------------------------------------------------------------

@@ -21,6 +21,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "../../renderer/gl/src/GlVolumeRenderer.h"
+#include "GlTestSupport.h"
 #include "TestSupport.h"
 #include "slitview/gl/GlContext.h"
 #include "slitview/gl/Methods.h"
@@ -34,58 +35,18 @@ using namespace slitview::gl;
 
 namespace {
 
-GlContext& context() {
-  static std::unique_ptr<GlContext> ctx = GlContext::create(Backend::OSMesa, 64, 64);
-  ctx->makeCurrent();
-  return *ctx;
-}
-
-std::shared_ptr<const Volume> phantom() {
-  static auto v = std::make_shared<const Volume>(makeSheppLogan(64));  // 200 mm cube, 3.125 mm voxels
-  return v;
-}
-
-// The CT head (256 x 256 x 108, 0.957 x 0.957 x 1.5 mm, int16 HU), every 2nd
-// voxel: 128 x 128 x 54 at twice the spacing.
-std::shared_ptr<const Volume> ctHead() {
-  static std::shared_ptr<const Volume> v = [] {
-    Volume full = loadVolume("default");
-    Volume d = full;
-    d.dims = full.dims / 2;
-    d.spacingMm = full.spacingMm * 2.0;
-    d.values.resize(d.voxelCount());
-    for (int z = 0; z < d.dims.z; ++z)
-      for (int y = 0; y < d.dims.y; ++y)
-        for (int x = 0; x < d.dims.x; ++x) d.values[d.index(x, y, z)] = full.at(2 * x, 2 * y, 2 * z);
-    d.updateRange();
-    return std::make_shared<const Volume>(std::move(d));
-  }();
-  return v;
-}
-
-// The volume centred at the origin, after an optional rotation.
-Scene centred(const Volume& v, const glm::dmat4& rotation = glm::dmat4(1.0)) {
-  Scene s;
-  s.volumeToWorld = rotation * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
-  return s;
-}
+GlContext& context() { return test::glContext(); }
+std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }  // 200 mm cube, 3.125 mm voxels
+std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
+TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
+Scene centred(const Volume& v, const glm::dmat4& rotation = glm::dmat4(1.0)) { return test::centredScene(v, rotation); }
 
 // The CT head upright, face towards +z: its slice axis (z, to the crown)
 // to world +y, its y axis (to the face) to world +z, x to -x (a rotation).
-Scene headScene() {
-  glm::dmat4 r(1.0);
-  r[0] = glm::dvec4(-1.0, 0.0, 0.0, 0.0);
-  r[1] = glm::dvec4(0.0, 0.0, 1.0, 0.0);
-  r[2] = glm::dvec4(0.0, 1.0, 0.0, 0.0);
-  return centred(*ctHead(), r);
-}
+Scene headScene() { return test::centredScene(*ctHead(), test::headUpright()); }
 
 MatrixView orbit(double azimuth, double elevation, double distance, int size) {
   return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuth, elevation, distance, 30.0, 1.0, 50.0, 3000.0), size, size);
-}
-
-TransferFunction tfFor(const std::string& preset, const Volume& v) {
-  return TransferFunction::preset(preset).resolved(v.minValue, v.maxValue);
 }
 
 struct Pair {
@@ -163,7 +124,7 @@ double sumAbs(const ImageRGBA& img) {
 // ---- accuracy against the reference ----
 
 TEST_F(Slices2d, CompositePhantomMatchesReference) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   // Measured maxAbs 0.077, rmse 0.0079: the 128 slices (2 per voxel) step
@@ -179,7 +140,7 @@ TEST_F(Slices2d, CompositePhantomMatchesReference) {
 }
 
 TEST_F(Slices2d, EveryModeOnThePhantom) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   MatrixView view = orbit(20.0, 15.0, 600.0, 64);
   RenderSettings st;
@@ -206,7 +167,7 @@ TEST_F(Slices2d, EveryModeOnThePhantom) {
 
 TEST_F(Slices2d, EveryModeOnTheCtHead) {
   auto ct = ctHead();
-  use(ct, tfFor("ct-skin-bone", *ct));
+  use(ct, tfFor(*ct, "ct-skin-bone"));
   Scene scene = headScene();
   MatrixView view = orbit(25.0, 10.0, 650.0, 96);
   auto out = modeOutputDir();
@@ -251,7 +212,7 @@ TEST_F(Slices2d, EveryModeOnTheCtHead) {
 // ---- clipping, cropping, masks ----
 
 TEST_F(Slices2d, ClipPlaneAndCropBoxMatchReference) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   MatrixView view = orbit(-30.0, 20.0, 600.0, 64);
   RenderSettings st;
@@ -266,7 +227,7 @@ TEST_F(Slices2d, ClipPlaneAndCropBoxMatchReference) {
 }
 
 TEST_F(Slices2d, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   st.clipPlanes = {glm::dvec4(1.0, 0.0, 0.0, -1000.0)};  // keep x >= 1000 mm: nothing
@@ -283,7 +244,7 @@ TEST_F(Slices2d, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
 }
 
 TEST_F(Slices2d, MaskRendersOnlyInsidePixels) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   MatrixView view = orbit(20.0, 15.0, 600.0, 64);
   PixelMask mask;
@@ -332,7 +293,7 @@ class NoMatrixView : public View {
 };
 
 TEST_F(Slices2d, ViewsWithoutMatrixAndOrthographicMatchReference) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   // Through View::project and the per-pixel rays (each fragment's point is
@@ -351,12 +312,12 @@ TEST_F(Slices2d, TwoViewsAfterOneSetVolumeUploadOnce) {
   auto* base = dynamic_cast<GlVolumeRenderer*>(fresh.get());
   ASSERT_NE(base, nullptr);
   fresh->setVolume(phantom());
-  fresh->setTransferFunction(tfFor("phantom-steps", *phantom()));
+  fresh->setTransferFunction(tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   RenderResult a = fresh->render(orbit(0.0, 0.0, 600.0, 64), scene, st);
   RenderResult b = fresh->render(orbit(90.0, 0.0, 600.0, 64), scene, st);  // another stack
-  fresh->setTransferFunction(tfFor("grey-ramp", *phantom()));  // a new TF is no new upload
+  fresh->setTransferFunction(tfFor(*phantom(), "grey-ramp"));  // a new TF is no new upload
   RenderResult c = fresh->render(orbit(0.0, 80.0, 600.0, 64), scene, st);  // the third stack
   EXPECT_EQ(base->volumeUploads(), 1);
   EXPECT_GT(sumAbs(a.image), 0.0);
@@ -365,7 +326,7 @@ TEST_F(Slices2d, TwoViewsAfterOneSetVolumeUploadOnce) {
 }
 
 TEST_F(Slices2d, BadSettingsNameTheSetting) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   st.slices = -1;
@@ -380,7 +341,7 @@ TEST_F(Slices2d, BadSettingsNameTheSetting) {
 // ---- sampling-rate knobs and the documented failures ----
 
 TEST_F(Slices2d, SliceCountAndInterpolation) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   MatrixView view = orbit(20.0, 15.0, 600.0, 64);
   RenderSettings st;
@@ -400,7 +361,7 @@ TEST_F(Slices2d, SliceCountAndInterpolation) {
 }
 
 TEST_F(Slices2d, OpacityCorrectionReducesTheErrorAtAnObliqueAngle) {
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   MatrixView view = orbit(35.0, 0.0, 600.0, 64);
   RenderSettings st;
@@ -468,7 +429,7 @@ TEST_F(Slices2d, StackSwitchingErrorPeaksNear45Degrees) {
   // delta / |cos|, largest where the view is diagonal to two stacks.
   // Measured rmse 0.026 (0), 0.028 (15), 0.036 (30), 0.046 (45), 0.037 (60),
   // 0.033 (75), 0.030 (90 degrees).
-  use(phantom(), tfFor("phantom-steps", *phantom()));
+  use(phantom(), tfFor(*phantom(), "phantom-steps"));
   Scene scene = centred(*phantom());
   RenderSettings st;
   st.slices = 32;
@@ -489,7 +450,7 @@ TEST_F(Slices2d, StackSwitchingErrorPeaksNear45Degrees) {
   // from the y stack to the slice-axis stack). Measured rmse 0.0151 (40),
   // 0.0162 (44), 0.0370 (46), 0.0330 (50).
   auto ct = ctHead();
-  use(ct, tfFor("ct-skin-bone", *ct));
+  use(ct, tfFor(*ct, "ct-skin-bone"));
   Scene head = headScene();
   st = RenderSettings();
   auto err = [&](double el) {

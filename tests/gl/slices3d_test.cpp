@@ -37,6 +37,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "../../renderer/gl/src/GlVolumeRenderer.h"
+#include "GlTestSupport.h"
 #include "TestSupport.h"
 #include "slitview/gl/GlContext.h"
 #include "slitview/gl/Methods.h"
@@ -52,55 +53,19 @@ namespace {
 
 constexpr double k255 = 1.0 / 255.0;
 
-gl::GlContext& context() {
-  static std::unique_ptr<GlContext> ctx = GlContext::create(Backend::OSMesa, 64, 64);
-  ctx->makeCurrent();
-  return *ctx;
-}
+using test::allZero;
+using test::coverage;
 
-std::shared_ptr<const Volume> phantom() {
-  static auto v = std::make_shared<const Volume>(makeSheppLogan(64));
-  return v;
-}
-
-// The CT head, every 2nd voxel along each axis (spacing doubled), still
-// int16 so that the GL texture is R16 like the full-size head's.
-std::shared_ptr<const Volume> ctHead() {
-  static std::shared_ptr<const Volume> v = [] {
-    Volume full = loadVolume("default");
-    Volume d = full;
-    d.dims = full.dims / 2;
-    d.spacingMm = full.spacingMm * 2.0;
-    d.values.resize(d.voxelCount());
-    for (int z = 0; z < d.dims.z; ++z)
-      for (int y = 0; y < d.dims.y; ++y)
-        for (int x = 0; x < d.dims.x; ++x) d.values[d.index(x, y, z)] = full.at(2 * x, 2 * y, 2 * z);
-    d.updateRange();
-    return std::make_shared<const Volume>(std::move(d));
-  }();
-  return v;
-}
-
-TransferFunction tfFor(const Volume& v, const std::string& preset) {
-  return TransferFunction::preset(preset).resolved(v.minValue, v.maxValue);
-}
-
-Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) {
-  Scene s;
-  s.volumeToWorld = extra * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
-  return s;
-}
+gl::GlContext& context() { return test::glContext(); }
+std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }
+std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
+TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
+Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) { return test::centredScene(v, extra); }
 
 // The CT head upright, face towards +z (the viewer of an orbit view at
 // azimuth 0): volume y (anterior in this file) -> world z, volume z
 // (superior) -> world y, volume x -> world -x (a rotation).
-Scene headScene(const Volume& v) {
-  glm::dmat4 r(1.0);
-  r[0] = glm::dvec4(-1.0, 0.0, 0.0, 0.0);
-  r[1] = glm::dvec4(0.0, 0.0, 1.0, 0.0);
-  r[2] = glm::dvec4(0.0, 1.0, 0.0, 0.0);
-  return centred(v, r);
-}
+Scene headScene(const Volume& v) { return test::centredScene(v, test::headUpright()); }
 
 MatrixView orbit(int size, double azimuth, double elevation, double distance = 700.0, double fov = 30.0) {
   return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuth, elevation, distance, fov, 1.0, 50.0, 2000.0), size, size);
@@ -213,18 +178,6 @@ Comparison compare(const std::string& name, const std::shared_ptr<const Volume>&
   auto t1 = std::chrono::steady_clock::now();
   return check(name, std::move(actual), reference(vol, tf, view, scene, s), b,
                std::chrono::duration<double>(t1 - t0).count());
-}
-
-double coverage(const ImageRGBA& im) {
-  double n = 0;
-  for (const auto& p : im.pixels) n += p.a > 0.0f ? 1.0 : 0.0;
-  return n / static_cast<double>(im.pixels.size());
-}
-
-bool allZero(const ImageRGBA& im) {
-  for (const auto& p : im.pixels)
-    if (p != glm::vec4(0.0f)) return false;
-  return true;
 }
 
 RenderSettings with(SliceGeometry g, RenderMode m = RenderMode::Composite) {

@@ -26,6 +26,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "../../renderer/gl/src/GlVolumeRenderer.h"
+#include "GlTestSupport.h"
 #include "TestSupport.h"
 #include "slitview/gl/GlContext.h"
 #include "slitview/gl/Methods.h"
@@ -41,67 +42,20 @@ namespace {
 
 constexpr int kSize = 96;
 
-GlContext& context() {
-  static std::unique_ptr<GlContext> c = GlContext::create(Backend::OSMesa, 64, 64);
-  c->makeCurrent();
-  return *c;
-}
+using test::allZero;
 
-std::shared_ptr<const Volume> phantom() {
-  static auto v = std::make_shared<const Volume>(makeSheppLogan(48));
-  return v;
-}
-
-// The CT head averaged over blocks of 4 x 4 x 2 voxels: 64 x 64 x 54 voxels
-// of 3.83 x 3.83 x 3 mm.
-std::shared_ptr<const Volume> ctHead() {
-  static auto v = [] {
-    Volume full = loadVolume("default");
-    const glm::ivec3 f(4, 4, 2);
-    Volume d;
-    d.dims = full.dims / f;
-    d.spacingMm = full.spacingMm * glm::dvec3(f);
-    d.storedType = VoxelType::Float32;
-    d.format = full.format;
-    d.source = full.source;
-    d.values.assign(d.voxelCount(), 0.0f);
-    for (int z = 0; z < d.dims.z; ++z)
-      for (int y = 0; y < d.dims.y; ++y)
-        for (int x = 0; x < d.dims.x; ++x) {
-          double sum = 0.0;
-          for (int k = 0; k < f.z; ++k)
-            for (int j = 0; j < f.y; ++j)
-              for (int i = 0; i < f.x; ++i) sum += full.at(x * f.x + i, y * f.y + j, z * f.z + k);
-          d.values[d.index(x, y, z)] = static_cast<float>(sum / (f.x * f.y * f.z));
-        }
-    d.updateRange();
-    return std::make_shared<const Volume>(std::move(d));
-  }();
-  return v;
-}
-
-TransferFunction tfFor(const std::string& preset, const Volume& v) {
-  return TransferFunction::preset(preset).resolved(v.minValue, v.maxValue);
-}
-
-Scene centred(const Volume& v) {
-  Scene s;
-  s.volumeToWorld = glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
-  return s;
-}
+GlContext& context() { return test::glContext(); }
+std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(48); }
+std::shared_ptr<const Volume> ctHead() { return test::ctHeadBlockAveraged(); }
+TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
+Scene centred(const Volume& v) { return test::centredScene(v); }
+// Share of the pixels that are more than half opaque.
+double coverage(const ImageRGBA& im) { return test::coverage(im, 0.5f); }
 
 // The CT head upright, face towards +z (the viewer at azimuth 0): volume z
 // (slices, chin to crown) -> world y, volume y (rows, back to front) ->
 // world z, volume x -> world -x (a rotation, no mirror).
-Scene ctScene(const Volume& v) {
-  glm::dmat4 r(1.0);
-  r[0] = glm::dvec4(-1, 0, 0, 0);
-  r[1] = glm::dvec4(0, 0, 1, 0);
-  r[2] = glm::dvec4(0, 1, 0, 0);
-  Scene s;
-  s.volumeToWorld = r * glm::translate(glm::dmat4(1.0), -0.5 * v.extentMm());
-  return s;
-}
+Scene ctScene(const Volume& v) { return test::centredScene(v, test::headUpright()); }
 
 MatrixView orbit(double azimuthDeg, double elevationDeg, int size = kSize) {
   return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuthDeg, elevationDeg, 700.0, 26.0, 1.0, 100.0, 2000.0), size,
@@ -177,18 +131,6 @@ ImageDiff expectClose(const std::string& what, const ImageRGBA& actual, const Im
   return d;
 }
 
-double coverage(const ImageRGBA& im) {
-  double n = 0;
-  for (const auto& p : im.pixels) n += p.a > 0.5f ? 1.0 : 0.0;
-  return n / static_cast<double>(im.pixels.size());
-}
-
-bool allZero(const ImageRGBA& im) {
-  for (const auto& p : im.pixels)
-    if (p != glm::vec4(0.0f)) return false;
-  return true;
-}
-
 // A view without a matrix: the same pinhole, but only through ray() and project().
 class NoMatrixView final : public View {
  public:
@@ -259,7 +201,7 @@ TEST(Splat, HomogeneousCubeGivesTheClosedForm) {
 
 TEST(Splat, PhantomCompositeMatchesReference) {
   auto vol = phantom();
-  TransferFunction tf = tfFor("phantom-steps", *vol);
+  TransferFunction tf = tfFor(*vol, "phantom-steps");
   auto r = makeSplat(vol, tf);
   Scene scene = centred(*vol);
   RenderSettings st;
@@ -279,7 +221,7 @@ TEST(Splat, PhantomCompositeMatchesReference) {
 
 TEST(Splat, CtHeadCompositeMatchesReference) {
   auto vol = ctHead();
-  TransferFunction tf = tfFor("ct-skin-bone", *vol);
+  TransferFunction tf = tfFor(*vol, "ct-skin-bone");
   auto r = makeSplat(vol, tf);
   Scene scene = ctScene(*vol);
   MatrixView view = orbit(25.0, 10.0);
@@ -315,8 +257,8 @@ TEST(Splat, EmissionOnlyIsClearlyWorseThanEmissionAbsorption) {
     Scene scene;
     std::string name;
   };
-  std::vector<Case> cases = {{phantom(), tfFor("phantom-steps", *phantom()), centred(*phantom()), "phantom"},
-                             {ctHead(), tfFor("ct-skin-bone", *ctHead()), ctScene(*ctHead()), "ct"}};
+  std::vector<Case> cases = {{phantom(), tfFor(*phantom(), "phantom-steps"), centred(*phantom()), "phantom"},
+                             {ctHead(), tfFor(*ctHead(), "ct-skin-bone"), ctScene(*ctHead()), "ct"}};
   for (const auto& c : cases) {
     auto r = makeSplat(c.vol, c.tf);
     MatrixView view = orbit(25.0, 10.0);
@@ -348,7 +290,7 @@ TEST(Splat, IntensityModesMatchReference) {
     std::string name;
   };
   for (const Case& c : {Case{phantom(), centred(*phantom()), "phantom"}, Case{ctHead(), ctScene(*ctHead()), "ct"}}) {
-    TransferFunction tf = tfFor("grey-ramp", *c.vol);
+    TransferFunction tf = tfFor(*c.vol, "grey-ramp");
     auto r = makeSplat(c.vol, tf);
     MatrixView view = orbit(25.0, 10.0);
     for (RenderMode m : {RenderMode::MaximumIntensity, RenderMode::MinimumIntensity, RenderMode::AverageIntensity}) {
@@ -398,7 +340,7 @@ TEST(Splat, IsosurfaceMatchesReference) {
   for (const Case& c : {Case{phantom(), centred(*phantom()), "phantom", "phantom-steps", 0.15},
                         Case{ctHead(), ctScene(*ctHead()), "ct-skin", "ct-skin-bone", -300.0},
                         Case{ctHead(), ctScene(*ctHead()), "ct-bone", "ct-skin-bone", 400.0}}) {
-    TransferFunction tf = tfFor(c.preset, *c.vol);
+    TransferFunction tf = tfFor(*c.vol, c.preset);
     auto r = makeSplat(c.vol, tf);
     MatrixView view = orbit(25.0, 10.0);
     RenderSettings st;
@@ -429,7 +371,7 @@ TEST(Splat, IsosurfaceMatchesReference) {
 
 TEST(Splat, ClipPlanesAndCropBoxMatchReference) {
   auto vol = phantom();
-  TransferFunction tf = tfFor("phantom-steps", *vol);
+  TransferFunction tf = tfFor(*vol, "phantom-steps");
   auto r = makeSplat(vol, tf);
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0);
@@ -455,7 +397,7 @@ TEST(Splat, ClipPlanesAndCropBoxMatchReference) {
 
 TEST(Splat, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
   auto vol = phantom();
-  auto r = makeSplat(vol, tfFor("phantom-steps", *vol));
+  auto r = makeSplat(vol, tfFor(*vol, "phantom-steps"));
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0, 48);
   for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::MinimumIntensity,
@@ -473,7 +415,7 @@ TEST(Splat, ClipPlaneRemovingEverythingGivesAnEmptyImage) {
 
 TEST(Splat, MaskRendersOnlyInsidePixels) {
   auto vol = phantom();
-  auto r = makeSplat(vol, tfFor("phantom-steps", *vol));
+  auto r = makeSplat(vol, tfFor(*vol, "phantom-steps"));
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0, 64);
   PixelMask mask;
@@ -503,7 +445,7 @@ TEST(Splat, MaskRendersOnlyInsidePixels) {
 
 TEST(Splat, TwoViewsAfterOneSetVolumeUploadOnce) {
   auto vol = phantom();
-  auto r = makeSplat(vol, tfFor("phantom-steps", *vol));
+  auto r = makeSplat(vol, tfFor(*vol, "phantom-steps"));
   auto* gl = dynamic_cast<GlVolumeRenderer*>(r.get());
   ASSERT_NE(gl, nullptr);
   EXPECT_EQ(gl->volumeUploads(), 1);
@@ -520,7 +462,7 @@ TEST(Splat, TwoViewsAfterOneSetVolumeUploadOnce) {
 
 TEST(Splat, OpacityThresholdSkipsVoxels) {
   auto vol = phantom();
-  auto r = makeSplat(vol, tfFor("phantom-steps", *vol));
+  auto r = makeSplat(vol, tfFor(*vol, "phantom-steps"));
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0, 48);
   RenderSettings st;
@@ -537,7 +479,7 @@ TEST(Splat, OpacityThresholdSkipsVoxels) {
 
 TEST(Splat, ViewWithoutMatrixMatchesMatrixView) {
   auto vol = phantom();
-  TransferFunction tf = tfFor("phantom-steps", *vol);
+  TransferFunction tf = tfFor(*vol, "phantom-steps");
   auto r = makeSplat(vol, tf);
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0, 64);
@@ -563,7 +505,7 @@ TEST(Splat, ViewWithoutMatrixMatchesMatrixView) {
 
 TEST(Splat, BadSettingsNameTheSetting) {
   auto vol = phantom();
-  auto r = makeSplat(vol, tfFor("phantom-steps", *vol));
+  auto r = makeSplat(vol, tfFor(*vol, "phantom-steps"));
   Scene scene = centred(*vol);
   MatrixView view = orbit(30.0, 20.0, 16);
   auto message = [&](const RenderSettings& st) -> std::string {

@@ -12,6 +12,7 @@
 #include "TestSupport.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Phantom.h"
+#include "slitview/renderer/PhantomOracle.h"
 #include "slitview/renderer/Renderer.h"
 
 using namespace slitview;
@@ -63,26 +64,6 @@ RenderResult renderWith(const Volume& vol, const TransferFunction& tf, const Vie
   r->setVolume(std::make_shared<Volume>(vol));
   r->setTransferFunction(tf);
   return r->render(view, scene, st, mask);
-}
-
-// Exact front-to-back composite of the phantom along a world ray, from its
-// constant pieces (each: a = 1 - exp(-tau len), premultiplied C a).
-glm::dvec4 phantomOracle(const Ray& r, const Scene& scene, double sizeMm, const TransferFunction& tf) {
-  glm::dmat4 inv = glm::inverse(scene.volumeToWorld);
-  glm::dvec3 o(inv * glm::dvec4(r.origin, 1.0)), d(inv * glm::dvec4(r.direction, 0.0));
-  // Volume mm -> unit cube: u = -1 + 2 p / size (same ray parameter).
-  glm::dvec3 ou = -1.0 + 2.0 * o / sizeMm, du = 2.0 * d / sizeMm;
-  double mmPerT = glm::length(r.direction);
-  glm::dvec3 c(0.0);
-  double alpha = 0.0;
-  for (const auto& piece : sheppLoganRayIntervals(ou, du, 0.0, kInf)) {
-    glm::dvec4 k = tf.evaluate(piece.value);
-    double tau = opacityToExtinction(k.a, tf.referenceStepMm);
-    double a = -std::expm1(-tau * (piece.t1 - piece.t0) * mmPerT);
-    c += (1.0 - alpha) * a * glm::dvec3(k);
-    alpha += (1.0 - alpha) * a;
-  }
-  return glm::dvec4(c, alpha);
 }
 
 double phantomMax(const Ray& r, const Scene& scene, double sizeMm, bool& hit) {
@@ -268,7 +249,7 @@ ErrorStats phantomError(int n, int px, double stepMm, double* seconds = nullptr)
   ImageRGBA expected(px, px);
   for (int y = 0; y < px; ++y)
     for (int x = 0; x < px; ++x) {
-      glm::dvec4 want = phantomOracle(view.ray(x + 0.5, y + 0.5), scene, size, tf);
+      glm::dvec4 want = sheppLoganComposite(view.ray(x + 0.5, y + 0.5), scene, size, tf);
       expected.at(x, y) = glm::vec4(want);
       glm::dvec4 got(res.image.at(x, y));
       for (int c = 0; c < 4; ++c) {

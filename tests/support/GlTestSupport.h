@@ -1,0 +1,55 @@
+// Fixtures shared by the GL method tests (tests/gl/*_test.cpp): one OSMesa
+// context per test program, the test volumes (Shepp-Logan phantoms, the CT
+// head at reduced resolution), resolved transfer functions, centred scenes
+// and small image predicates. Every volume is built once per program and
+// shared, so that renderers can keep their uploaded textures.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <glm/glm.hpp>
+
+#include "slitview/gl/GlContext.h"
+#include "slitview/renderer/Image.h"
+#include "slitview/renderer/Renderer.h"
+#include "slitview/renderer/TransferFunction.h"
+#include "slitview/renderer/Volume.h"
+
+namespace slitview::test {
+
+// The program's OSMesa context (64 x 64 default framebuffer; the renderers
+// draw into their own targets), made current.
+gl::GlContext& glContext();
+
+// The Shepp-Logan phantom voxelised at n^3 over its default 200 mm cube.
+std::shared_ptr<const Volume> sheppLoganVolume(int n);
+
+// The default CT head (256 x 256 x 108, 0.957 x 0.957 x 1.5 mm, int16 HU)
+// with every 2nd voxel along each axis: 128 x 128 x 54 at twice the
+// spacing, still int16, so that the GL texture is R16 like the full head's.
+std::shared_ptr<const Volume> ctHeadEverySecondVoxel();
+
+// The default CT head averaged over blocks of 4 x 4 x 2 voxels: 64 x 64 x 54
+// voxels of 3.83 x 3.83 x 3 mm, float.
+std::shared_ptr<const Volume> ctHeadBlockAveraged();
+
+// A preset resolved against the volume's value range (normalized keys).
+TransferFunction resolvedPreset(const Volume& v, const std::string& preset);
+
+// The volume box centred at the world origin, then `after` applied.
+Scene centredScene(const Volume& v, const glm::dmat4& after = glm::dmat4(1.0));
+
+// The rotation that stands the CT head upright facing +z (towards the
+// viewer of an orbit view at azimuth 0): volume z (slices, chin to crown)
+// -> world y, volume y (rows, back to front) -> world z, volume x -> world
+// -x. A rotation, no mirror.
+glm::dmat4 headUpright();
+
+// Share of the pixels whose alpha exceeds `alphaOver`.
+double coverage(const ImageRGBA& im, float alphaOver = 0.0f);
+
+// Every channel of every pixel is exactly 0.
+bool allZero(const ImageRGBA& im);
+
+}  // namespace slitview::test
