@@ -171,6 +171,23 @@ TEST(SimulatorCli, SimulateAgainstAnIdealView) {
   json j = readJson(out / "simulate.json");
   EXPECT_LT(j["eyes"][0]["tearing"]["ideal"]["rmse"].get<double>(), 1e-6);
   EXPECT_TRUE(contains(r.out, "RMSE")) << r.out;
+  // With a stereo pair and a sweep: the ideal view is compared at --eye,
+  // which is simulated between the two eyes; the pair and the sweep are written too.
+  fs::path out2 = f.dir / "out_stereo";
+  r = runSlitview({"simulate", f.frames.string(), "--display", f.geometry.string(), "--eye", "0,0,600", "--ipd", "63",
+                   "--sweep", "3", "--view", "ortho", "--ideal", (f.frames / "frame_00.png").string(), "--out",
+                   out2.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* file : {"ortho.png", "ortho_left.png", "ortho_right.png", "stereo.png", "anaglyph.png", "ideal.png",
+                           "difference.png", "sweep_contact.png", "sweep.gif"})
+    EXPECT_TRUE(fs::exists(out2 / file)) << file;
+  j = readJson(out2 / "simulate.json");
+  ASSERT_EQ(j["eyes"].size(), 3u);
+  EXPECT_EQ(j["eyes"][0]["name"], "left");
+  EXPECT_EQ(j["eyes"][1]["name"], "eye");
+  EXPECT_EQ(j["eyes"][2]["name"], "right");
+  EXPECT_LT(j["eyes"][1]["tearing"]["ideal"]["rmse"].get<double>(), 1e-6);
+  EXPECT_TRUE(j["eyes"][0]["tearing"]["ideal"].is_null());
   // An ideal image of another size: bad input naming the file.
   writeImage(f.dir / "small_ideal.png", ImageRGBA(100, 10, glm::vec4(1)));
   r = runSlitview({"simulate", f.frames.string(), "--display", f.geometry.string(), "--ideal",
