@@ -64,6 +64,8 @@ using namespace slitview::gl;
 namespace {
 
 using test::allZero;
+using test::HybridView;
+using test::NoMatrixView;
 using test::coverage;
 
 gl::GlContext& context() { return test::glContext(); }
@@ -101,52 +103,16 @@ MatrixView orbit(int size, double azimuth, double elevation, double distance = 6
 // The phantom's ellipsoids fill about 70% of its 200 mm cube: come closer.
 MatrixView phantomOrbit(int size, double azimuth, double elevation) { return orbit(size, azimuth, elevation, 420.0); }
 
-// The hybrid projection of DESIGN.md (horizontal perspective from a slit at
-// (s, ., D), vertical from the eye line y_e at distance V): no matrix, rays
-// not unit length (unit z component), starting at the slit plane z = D.
-class HybridView final : public View {
- public:
-  HybridView(int w, int h, double screenW, double screenH, double s, double ye, double D, double V)
-      : w_(w), h_(h), sw_(screenW), sh_(screenH), s_(s), ye_(ye), d_(D), v_(V) {}
-  int width() const override { return w_; }
-  int height() const override { return h_; }
-  Ray ray(double px, double py) const override {
-    double x = (px / w_ - 0.5) * sw_, y = (0.5 - py / h_) * sh_;
-    glm::dvec3 dir((x - s_) / d_, (y - ye_) / v_, -1.0);  // into the scene (-z)
-    return Ray{glm::dvec3(x, y, 0.0) - d_ * dir, dir};
-  }
-  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
-  glm::dvec3 project(const glm::dvec3& p) const override {
-    double x = (d_ * p.x - s_ * p.z) / (d_ - p.z), y = (v_ * p.y - ye_ * p.z) / (v_ - p.z);
-    return {(x / sw_ + 0.5) * w_, (0.5 - y / sh_) * h_, d_ - p.z};
-  }
-  glm::dvec3 centreOfProjection() const override { return {s_, ye_, d_}; }
-
- private:
-  int w_, h_;
-  double sw_, sh_, s_, ye_, d_, v_;
-};
-
 std::unique_ptr<Renderer> makeRaycast() { return createRaycastRenderer(context()); }
 
-// A raycast renderer per volume, kept for the whole program (volume uploaded once).
+// One renderer per volume for the whole program (each volume uploaded once).
 Renderer& raycastFor(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf) {
-  static std::map<const Volume*, std::unique_ptr<Renderer>> renderers;
-  auto& r = renderers[vol.get()];
-  if (!r) {
-    r = makeRaycast();
-    r->setVolume(vol);
-  }
-  r->setTransferFunction(tf);
-  return *r;
+  return test::cachedRenderer("raycast", vol, tf);
 }
 
 RenderResult reference(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf, const View& view,
                        const Scene& scene, const RenderSettings& s, const PixelMask& mask = {}) {
-  auto ref = createReferenceRenderer();
-  ref->setVolume(vol);
-  ref->setTransferFunction(tf);
-  return ref->render(view, scene, s, mask);
+  return test::referenceRender(vol, tf, view, scene, s, mask);
 }
 
 struct Comparison {

@@ -35,6 +35,8 @@ using namespace slitview::gl;
 
 namespace {
 
+using test::NoMatrixView;
+
 GlContext& context() { return test::glContext(); }
 std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }  // 200 mm cube, 3.125 mm voxels
 std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
@@ -275,22 +277,6 @@ TEST_F(Slices2d, MaskRendersOnlyInsidePixels) {
 }
 
 // ---- views, uploads, settings ----
-
-// A view with no matrix (like the hybrid model): rays and projection of a
-// perspective camera, but the renderer must use project() and ray().
-class NoMatrixView : public View {
- public:
-  explicit NoMatrixView(const MatrixView& v) : v_(v) {}
-  int width() const override { return v_.width(); }
-  int height() const override { return v_.height(); }
-  Ray ray(double px, double py) const override { return v_.ray(px, py); }
-  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
-  glm::dvec3 project(const glm::dvec3& p) const override { return v_.project(p); }
-  glm::dvec3 centreOfProjection() const override { return v_.centreOfProjection(); }
-
- private:
-  MatrixView v_;
-};
 
 TEST_F(Slices2d, ViewsWithoutMatrixAndOrthographicMatchReference) {
   use(phantom(), tfFor(*phantom(), "phantom-steps"));

@@ -54,6 +54,8 @@ namespace {
 constexpr double k255 = 1.0 / 255.0;
 
 using test::allZero;
+using test::HybridView;
+using test::NoMatrixView;
 using test::coverage;
 
 gl::GlContext& context() { return test::glContext(); }
@@ -71,68 +73,16 @@ MatrixView orbit(int size, double azimuth, double elevation, double distance = 7
   return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuth, elevation, distance, fov, 1.0, 50.0, 2000.0), size, size);
 }
 
-// The hybrid projection of DESIGN.md (horizontal perspective from a slit at
-// (s, ., D), vertical from the eye line y_e at distance V): no matrix, rays
-// not unit length (unit z component), starting at the slit plane z = D.
-class HybridView final : public View {
- public:
-  HybridView(int w, int h, double screenW, double screenH, double s, double ye, double D, double V)
-      : w_(w), h_(h), sw_(screenW), sh_(screenH), s_(s), ye_(ye), d_(D), v_(V) {}
-  int width() const override { return w_; }
-  int height() const override { return h_; }
-  Ray ray(double px, double py) const override {
-    double x = (px / w_ - 0.5) * sw_, y = (0.5 - py / h_) * sh_;
-    glm::dvec3 dir((x - s_) / d_, (y - ye_) / v_, -1.0);  // into the scene (-z)
-    return Ray{glm::dvec3(x, y, 0.0) - d_ * dir, dir};
-  }
-  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
-  glm::dvec3 project(const glm::dvec3& p) const override {
-    double x = (d_ * p.x - s_ * p.z) / (d_ - p.z), y = (v_ * p.y - ye_ * p.z) / (v_ - p.z);
-    return {(x / sw_ + 0.5) * w_, (0.5 - y / sh_) * h_, d_ - p.z};
-  }
-  glm::dvec3 centreOfProjection() const override { return {s_, ye_, d_}; }
-
- private:
-  int w_, h_;
-  double sw_, sh_, s_, ye_, d_, v_;
-};
-
-// A matrix view that hides its matrix: drawn through View::project, i.e.
-// the tessellated path, for the same rays as the matrix path.
-class NoMatrixView final : public View {
- public:
-  explicit NoMatrixView(const MatrixView& v) : v_(v) {}
-  int width() const override { return v_.width(); }
-  int height() const override { return v_.height(); }
-  Ray ray(double px, double py) const override { return v_.ray(px, py); }
-  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
-  glm::dvec3 project(const glm::dvec3& p) const override { return v_.project(p); }
-  glm::dvec3 centreOfProjection() const override { return v_.centreOfProjection(); }
-
- private:
-  MatrixView v_;
-};
-
 std::unique_ptr<Renderer> makeSlices3d() { return createSlices3dRenderer(context()); }
 
 // One renderer per volume for the whole program (each volume uploaded once).
 Renderer& slicesFor(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf) {
-  static std::map<const Volume*, std::unique_ptr<Renderer>> renderers;
-  auto& r = renderers[vol.get()];
-  if (!r) {
-    r = makeSlices3d();
-    r->setVolume(vol);
-  }
-  r->setTransferFunction(tf);
-  return *r;
+  return test::cachedRenderer("slices3d", vol, tf);
 }
 
 RenderResult reference(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf, const View& view,
                        const Scene& scene, const RenderSettings& s, const PixelMask& mask = {}) {
-  auto ref = createReferenceRenderer();
-  ref->setVolume(vol);
-  ref->setTransferFunction(tf);
-  return ref->render(view, scene, s, mask);
+  return test::referenceRender(vol, tf, view, scene, s, mask);
 }
 
 // Error bounds of one comparison. maxAbs: largest channel difference;

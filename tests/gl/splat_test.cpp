@@ -43,6 +43,7 @@ namespace {
 constexpr int kSize = 96;
 
 using test::allZero;
+using test::NoMatrixView;
 
 GlContext& context() { return test::glContext(); }
 std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(48); }
@@ -130,21 +131,6 @@ ImageDiff expectClose(const std::string& what, const ImageRGBA& actual, const Im
   if (std::getenv("SPLAT_DUMP") || !ok) test::writeFailureImages("splat-" + what, actual, expected);
   return d;
 }
-
-// A view without a matrix: the same pinhole, but only through ray() and project().
-class NoMatrixView final : public View {
- public:
-  explicit NoMatrixView(const MatrixView& v) : v_(v) {}
-  int width() const override { return v_.width(); }
-  int height() const override { return v_.height(); }
-  Ray ray(double px, double py) const override { return v_.ray(px, py); }
-  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
-  glm::dvec3 project(const glm::dvec3& p) const override { return v_.project(p); }
-  glm::dvec3 centreOfProjection() const override { return v_.centreOfProjection(); }
-
- private:
-  MatrixView v_;
-};
 
 }  // namespace
 

@@ -4,6 +4,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "slitview/gl/Methods.h"
 #include "slitview/renderer/Phantom.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -89,6 +90,37 @@ glm::dmat4 headUpright() {
   r[1] = glm::dvec4(0.0, 0.0, 1.0, 0.0);
   r[2] = glm::dvec4(0.0, 1.0, 0.0, 0.0);
   return r;
+}
+
+Renderer& cachedRenderer(const std::string& method, const std::shared_ptr<const Volume>& vol,
+                         const TransferFunction& tf) {
+  static std::map<std::pair<std::string, const Volume*>, std::unique_ptr<Renderer>> renderers;
+  auto& r = renderers[{method, vol.get()}];
+  if (!r) {
+    r = gl::createRenderer(method, &glContext());
+    r->setVolume(vol);
+  }
+  r->setTransferFunction(tf);
+  return *r;
+}
+
+RenderResult referenceRender(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf, const View& view,
+                             const Scene& scene, const RenderSettings& settings, const PixelMask& mask) {
+  auto ref = createReferenceRenderer();
+  ref->setVolume(vol);
+  ref->setTransferFunction(tf);
+  return ref->render(view, scene, settings, mask);
+}
+
+Ray HybridView::ray(double px, double py) const {
+  double x = (px / w_ - 0.5) * sw_, y = (0.5 - py / h_) * sh_;
+  glm::dvec3 dir((x - s_) / d_, (y - ye_) / v_, -1.0);  // into the scene (-z)
+  return Ray{glm::dvec3(x, y, 0.0) - d_ * dir, dir};
+}
+
+glm::dvec3 HybridView::project(const glm::dvec3& p) const {
+  double x = (d_ * p.x - s_ * p.z) / (d_ - p.z), y = (v_ * p.y - ye_ * p.z) / (v_ - p.z);
+  return {(x / sw_ + 0.5) * w_, (0.5 - y / sh_) * h_, d_ - p.z};
 }
 
 double coverage(const ImageRGBA& im, float alphaOver) {

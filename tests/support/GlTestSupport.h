@@ -14,6 +14,7 @@
 #include "slitview/renderer/Image.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
+#include "slitview/renderer/View.h"
 #include "slitview/renderer/Volume.h"
 
 namespace slitview::test {
@@ -45,6 +46,52 @@ Scene centredScene(const Volume& v, const glm::dmat4& after = glm::dmat4(1.0));
 // -> world y, volume y (rows, back to front) -> world z, volume x -> world
 // -x. A rotation, no mirror.
 glm::dmat4 headUpright();
+
+// A renderer of `method` (gl::createRenderer's names) per volume, kept for
+// the whole program, so that each volume is uploaded once; its transfer
+// function is set to tf on every call.
+Renderer& cachedRenderer(const std::string& method, const std::shared_ptr<const Volume>& vol,
+                         const TransferFunction& tf);
+
+// The CPU reference renderer's image of a view (a fresh renderer).
+RenderResult referenceRender(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf, const View& view,
+                             const Scene& scene, const RenderSettings& settings, const PixelMask& mask = {});
+
+// The hybrid projection of DESIGN.md (horizontal perspective from a slit at
+// (s, ., D), vertical from the eye line y_e at distance V) written out here,
+// independent of multiview: no matrix, rays not unit length (unit z
+// component), starting at the slit plane z = D.
+class HybridView final : public View {
+ public:
+  HybridView(int w, int h, double screenW, double screenH, double s, double ye, double D, double V)
+      : w_(w), h_(h), sw_(screenW), sh_(screenH), s_(s), ye_(ye), d_(D), v_(V) {}
+  int width() const override { return w_; }
+  int height() const override { return h_; }
+  Ray ray(double px, double py) const override;
+  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
+  glm::dvec3 project(const glm::dvec3& p) const override;
+  glm::dvec3 centreOfProjection() const override { return {s_, ye_, d_}; }
+
+ private:
+  int w_, h_;
+  double sw_, sh_, s_, ye_, d_, v_;
+};
+
+// A matrix view that hides its matrix: the renderer must go through ray()
+// and project() (the path of views without a matrix) for the same rays.
+class NoMatrixView final : public View {
+ public:
+  explicit NoMatrixView(const MatrixView& v) : v_(v) {}
+  int width() const override { return v_.width(); }
+  int height() const override { return v_.height(); }
+  Ray ray(double px, double py) const override { return v_.ray(px, py); }
+  std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
+  glm::dvec3 project(const glm::dvec3& p) const override { return v_.project(p); }
+  glm::dvec3 centreOfProjection() const override { return v_.centreOfProjection(); }
+
+ private:
+  MatrixView v_;
+};
 
 // Share of the pixels whose alpha exceeds `alphaOver`.
 double coverage(const ImageRGBA& im, float alphaOver = 0.0f);
