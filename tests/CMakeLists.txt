@@ -11,7 +11,7 @@ set(SLITVIEW_TEST_OUTPUT ${CMAKE_BINARY_DIR}/tests/output)
 add_library(slitview_test_support STATIC support/TestSupport.cpp support/GlTestSupport.cpp)
 target_include_directories(slitview_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(slitview_test_support PUBLIC slitview_renderer_gl slitview_simulator slitview_multiview
-  slitview_renderer GTest::gtest nlohmann_json::nlohmann_json PRIVATE slitview_warnings)
+  slitview_renderer GTest::gtest nlohmann_json::nlohmann_json PRIVATE slitview_warnings ZLIB::ZLIB)
 target_compile_definitions(slitview_test_support PUBLIC
   SLITVIEW_TEST_OUTPUT="${SLITVIEW_TEST_OUTPUT}"
   SLITVIEW_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

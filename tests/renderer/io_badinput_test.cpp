@@ -3,7 +3,6 @@
 // crash or allocate what a header merely declares.
 #include <gtest/gtest.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cstring>
@@ -18,32 +17,11 @@ using namespace slitview;
 
 namespace {
 
-void writeBytes(const fs::path& p, const std::vector<unsigned char>& bytes) {
-  std::ofstream out(p, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << p;
-}
+using test::readBytes;
+using test::writeBytes;
+using test::writeText;
 
-void writeText(const fs::path& p, const std::string& s) { writeBytes(p, std::vector<unsigned char>(s.begin(), s.end())); }
-
-std::vector<unsigned char> readBytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), {});
-}
-
-std::vector<unsigned char> gzipBytes(const std::vector<unsigned char>& in) {
-  z_stream zs{};
-  EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY), Z_OK);
-  std::vector<unsigned char> out(deflateBound(&zs, in.size()) + 64);
-  zs.next_in = const_cast<Bytef*>(in.data());
-  zs.avail_in = static_cast<uInt>(in.size());
-  zs.next_out = out.data();
-  zs.avail_out = static_cast<uInt>(out.size());
-  EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
-  out.resize(zs.total_out);
-  deflateEnd(&zs);
-  return out;
-}
+std::vector<unsigned char> gzipBytes(const std::vector<unsigned char>& in) { return test::deflateBytes(in, true); }
 
 // Loads `spec`, expects an InputError that starts with `prefix` and contains
 // every one of `words`; returns the message.

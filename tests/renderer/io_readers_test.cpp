@@ -2,7 +2,6 @@
 // template, pydicom's MR_small in every transfer syntax) and round trips
 // through NRRD, NIfTI-1, MetaImage and raw files written here.
 #include <gtest/gtest.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <bit>
@@ -22,11 +21,8 @@ namespace {
 
 // ---- writing test files ---------------------------------------------------------
 
-void writeBytes(const fs::path& p, const std::vector<unsigned char>& bytes) {
-  std::ofstream out(p, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << p;
-}
+using test::deflateBytes;
+using test::writeBytes;
 
 void append(std::vector<unsigned char>& out, const std::string& s) { out.insert(out.end(), s.begin(), s.end()); }
 void append(std::vector<unsigned char>& out, const std::vector<unsigned char>& b) {
@@ -43,21 +39,6 @@ std::vector<unsigned char> encode(const std::vector<T>& values, bool bigEndian) 
     if (bigEndian != (std::endian::native == std::endian::big)) std::reverse(b, b + sizeof(T));
     std::memcpy(out.data() + i * sizeof(T), b, sizeof(T));
   }
-  return out;
-}
-
-// gzip (windowBits 15 + 16) or zlib (15) stream.
-std::vector<unsigned char> deflateBytes(const std::vector<unsigned char>& in, bool gzip) {
-  z_stream zs{};
-  EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, gzip ? 15 + 16 : 15, 8, Z_DEFAULT_STRATEGY), Z_OK);
-  std::vector<unsigned char> out(deflateBound(&zs, in.size()) + 64);
-  zs.next_in = const_cast<Bytef*>(in.data());
-  zs.avail_in = static_cast<uInt>(in.size());
-  zs.next_out = out.data();
-  zs.avail_out = static_cast<uInt>(out.size());
-  EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
-  out.resize(zs.total_out);
-  deflateEnd(&zs);
   return out;
 }
 

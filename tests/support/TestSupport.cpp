@@ -1,5 +1,7 @@
 #include "TestSupport.h"
 
+#include <gtest/gtest.h>
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -7,6 +9,7 @@
 #include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <zlib.h>
 
 namespace slitview::test {
 
@@ -51,7 +54,10 @@ CommandResult runSlitview(const std::vector<std::string>& args) {
   fs::path tmp = fs::temp_directory_path() / ("slitview-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::create_directories(tmp);
   std::string cmd = shellQuote(SLITVIEW_BINARY);
-  for (const auto& a : args) cmd += " " + shellQuote(a);
+  for (const auto& a : args) {  // (append, not " " + ...: g++ 12 -Wrestrict false positive, GCC bug 105329)
+    cmd += ' ';
+    cmd += shellQuote(a);
+  }
   cmd += " </dev/null >" + shellQuote((tmp / "out").string()) + " 2>" + shellQuote((tmp / "err").string());
   int status = std::system(cmd.c_str());
   CommandResult r;
@@ -71,6 +77,35 @@ void writeFailureImages(const std::string& name, const ImageRGBA& actual, const 
   if (actual.width == expected.width && actual.height == expected.height)
     writeImage(dir / "diff.png", differenceImage(actual, expected, gain));
   std::fprintf(stderr, "failure images written to %s\n", dir.c_str());
+}
+
+void writeBytes(const std::filesystem::path& p, const std::vector<unsigned char>& bytes) {
+  std::ofstream out(p, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  ASSERT_TRUE(out.good()) << p;
+}
+
+void writeText(const std::filesystem::path& p, const std::string& s) {
+  writeBytes(p, std::vector<unsigned char>(s.begin(), s.end()));
+}
+
+std::vector<unsigned char> readBytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::vector<unsigned char>(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<unsigned char> deflateBytes(const std::vector<unsigned char>& in, bool gzip) {
+  z_stream zs{};
+  EXPECT_EQ(deflateInit2(&zs, 6, Z_DEFLATED, gzip ? 15 + 16 : 15, 8, Z_DEFAULT_STRATEGY), Z_OK);
+  std::vector<unsigned char> out(deflateBound(&zs, in.size()) + 64);
+  zs.next_in = const_cast<Bytef*>(in.data());
+  zs.avail_in = static_cast<uInt>(in.size());
+  zs.next_out = out.data();
+  zs.avail_out = static_cast<uInt>(out.size());
+  EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
+  out.resize(zs.total_out);
+  deflateEnd(&zs);
+  return out;
 }
 
 }  // namespace slitview::test

@@ -1,5 +1,6 @@
 // Helpers shared by the tests: where data and outputs live, running the
-// slitview binary, and writing actual/expected/diff images on failure.
+// slitview binary, writing actual/expected/diff images on failure, and
+// writing the small files the reader tests build.
 #pragma once
 
 #include <filesystem>
@@ -27,5 +28,12 @@ CommandResult runSlitview(const std::vector<std::string>& args);
 // Write actual, expected and |difference| x gain images into outputDir(name).
 void writeFailureImages(const std::string& name, const ImageRGBA& actual, const ImageRGBA& expected,
                         float gain = 8.0f);
+
+// Files as bytes (writeBytes fails the current test when the write fails).
+void writeBytes(const std::filesystem::path& p, const std::vector<unsigned char>& bytes);
+void writeText(const std::filesystem::path& p, const std::string& s);
+std::vector<unsigned char> readBytes(const std::filesystem::path& p);
+// A gzip (gzip = true: windowBits 15 + 16) or zlib (15) stream of the bytes.
+std::vector<unsigned char> deflateBytes(const std::vector<unsigned char>& in, bool gzip);
 
 }  // namespace slitview::test
