@@ -108,15 +108,16 @@ ImageRGBA overBackground(const ImageRGBA& image, glm::vec3 background) {
   return out;
 }
 
-ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold) {
+ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold, int channels) {
   SV_CHECK(a.width == b.width && a.height == b.height, "image sizes differ: ", a.width, "x", a.height, " vs ",
            b.width, "x", b.height);
+  SV_CHECK(channels == 3 || channels == 4, "compareImages: channels must be 3 or 4, got ", channels);
   ImageDiff d;
   double sum = 0.0;
   std::size_t over = 0;
   for (std::size_t i = 0; i < a.pixels.size(); ++i) {
     double pixelMax = 0.0;
-    for (int c = 0; c < 4; ++c) {
+    for (int c = 0; c < channels; ++c) {
       double e = static_cast<double>(a.pixels[i][c]) - b.pixels[i][c];
       sum += e * e;
       pixelMax = std::max(pixelMax, std::abs(e));
@@ -125,7 +126,7 @@ ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold
     if (pixelMax > threshold) ++over;
   }
   std::size_t n = a.pixels.size();
-  d.rmse = n ? std::sqrt(sum / (4.0 * n)) : 0.0;
+  d.rmse = n ? std::sqrt(sum / (static_cast<double>(channels) * n)) : 0.0;
   d.psnr = d.rmse > 0 ? 20.0 * std::log10(1.0 / d.rmse) : std::numeric_limits<double>::infinity();
   d.shareOver = n ? static_cast<double>(over) / n : 0.0;
   return d;

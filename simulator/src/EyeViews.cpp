@@ -323,23 +323,12 @@ IdealComparison compareToIdeal(const ImageRGBA& a, const ImageRGBA& b, double th
   if (a.width != b.width || a.height != b.height)
     throw SettingsError(concat("ideal view: ", b.width, "x", b.height, " against a perceived view of ", a.width, "x",
                                a.height));
+  ImageDiff d = compareImages(a, b, threshold, 3);  // what the eye sees: colour, not alpha
   IdealComparison c;
   c.threshold = threshold;
-  double sum = 0.0;
-  std::size_t over = 0;
-  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
-    double m = 0.0;
-    for (int ch = 0; ch < 3; ++ch) {
-      double e = static_cast<double>(a.pixels[i][ch]) - b.pixels[i][ch];
-      sum += e * e;
-      m = std::max(m, std::abs(e));
-    }
-    c.maxAbs = std::max(c.maxAbs, m);
-    if (m > threshold) ++over;
-  }
-  std::size_t n = a.pixels.size();
-  c.rmse = n ? std::sqrt(sum / (3.0 * n)) : 0.0;
-  c.shareOver = n ? static_cast<double>(over) / n : 0.0;
+  c.rmse = d.rmse;
+  c.maxAbs = d.maxAbs;
+  c.shareOver = d.shareOver;
   return c;
 }
 

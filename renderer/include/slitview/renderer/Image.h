@@ -46,12 +46,14 @@ ImageRGBA overBackground(const ImageRGBA& image, glm::vec3 background);
 
 // Differences between two images of the same size.
 struct ImageDiff {
-  double rmse = 0.0;        // over all RGBA channels
+  double rmse = 0.0;        // over all compared channels (RGBA unless asked for RGB)
   double maxAbs = 0.0;      // largest channel difference
   double psnr = 0.0;        // 20 log10(1 / rmse), infinity when equal
   double shareOver = 0.0;   // share of pixels with a channel difference over threshold
 };
-ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold = 2.0 / 255.0);
+// channels: 4 compares RGBA, 3 RGB only (alpha ignored: images shown on a
+// screen); rmse, maxAbs and shareOver are then over those channels.
+ImageDiff compareImages(const ImageRGBA& a, const ImageRGBA& b, double threshold = 2.0 / 255.0, int channels = 4);
 // |a - b| per channel times `gain`, alpha forced to 1, for looking at.
 ImageRGBA differenceImage(const ImageRGBA& a, const ImageRGBA& b, float gain = 1.0f);
 
