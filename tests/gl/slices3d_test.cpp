@@ -578,3 +578,39 @@ TEST(Slices3d, BadSettingsAreRefused) {
 }
 
 }  // namespace
+
+// Views without a matrix: the planes' normal is the one the view maps most
+// nearly linearly. A hybrid view (slit and eye line apart) maps planes of
+// constant z affinely, so for an outer slit, where the default normal (from
+// the slit to the box centre) is 45 degrees off z, the planes turn to face z
+// and need no subdivision; a pinhole maps planes facing it affinely, so it
+// keeps its default; a normal no ray crosses at a usable angle is never taken.
+TEST(Slices3d, ViewsWithoutMatrixSliceAlongTheirFlattestPlanes) {
+  const glm::dvec3 centre(0.0, 0.0, -20.0);
+  const double size = 200.0;
+  HybridView outerSlit(64, 64, 300.0, 300.0, -120.0, 0.0, 100.0, 600.0);
+  glm::dvec3 cop = outerSlit.centreOfProjection();
+  glm::dvec3 toCentre = glm::normalize(centre - cop);
+  glm::dvec3 centreRay = glm::normalize(outerSlit.ray(32.0, 32.0).direction);
+  glm::dvec3 n = gl::flattestPlaneNormal(outerSlit, centre, size, toCentre, centreRay);
+  EXPECT_NEAR(n.z, -1.0, 1e-12) << n.x << " " << n.y << " " << n.z;
+  // ...and the chosen planes are affine in the image: the projected midpoint
+  // of a chord is the midpoint of the projected ends (to rounding).
+  for (const glm::dvec3& a : {glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0), glm::dvec3(0.6, 0.8, 0)}) {
+    glm::dvec3 p0 = centre - 90.0 * a, p1 = centre + 90.0 * a;
+    glm::dvec2 mid(outerSlit.project(centre));
+    glm::dvec2 ends = 0.5 * (glm::dvec2(outerSlit.project(p0)) + glm::dvec2(outerSlit.project(p1)));
+    EXPECT_LT(glm::length(mid - ends), 1e-9);
+  }
+  // A pinhole seen through NoMatrixView: planes facing the centre of
+  // projection are affine already, so the default stays.
+  MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
+  NoMatrixView pinhole(mv);
+  glm::dvec3 def = glm::normalize(glm::dvec3(0.0) - pinhole.centreOfProjection());
+  glm::dvec3 np = gl::flattestPlaneNormal(pinhole, glm::dvec3(0.0), size, def,
+                                          glm::normalize(pinhole.ray(32.0, 32.0).direction));
+  EXPECT_GT(glm::dot(np, def), 0.99);
+  // Every ray of the outer-slit view crosses the chosen planes at cos > 0.1.
+  for (double px : {0.0, 32.0, 64.0})
+    for (double py : {0.0, 32.0, 64.0}) EXPECT_GT(glm::dot(glm::normalize(outerSlit.ray(px, py).direction), n), 0.1);
+}

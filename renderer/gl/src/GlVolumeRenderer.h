@@ -105,6 +105,14 @@ inline int glslModeIndex(RenderMode m) {
   return 0;
 }
 
+// slices3d, views without a matrix: the normal of the view-aligned planes,
+// chosen so that the view maps them as nearly linearly as possible (fewest
+// subdivisions; see Slices3dRenderer.cpp). boxCentre and boxSize (longest
+// diagonal) in world mm; fallback: the default normal (towards the box
+// centre); centreRay: the unit ray direction at the image centre.
+glm::dvec3 flattestPlaneNormal(const View& view, const glm::dvec3& boxCentre, double boxSize,
+                               const glm::dvec3& fallback, const glm::dvec3& centreRay);
+
 // Factories, one per method file.
 std::unique_ptr<Renderer> createRaycastRenderer(GlContext& context);
 std::unique_ptr<Renderer> createSlices2dRenderer(GlContext& context);
