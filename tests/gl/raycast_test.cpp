@@ -68,11 +68,8 @@ using test::HybridView;
 using test::NoMatrixView;
 using test::coverage;
 
-gl::GlContext& context() { return test::glContext(); }
 std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }
 std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
-TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
-Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) { return test::centredScene(v, extra); }
 
 constexpr double k255 = 1.0 / 255.0;
 // Value perturbations for compareConditioned (see the top of the file):
@@ -94,7 +91,7 @@ constexpr double kModeRmseBound = 0.02 * k255;
 // The CT head upright: slices (volume z, towards the top of the head) up
 // the world's y, the face (volume -y) towards +z, where orbit views look from.
 Scene ctScene(const glm::dmat4& extra = glm::dmat4(1.0)) {
-  return centred(*ctHead(), extra * glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1.0, 0.0, 0.0)));
+  return test::centredScene(*ctHead(), extra * glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1.0, 0.0, 0.0)));
 }
 
 MatrixView orbit(int size, double azimuth, double elevation, double distance = 650.0, double fov = 30.0) {
@@ -103,7 +100,7 @@ MatrixView orbit(int size, double azimuth, double elevation, double distance = 6
 // The phantom's ellipsoids fill about 70% of its 200 mm cube: come closer.
 MatrixView phantomOrbit(int size, double azimuth, double elevation) { return orbit(size, azimuth, elevation, 420.0); }
 
-std::unique_ptr<Renderer> makeRaycast() { return createRaycastRenderer(context()); }
+std::unique_ptr<Renderer> makeRaycast() { return createRaycastRenderer(test::glContext()); }
 
 // One renderer per volume for the whole program (each volume uploaded once).
 Renderer& raycastFor(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf) {
@@ -223,7 +220,7 @@ TEST(Raycast, DefaultSettingsWithinTwoOver255OnCtHead) {
   for (const char* preset : {"ct-skin-bone", "ct-bone"}) {
     for (auto [az, el] : {std::pair{30.0, 10.0}, std::pair{-140.0, 30.0}}) {
       auto c = compare(std::string("ct-default-") + preset + "-az" + std::to_string(int(az)), vol,
-                       tfFor(*vol, preset), orbit(96, az, el), ctScene(), s, kIssueBound, kRmseBound);
+                       test::resolvedPreset(*vol, preset), orbit(96, az, el), ctScene(), s, kIssueBound, kRmseBound);
       EXPECT_GT(coverage(c.expected.image), 0.2);  // the head fills the view
     }
   }
@@ -233,12 +230,12 @@ TEST(Raycast, DefaultSettingsWithinTwoOver255OnPhantom) {
   RenderSettings s;
   for (double az : {0.0, 35.0}) {
     // A continuous transfer function: well-conditioned everywhere, the bound holds on every pixel.
-    auto c = compare("phantom-default-grey-az" + std::to_string(int(az)), phantom(), tfFor(*phantom(), "grey-ramp"),
-                     phantomOrbit(96, az, 20.0), centred(*phantom()), s, kIssueBound, kRmseBound);
+    auto c = compare("phantom-default-grey-az" + std::to_string(int(az)), phantom(), test::resolvedPreset(*phantom(), "grey-ramp"),
+                     phantomOrbit(96, az, 20.0), test::centredScene(*phantom()), s, kIssueBound, kRmseBound);
     EXPECT_GT(coverage(c.expected.image), 0.3);
     // Jumps: 2/255 on every well-conditioned pixel (see the top of the file).
     compareConditioned("phantom-default-steps-az" + std::to_string(int(az)), phantom(),
-                       tfFor(*phantom(), "phantom-steps"), phantomOrbit(96, az, 20.0), centred(*phantom()), s,
+                       test::resolvedPreset(*phantom(), "phantom-steps"), phantomOrbit(96, az, 20.0), test::centredScene(*phantom()), s,
                        kIssueBound, kRmseBound, kPhantomDelta);
   }
 }
@@ -248,7 +245,7 @@ TEST(Raycast, DefaultSettingsWithinTwoOver255OnPhantom) {
 // head's sharp bone edges alone comes close to the 2/255 bound.
 TEST(Raycast, HalfVoxelStepIsClearlyLessAccurateThanTheDefault) {
   auto vol = ctHead();
-  auto tf = tfFor(*vol, "ct-skin-bone");
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
   MatrixView view = orbit(64, 30.0, 10.0);
   RenderSettings def, half;
   half.stepMm = defaultStepMm(*vol, ctScene());
@@ -300,10 +297,10 @@ TEST(Raycast, ModesOnCtHeadMatchReference) {
     std::string name = std::string("ct-") + mc.name;
     ImageRGBA image;
     if (mc.mode == RenderMode::Isosurface)
-      image = compareConditioned(name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
+      image = compareConditioned(name, vol, test::resolvedPreset(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
                                  kRmseBound, kCtDelta).image;
     else
-      image = compare(name, vol, tfFor(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
+      image = compare(name, vol, test::resolvedPreset(*vol, mc.preset), orbit(96, 30.0, 10.0), ctScene(), s, kIssueBound,
                       kRmseBound).actual.image;
     writeImage(out / (mc.name + std::string(".png")), overBackground(image, glm::vec3(0.0f)));
     EXPECT_GT(coverage(image), 0.2) << mc.name;
@@ -318,13 +315,13 @@ TEST(Raycast, ModesOnPhantomMatchReference) {
     s.mode = m;
     s.isoValue = 0.15;
     // Measured max abs <= 0.01/255: bound 0.5/255 (these modes have no jumps in their integrands).
-    compare("phantom-" + renderModeName(m), vol, tfFor(*vol, "grey-ramp"), phantomOrbit(64, 20.0, 25.0),
-            centred(*vol), s, kModeMaxBound, kModeRmseBound);
+    compare("phantom-" + renderModeName(m), vol, test::resolvedPreset(*vol, "grey-ramp"), phantomOrbit(64, 20.0, 25.0),
+            test::centredScene(*vol), s, kModeMaxBound, kModeRmseBound);
   }
   RenderSettings s;
   s.shading = true;
-  compareConditioned("phantom-composite-shaded", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 20.0, 25.0),
-                     centred(*vol), s, kIssueBound, kRmseBound, kPhantomDelta);
+  compareConditioned("phantom-composite-shaded", phantom(), test::resolvedPreset(*vol, "phantom-steps"), phantomOrbit(64, 20.0, 25.0),
+                     test::centredScene(*vol), s, kIssueBound, kRmseBound, kPhantomDelta);
 }
 
 // ---------------------------------------------------------------------------
@@ -332,7 +329,7 @@ TEST(Raycast, ModesOnPhantomMatchReference) {
 
 TEST(Raycast, OffAxisOrthographicAndHybridViewsMatchReference) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   RenderSettings s;
   // Eye 120 mm left of and above the centre of a 260 mm screen at z = 0.
   MatrixView offAxis(offAxisMatrix({-120.0, 60.0, 500.0}, {-130.0, -130.0, 0.0}, {130.0, -130.0, 0.0},
@@ -342,20 +339,20 @@ TEST(Raycast, OffAxisOrthographicAndHybridViewsMatchReference) {
                        glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0)),
                    64, 64);
   HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
-  compareConditioned("phantom-off-axis", phantom(), tf, offAxis, centred(*vol), s, kIssueBound, kRmseBound,
+  compareConditioned("phantom-off-axis", phantom(), tf, offAxis, test::centredScene(*vol), s, kIssueBound, kRmseBound,
                      kPhantomDelta);
-  compareConditioned("phantom-orthographic", phantom(), tf, ortho, centred(*vol), s, kIssueBound, kRmseBound,
+  compareConditioned("phantom-orthographic", phantom(), tf, ortho, test::centredScene(*vol), s, kIssueBound, kRmseBound,
                      kPhantomDelta);
-  compareConditioned("phantom-hybrid", phantom(), tf, hybrid, centred(*vol), s, kIssueBound, kRmseBound,
+  compareConditioned("phantom-hybrid", phantom(), tf, hybrid, test::centredScene(*vol), s, kIssueBound, kRmseBound,
                      kPhantomDelta);
   RenderSettings mip;
   mip.mode = RenderMode::MaximumIntensity;
   // Measured 0.01/255.
-  compare("phantom-hybrid-mip", vol, tf, hybrid, centred(*vol), mip, kModeMaxBound, kModeRmseBound);
+  compare("phantom-hybrid-mip", vol, tf, hybrid, test::centredScene(*vol), mip, kModeMaxBound, kModeRmseBound);
   // The CT head through the hybrid view (rays not unit length), strict bound.
   auto ct = ctHead();
   HybridView ctHybrid(64, 64, 300.0, 300.0, -60.0, 20.0, 250.0, 650.0);
-  compare("ct-hybrid", ct, tfFor(*ct, "ct-skin-bone"), ctHybrid, ctScene(), s, kIssueBound, kRmseBound);
+  compare("ct-hybrid", ct, test::resolvedPreset(*ct, "ct-skin-bone"), ctHybrid, ctScene(), s, kIssueBound, kRmseBound);
 }
 
 TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
@@ -363,16 +360,16 @@ TEST(Raycast, RotatedAndScaledSceneMatchesReference) {
   glm::dmat4 extra = glm::rotate(glm::dmat4(1.0), glm::radians(30.0), glm::normalize(glm::dvec3(1.0, 2.0, 0.5))) *
                      glm::scale(glm::dmat4(1.0), glm::dvec3(1.4, 0.8, 1.1));
   RenderSettings s;
-  compareConditioned("phantom-rotated-scaled", phantom(), tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
-                     centred(*vol, extra), s, kIssueBound, kRmseBound, kPhantomDelta);
+  compareConditioned("phantom-rotated-scaled", phantom(), test::resolvedPreset(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
+                     test::centredScene(*vol, extra), s, kIssueBound, kRmseBound, kPhantomDelta);
   RenderSettings iso;
   iso.mode = RenderMode::Isosurface;
   iso.isoValue = 0.15;
   // Measured 0.07/255.
-  compare("phantom-rotated-scaled-iso", vol, tfFor(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
-          centred(*vol, extra), iso, kModeMaxBound, kModeRmseBound);
+  compare("phantom-rotated-scaled-iso", vol, test::resolvedPreset(*vol, "phantom-steps"), phantomOrbit(64, 10.0, 15.0),
+          test::centredScene(*vol, extra), iso, kModeMaxBound, kModeRmseBound);
   auto ct = ctHead();
-  compare("ct-rotated-scaled", ct, tfFor(*ct, "ct-skin-bone"), orbit(64, 10.0, 15.0), ctScene(extra), s,
+  compare("ct-rotated-scaled", ct, test::resolvedPreset(*ct, "ct-skin-bone"), orbit(64, 10.0, 15.0), ctScene(extra), s,
           kIssueBound, kRmseBound);
 }
 
@@ -386,37 +383,37 @@ TEST(Raycast, ClipPlanesAndCropBoxMatchReference) {
   glm::dvec3 e = vol->extentMm();
   s.cropBoxMm = std::make_pair(glm::dvec3(0.0, 0.1 * e.y, 0.0), glm::dvec3(0.8 * e.x, e.y, 0.9 * e.z));
   // Measured 0.02/255 (composite), 0.01/255 (mip).
-  compare("ct-clipped-cropped", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
+  compare("ct-clipped-cropped", vol, test::resolvedPreset(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
           kIssueBound, kRmseBound);
   s.mode = RenderMode::MaximumIntensity;
-  compare("ct-clipped-cropped-mip", vol, tfFor(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
+  compare("ct-clipped-cropped-mip", vol, test::resolvedPreset(*vol, "ct-skin-bone"), orbit(64, 30.0, 10.0), ctScene(), s,
           kModeMaxBound, kModeRmseBound);
 }
 
 TEST(Raycast, ClipPlaneRemovingEverythingGivesEmptyImage) {
   auto vol = phantom();
-  auto& r = raycastFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::MinimumIntensity,
                        RenderMode::AverageIntensity, RenderMode::Isosurface}) {
     RenderSettings s;
     s.mode = m;
     s.clipPlanes = {{1.0, 0.0, 0.0, -1000.0}};  // keep x >= 1000 mm: nothing
-    auto res = r.render(phantomOrbit(48, 20.0, 10.0), centred(*vol), s, {});
+    auto res = r.render(phantomOrbit(48, 20.0, 10.0), test::centredScene(*vol), s, {});
     EXPECT_TRUE(allZero(res.image)) << renderModeName(m);
     EXPECT_EQ(res.stats.samples, 0.0);
   }
   // Two planes that each keep half but together nothing, and an empty crop box.
   RenderSettings s;
   s.clipPlanes = {{0.0, 1.0, 0.0, -10.0}, {0.0, -1.0, 0.0, -10.0}};  // y >= 10 and y <= -10
-  EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), centred(*vol), s, {}).image));
+  EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), test::centredScene(*vol), s, {}).image));
   s = {};
   s.cropBoxMm = std::make_pair(glm::dvec3(50.0), glm::dvec3(50.0, 80.0, 80.0));
-  EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), centred(*vol), s, {}).image));
+  EXPECT_TRUE(allZero(r.render(phantomOrbit(48, 20.0, 10.0), test::centredScene(*vol), s, {}).image));
 }
 
 TEST(Raycast, MaskRendersOnlyInsidePixels) {
   auto vol = phantom();
-  auto& r = raycastFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   MatrixView view = phantomOrbit(64, 20.0, 10.0);
   PixelMask mask;
   mask.width = mask.height = 64;
@@ -431,8 +428,8 @@ TEST(Raycast, MaskRendersOnlyInsidePixels) {
   for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity}) {
     RenderSettings s;
     s.mode = m;
-    auto full = r.render(view, centred(*vol), s, {});
-    auto part = r.render(view, centred(*vol), s, mask);
+    auto full = r.render(view, test::centredScene(*vol), s, {});
+    auto part = r.render(view, test::centredScene(*vol), s, mask);
     EXPECT_EQ(part.stats.pixels, insideCount);
     EXPECT_LT(part.stats.samples, 0.6 * full.stats.samples);
     int nonZeroInside = 0, wrong = 0;
@@ -459,24 +456,24 @@ TEST(Raycast, TwoViewsAfterOneSetVolumeUploadOnce) {
   auto* gl = dynamic_cast<GlVolumeRenderer*>(r.get());
   ASSERT_NE(gl, nullptr);
   r->setVolume(vol);
-  r->setTransferFunction(tfFor(*vol, "phantom-steps"));
+  r->setTransferFunction(test::resolvedPreset(*vol, "phantom-steps"));
   RenderSettings s;
-  auto a = r->render(phantomOrbit(32, 0.0, 0.0), centred(*vol), s, {});
-  auto b = r->render(phantomOrbit(40, 60.0, 20.0), centred(*vol), s, {});
+  auto a = r->render(phantomOrbit(32, 0.0, 0.0), test::centredScene(*vol), s, {});
+  auto b = r->render(phantomOrbit(40, 60.0, 20.0), test::centredScene(*vol), s, {});
   r->setTransferFunction(TransferFunction::preset("grey-ramp"));  // normalised keys: resolved by the renderer
-  auto c = r->render(phantomOrbit(32, 0.0, 0.0), centred(*vol), s, {});
+  auto c = r->render(phantomOrbit(32, 0.0, 0.0), test::centredScene(*vol), s, {});
   EXPECT_EQ(gl->volumeUploads(), 1);
   EXPECT_GT(coverage(a.image), 0.3);
   EXPECT_GT(coverage(b.image), 0.3);
   EXPECT_GT(compareImages(a.image, c.image).maxAbs, 0.05);  // the new function was used
-  auto ref = reference(vol, TransferFunction::preset("grey-ramp"), phantomOrbit(32, 0.0, 0.0), centred(*vol), s);
+  auto ref = reference(vol, TransferFunction::preset("grey-ramp"), phantomOrbit(32, 0.0, 0.0), test::centredScene(*vol), s);
   EXPECT_LE(compareImages(c.image, ref.image).maxAbs, kIssueBound);
   EXPECT_EQ(r->name(), "raycast");
 }
 
 TEST(Raycast, EarlyTerminationMatchesReferenceWithSameSetting) {
   auto vol = ctHead();
-  auto tf = tfFor(*vol, "ct-bone");
+  auto tf = test::resolvedPreset(*vol, "ct-bone");
   for (double et : {0.9, 1.0}) {
     RenderSettings s;
     s.earlyTermination = et;
@@ -496,7 +493,7 @@ TEST(Raycast, EarlyTerminationMatchesReferenceWithSameSetting) {
 
 TEST(Raycast, JitterStaysCloseAndIsDeterministic) {
   auto vol = ctHead();
-  auto tf = tfFor(*vol, "ct-skin-bone");
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
   RenderSettings s;
   s.jitter = true;
   MatrixView view = orbit(64, 30.0, 10.0);
@@ -518,7 +515,7 @@ TEST(Raycast, JitterStaysCloseAndIsDeterministic) {
 
 TEST(Raycast, EmptySpaceSkippingKeepsTheImageAndSavesSamples) {
   auto vol = ctHead();
-  auto& r = raycastFor(vol, tfFor(*vol, "ct-bone"));
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "ct-bone"));
   MatrixView view = orbit(64, 30.0, 10.0);
   struct Case {
     RenderMode mode;
@@ -549,11 +546,11 @@ TEST(Raycast, EmptySpaceSkippingKeepsTheImageAndSavesSamples) {
     s.brickSize = bs;
     EXPECT_LE(compareImages(r.render(view, ctScene(), s, {}).image, b.image).maxAbs, 1e-4) << bs;
   }
-  auto& rp = raycastFor(phantom(), tfFor(*phantom(), "phantom-steps"));
+  auto& rp = raycastFor(phantom(), test::resolvedPreset(*phantom(), "phantom-steps"));
   RenderSettings ps, pOff;
   pOff.emptySpaceSkipping = false;
-  EXPECT_LE(compareImages(rp.render(phantomOrbit(48, 20.0, 10.0), centred(*phantom()), ps, {}).image,
-                          rp.render(phantomOrbit(48, 20.0, 10.0), centred(*phantom()), pOff, {}).image)
+  EXPECT_LE(compareImages(rp.render(phantomOrbit(48, 20.0, 10.0), test::centredScene(*phantom()), ps, {}).image,
+                          rp.render(phantomOrbit(48, 20.0, 10.0), test::centredScene(*phantom()), pOff, {}).image)
                 .maxAbs,
             1e-4);
 }
@@ -561,10 +558,10 @@ TEST(Raycast, EmptySpaceSkippingKeepsTheImageAndSavesSamples) {
 TEST(Raycast, EightBitRaySetupIsClearlyWorse) {
   for (auto vol : {phantom(), ctHead()}) {
     bool isPhantom = vol == phantom();
-    auto tf = tfFor(*vol, isPhantom ? "grey-ramp" : "ct-skin-bone");
+    auto tf = test::resolvedPreset(*vol, isPhantom ? "grey-ramp" : "ct-skin-bone");
     RenderSettings fl, q;
     q.quantizeRaySetup8bit = true;
-    Scene scene = isPhantom ? centred(*vol) : ctScene();
+    Scene scene = isPhantom ? test::centredScene(*vol) : ctScene();
     MatrixView view = isPhantom ? phantomOrbit(64, 25.0, 15.0) : orbit(64, 25.0, 15.0);
     auto ref = reference(vol, tf, view, scene, fl);
     auto& r = raycastFor(vol, tf);
@@ -590,11 +587,11 @@ TEST(Raycast, EightBitRaySetupIsClearlyWorse) {
 
 TEST(Raycast, BadSettingsNameTheSetting) {
   auto vol = phantom();
-  auto& r = raycastFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   MatrixView view = phantomOrbit(16, 0.0, 0.0);
   auto expectError = [&](const RenderSettings& s, const std::string& word) {
     try {
-      r.render(view, centred(*vol), s, {});
+      r.render(view, test::centredScene(*vol), s, {});
       ADD_FAILURE() << "no SettingsError for " << word;
     } catch (const SettingsError& e) {
       EXPECT_NE(std::string(e.what()).find(word), std::string::npos) << e.what();
@@ -623,12 +620,12 @@ TEST(Raycast, BadSettingsNameTheSetting) {
   s.lightDirection = glm::dvec3(0.0);
   expectError(s, "light-direction");
   // The renderer still works after the errors.
-  EXPECT_GT(coverage(r.render(view, centred(*vol), RenderSettings{}, {}).image), 0.2);
+  EXPECT_GT(coverage(r.render(view, test::centredScene(*vol), RenderSettings{}, {}).image), 0.2);
   // Without a volume or a transfer function.
   auto fresh = makeRaycast();
-  EXPECT_THROW(fresh->render(view, centred(*vol), RenderSettings{}, {}), SettingsError);
+  EXPECT_THROW(fresh->render(view, test::centredScene(*vol), RenderSettings{}, {}), SettingsError);
   fresh->setVolume(vol);
-  EXPECT_THROW(fresh->render(view, centred(*vol), RenderSettings{}, {}), SettingsError);
+  EXPECT_THROW(fresh->render(view, test::centredScene(*vol), RenderSettings{}, {}), SettingsError);
 }
 
 }  // namespace

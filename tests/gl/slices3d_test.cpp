@@ -58,11 +58,8 @@ using test::HybridView;
 using test::NoMatrixView;
 using test::coverage;
 
-gl::GlContext& context() { return test::glContext(); }
 std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }
 std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
-TransferFunction tfFor(const Volume& v, const std::string& preset) { return test::resolvedPreset(v, preset); }
-Scene centred(const Volume& v, const glm::dmat4& extra = glm::dmat4(1.0)) { return test::centredScene(v, extra); }
 
 // The CT head upright, face towards +z (the viewer of an orbit view at
 // azimuth 0): volume y (anterior in this file) -> world z, volume z
@@ -73,7 +70,7 @@ MatrixView orbit(int size, double azimuth, double elevation, double distance = 7
   return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuth, elevation, distance, fov, 1.0, 50.0, 2000.0), size, size);
 }
 
-std::unique_ptr<Renderer> makeSlices3d() { return createSlices3dRenderer(context()); }
+std::unique_ptr<Renderer> makeSlices3d() { return createSlices3dRenderer(test::glContext()); }
 
 // One renderer per volume for the whole program (each volume uploaded once).
 Renderer& slicesFor(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf) {
@@ -152,7 +149,7 @@ struct PerGeometry {
 
 TEST(Slices3d, PhantomCompositeMatchesReference) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   // Composite error is first order in the slice spacing (one sample per
   // slab at a phase set by the slices, against the reference's exact
   // segments of half the spacing): phantom-steps jumps from 0 to 0.04-0.08
@@ -166,16 +163,16 @@ TEST(Slices3d, PhantomCompositeMatchesReference) {
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
-    auto c = compare("phantom-composite-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), centred(*vol), s, plain[g]);
+    auto c = compare("phantom-composite-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), test::centredScene(*vol), s, plain[g]);
     EXPECT_GT(coverage(c.expected.image), 0.3);
     s.shading = true;
-    compare("phantom-composite-shaded-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), centred(*vol), s, shaded[g]);
+    compare("phantom-composite-shaded-" + gn, vol, tf, orbit(64, 30.0, 20.0, 500.0), test::centredScene(*vol), s, shaded[g]);
   }
 }
 
 TEST(Slices3d, PhantomModesMatchReference) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "grey-ramp");
+  auto tf = test::resolvedPreset(*vol, "grey-ramp");
   struct Case {
     RenderMode mode;
     PerGeometry bounds;
@@ -203,11 +200,11 @@ TEST(Slices3d, PhantomModesMatchReference) {
     RenderSettings s;
     s.mode = k.mode;
     s.isoValue = 0.5;
-    RenderResult expected = reference(vol, tf, view, centred(*vol), s);
+    RenderResult expected = reference(vol, tf, view, test::centredScene(*vol), s);
     for (SliceGeometry g : kGeometries) {
       s.sliceGeometry = g;
       check("phantom-" + renderModeName(k.mode) + "-" + geometryName(g),
-            slicesFor(vol, tf).render(view, centred(*vol), s, {}), expected, k.bounds[g]);
+            slicesFor(vol, tf).render(view, test::centredScene(*vol), s, {}), expected, k.bounds[g]);
     }
   }
 }
@@ -246,7 +243,7 @@ TEST(Slices3d, CtHeadModesMatchReference) {
       // 0.61%; shells 0.055, 0.61%.
       {"iso", RenderMode::Isosurface, false, {{1.0, 0.075, 0.01}, {1.0, 0.075, 0.01}}},
   };
-  auto tf = tfFor(*vol, "ct-skin-bone");
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
   MatrixView view = orbit(64, 30.0, 10.0, 600.0);
   for (const auto& mc : cases) {
     RenderSettings s;
@@ -279,7 +276,7 @@ TEST(Slices3d, CtHeadModesMatchReference) {
 
 TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   glm::dmat4 ortho = glm::ortho(-160.0, 160.0, -160.0, 160.0, 10.0, 1000.0) *
                      glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0));
   HybridView hybrid(64, 64, 300.0, 300.0, 40.0, 30.0, 300.0, 700.0);
@@ -299,18 +296,18 @@ TEST(Slices3d, OrthographicHybridAndUnmatrixedViewsMatchReference) {
   for (SliceGeometry g : kGeometries) {
     std::string gn = geometryName(g);
     RenderSettings s = with(g);
-    compare("phantom-orthographic-" + gn, vol, tf, MatrixView(ortho, 64, 64), centred(*vol), s, orthoBounds[g]);
-    compare("phantom-hybrid-" + gn, vol, tf, hybrid, centred(*vol), s, hybridBounds[g]);
+    compare("phantom-orthographic-" + gn, vol, tf, MatrixView(ortho, 64, 64), test::centredScene(*vol), s, orthoBounds[g]);
+    compare("phantom-hybrid-" + gn, vol, tf, hybrid, test::centredScene(*vol), s, hybridBounds[g]);
     if (g == SliceGeometry::Planes) {  // (shells: the same projected path as composite)
       RenderSettings m = with(g, RenderMode::MaximumIntensity);
-      compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, centred(*vol), m, hybridMip[g]);
+      compare("phantom-hybrid-mip-" + gn, vol, tf, hybrid, test::centredScene(*vol), m, hybridMip[g]);
     }
     // grey-ramp (smooth): with phantom-steps a shift of a sample by a few
     // hundredths of a mm flips it across a step of the function.
     MatrixView mv = orbit(64, 30.0, 20.0, 500.0);
-    auto& r = slicesFor(vol, tfFor(*vol, "grey-ramp"));
-    auto withMatrix = r.render(mv, centred(*vol), s, {});
-    auto without = r.render(NoMatrixView(mv), centred(*vol), s, {});
+    auto& r = slicesFor(vol, test::resolvedPreset(*vol, "grey-ramp"));
+    auto withMatrix = r.render(mv, test::centredScene(*vol), s, {});
+    auto without = r.render(NoMatrixView(mv), test::centredScene(*vol), s, {});
     check("phantom-no-matrix-vs-matrix-" + gn, std::move(without), std::move(withMatrix), noMatrix[g]);
   }
 }
@@ -341,9 +338,9 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
   ASSERT_GT(rmin, 0.0);  // the camera is outside the box
   int shells = static_cast<int>(std::round((rmax - rmin) / 1.5));
   int planes = static_cast<int>(std::round((dmax - dmin) / 1.5));
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   tf.referenceStepMm = (rmax - rmin) / shells;
-  auto expected = reference(vol, tf, close, centred(*vol), RenderSettings{});
+  auto expected = reference(vol, tf, close, test::centredScene(*vol), RenderSettings{});
   std::map<std::pair<bool, SliceGeometry>, Comparison> res;
   for (bool correction : {true, false}) {
     for (SliceGeometry g : kGeometries) {
@@ -353,7 +350,7 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
       std::string name = std::string("phantom-close-wide-") + (correction ? "" : "uncorrected-") + geometryName(g);
       // meas. 0.063 / 0.0056 (planes), 0.061 / 0.0053 (shells), uncorrected
       // planes 0.080 / 0.0087.
-      res[{correction, g}] = check(name, slicesFor(vol, tf).render(close, centred(*vol), s, {}), expected,
+      res[{correction, g}] = check(name, slicesFor(vol, tf).render(close, test::centredScene(*vol), s, {}), expected,
                                    Bounds{0.12, 0.013});
     }
   }
@@ -382,12 +379,12 @@ TEST(Slices3d, ShellsBeatPlanesForCloseWideAngleCamera) {
 // their axis. meas. planes 0.048 / 0.0103, shells 0.036 / 0.0088.
 TEST(Slices3d, CameraInsideTheVolumeMatchesReference) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   MatrixView inside(orbitMatrix(glm::dvec3(0.0), 30.0, 20.0, 60.0, 90.0, 1.0, 1.0, 2000.0), 64, 64);
-  auto expected = reference(vol, tf, inside, centred(*vol), RenderSettings{});
+  auto expected = reference(vol, tf, inside, test::centredScene(*vol), RenderSettings{});
   for (SliceGeometry g : kGeometries) {
     auto c = check(std::string("phantom-camera-inside-") + geometryName(g),
-                   slicesFor(vol, tf).render(inside, centred(*vol), with(g), {}), expected, Bounds{0.08, 0.015});
+                   slicesFor(vol, tf).render(inside, test::centredScene(*vol), with(g), {}), expected, Bounds{0.08, 0.015});
     EXPECT_EQ(coverage(c.actual.image), 1.0);
   }
 }
@@ -399,19 +396,19 @@ TEST(Slices3d, CameraInsideTheVolumeMatchesReference) {
 
 TEST(Slices3d, CompositeErrorFallsAtFirstOrderInTheSpacing) {
   auto vol = phantom();
-  auto tf = tfFor(*vol, "phantom-steps");
+  auto tf = test::resolvedPreset(*vol, "phantom-steps");
   MatrixView view = orbit(48, 30.0, 20.0, 500.0);
   RenderSettings fine;
   fine.stepMm = 0.1;
   fine.earlyTermination = 1.0;
-  auto expected = reference(vol, tf, view, centred(*vol), fine);
+  auto expected = reference(vol, tf, view, test::centredScene(*vol), fine);
   for (SliceGeometry g : kGeometries) {
     double previous = 0.0;
     for (int slices : {100, 200, 400}) {
       RenderSettings s = with(g);
       s.slices = slices;
       s.earlyTermination = 1.0;
-      double rmse = compareImages(slicesFor(vol, tf).render(view, centred(*vol), s, {}).image, expected.image).rmse;
+      double rmse = compareImages(slicesFor(vol, tf).render(view, test::centredScene(*vol), s, {}).image, expected.image).rmse;
       std::printf("[slices3d] convergence %s, %d slices: rmse %.5f", geometryName(g), slices, rmse);
       if (previous > 0.0) {
         double order = std::log2(previous / rmse);
@@ -431,7 +428,7 @@ TEST(Slices3d, CompositeErrorFallsAtFirstOrderInTheSpacing) {
 
 TEST(Slices3d, ClipPlanesAndCropBoxMatchReference) {
   auto vol = ctHead();
-  auto tf = tfFor(*vol, "ct-skin-bone");
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
   glm::dvec3 e = vol->extentMm();
   // As CtHeadModesMatchReference; mip also draws the faces the clip planes
   // cut (without them the entry value on a cut face was missed: 0.077).
@@ -453,26 +450,26 @@ TEST(Slices3d, ClipPlanesAndCropBoxMatchReference) {
 
 TEST(Slices3d, ClipPlaneRemovingEverythingGivesEmptyImage) {
   auto vol = phantom();
-  auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = slicesFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   for (SliceGeometry g : kGeometries) {
     for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::MinimumIntensity,
                          RenderMode::AverageIntensity, RenderMode::Isosurface}) {
       RenderSettings s = with(g, m);
       s.clipPlanes = {{1.0, 0.0, 0.0, -1000.0}};  // keep x >= 1000 mm: nothing
-      auto res = r.render(orbit(48, 20.0, 10.0), centred(*vol), s, {});
+      auto res = r.render(orbit(48, 20.0, 10.0), test::centredScene(*vol), s, {});
       EXPECT_TRUE(allZero(res.image)) << renderModeName(m) << " " << geometryName(g);
       EXPECT_EQ(res.stats.samples, 0.0) << renderModeName(m) << " " << geometryName(g);
     }
     // An empty crop box too.
     RenderSettings s = with(g);
     s.cropBoxMm = std::make_pair(glm::dvec3(50.0), glm::dvec3(50.0, 80.0, 80.0));
-    EXPECT_TRUE(allZero(r.render(orbit(48, 20.0, 10.0), centred(*vol), s, {}).image)) << geometryName(g);
+    EXPECT_TRUE(allZero(r.render(orbit(48, 20.0, 10.0), test::centredScene(*vol), s, {}).image)) << geometryName(g);
   }
 }
 
 TEST(Slices3d, MaskRendersOnlyInsidePixels) {
   auto vol = phantom();
-  auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = slicesFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   MatrixView view = orbit(64, 20.0, 10.0, 500.0);
   PixelMask mask;
   mask.width = mask.height = 64;
@@ -488,8 +485,8 @@ TEST(Slices3d, MaskRendersOnlyInsidePixels) {
     for (RenderMode m : {RenderMode::Composite, RenderMode::AverageIntensity}) {
       if (m == RenderMode::AverageIntensity && g == SliceGeometry::Shells) continue;  // the resolve pass: once
       RenderSettings s = with(g, m);
-      auto full = r.render(view, centred(*vol), s, {});
-      auto part = r.render(view, centred(*vol), s, mask);
+      auto full = r.render(view, test::centredScene(*vol), s, {});
+      auto part = r.render(view, test::centredScene(*vol), s, mask);
       EXPECT_EQ(part.stats.pixels, insideCount);
       EXPECT_LT(part.stats.samples, 0.6 * full.stats.samples);
       int checkedNonZero = 0, wrong = 0;
@@ -517,29 +514,29 @@ TEST(Slices3d, TwoViewsAfterOneSetVolumeUploadOnce) {
   auto* gl = dynamic_cast<GlVolumeRenderer*>(r.get());
   ASSERT_NE(gl, nullptr);
   r->setVolume(vol);
-  r->setTransferFunction(tfFor(*vol, "phantom-steps"));
-  auto a = r->render(orbit(32, 0.0, 0.0, 500.0), centred(*vol), with(SliceGeometry::Planes), {});
-  auto b = r->render(orbit(40, 60.0, 20.0, 500.0), centred(*vol), with(SliceGeometry::Shells), {});
-  r->setTransferFunction(tfFor(*vol, "grey-ramp"));
-  auto c = r->render(orbit(32, 0.0, 0.0, 500.0), centred(*vol), with(SliceGeometry::Planes), {});
+  r->setTransferFunction(test::resolvedPreset(*vol, "phantom-steps"));
+  auto a = r->render(orbit(32, 0.0, 0.0, 500.0), test::centredScene(*vol), with(SliceGeometry::Planes), {});
+  auto b = r->render(orbit(40, 60.0, 20.0, 500.0), test::centredScene(*vol), with(SliceGeometry::Shells), {});
+  r->setTransferFunction(test::resolvedPreset(*vol, "grey-ramp"));
+  auto c = r->render(orbit(32, 0.0, 0.0, 500.0), test::centredScene(*vol), with(SliceGeometry::Planes), {});
   EXPECT_EQ(gl->volumeUploads(), 1);
   EXPECT_GT(coverage(a.image), 0.25);
   EXPECT_GT(coverage(b.image), 0.25);
   EXPECT_GT(compareImages(a.image, c.image).maxAbs, 0.05);  // the new function was used
   EXPECT_EQ(r->name(), "slices3d");
-  EXPECT_EQ(createRenderer("slices3d", &context())->name(), "slices3d");
+  EXPECT_EQ(createRenderer("slices3d", &test::glContext())->name(), "slices3d");
 }
 
 TEST(Slices3d, SampleCountFollowsSliceCount) {
   auto vol = phantom();
-  auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = slicesFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   MatrixView view = orbit(48, 20.0, 10.0, 500.0);
   for (SliceGeometry g : kGeometries) {
     RenderSettings s = with(g);
     s.slices = 50;
-    auto few = r.render(view, centred(*vol), s, {});
+    auto few = r.render(view, test::centredScene(*vol), s, {});
     s.slices = 200;
-    auto many = r.render(view, centred(*vol), s, {});
+    auto many = r.render(view, test::centredScene(*vol), s, {});
     // One sample per fragment inside the box: at most slices x pixels, and
     // about 4x more for 4x the slices.
     EXPECT_GT(few.stats.samples, 0.0);
@@ -551,11 +548,11 @@ TEST(Slices3d, SampleCountFollowsSliceCount) {
 
 TEST(Slices3d, BadSettingsAreRefused) {
   auto vol = phantom();
-  auto& r = slicesFor(vol, tfFor(*vol, "phantom-steps"));
+  auto& r = slicesFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
   MatrixView view = orbit(16, 0.0, 0.0);
   auto expectError = [&](const RenderSettings& s, const std::string& word) {
     try {
-      r.render(view, centred(*vol), s, {});
+      r.render(view, test::centredScene(*vol), s, {});
       ADD_FAILURE() << "no error for " << word;
     } catch (const SettingsError& e) {
       EXPECT_NE(std::string(e.what()).find(word), std::string::npos) << e.what();
@@ -574,7 +571,7 @@ TEST(Slices3d, BadSettingsAreRefused) {
   s = with(SliceGeometry::Shells);
   s.shellTessellation = 3;
   s.slices = 1;
-  EXPECT_NO_THROW(r.render(view, centred(*vol), s, {}));
+  EXPECT_NO_THROW(r.render(view, test::centredScene(*vol), s, {}));
 }
 
 }  // namespace
