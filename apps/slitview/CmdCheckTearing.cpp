@@ -61,8 +61,6 @@ int runCheck(const CheckArgs& a) {
     throw SettingsError("--max-rmse and --max-ideal-jump-px bound the difference against an ideal view: give --ideal IMAGE");
   if (a.maxRmse != -1.0 && !hasRmse) throw SettingsError("--max-rmse: must be >= 0");
   if (a.maxIdealJumpPx != -1.0 && !hasIdealJump) throw SettingsError("--max-ideal-jump-px: must be >= 0");
-  if (!a.ideal.empty() && (a.ipdMm > 0.0 || a.sweep > 0))
-    throw SettingsError("--ideal compares one eye with its ideal view; leave out --ipd and --sweep");
   if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
   if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
   if (a.sweep > 0 && a.ipdMm > 0.0) throw SettingsError("check-tearing: give --ipd or --sweep, not both");
@@ -83,6 +81,9 @@ int runCheck(const CheckArgs& a) {
   } else {
     eyes = {{"eye", centre}};
   }
+  // The ideal view is rendered from --eye: with --ipd or --sweep that eye is
+  // checked as well, and it alone is compared with the ideal view.
+  if (!a.ideal.empty() && eyes.front().first != "eye") eyes.push_back({"eye", centre});
   for (const auto& [name, e] : eyes) sim::checkEye(g, e);
   ImageRGBA ideal;
   if (!a.ideal.empty()) ideal = sim::readScreenImage(a.ideal, g.screenWidthPx, g.screenHeightPx, "the ideal view");
@@ -93,7 +94,8 @@ int runCheck(const CheckArgs& a) {
   std::string lines;
   int seamsMeasured = 0;
   for (const auto& [name, e] : eyes) {
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, ideal.empty() ? nullptr : &ideal, a.tearing);
+    bool compare = !ideal.empty() && name == "eye";
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing);
     const auto& t = r.tearing;
     seamsMeasured += t.offsetPx.count;
     std::string where = name + " (" + num(e.x, "%.1f") + ", " + num(e.y, "%.1f") + ", " + num(e.z, "%.1f") + ") mm";
@@ -196,7 +198,8 @@ void addCheckTearingCommand(CLI::App& app, Action& action) {
   cmd->add_option("--max-ideal-jump-px", a->maxIdealJumpPx,
                   "bound on the worst jump against the ideal view, screen px (needs --ideal)")
       ->group(b);
-  cmd->add_option("--ideal", a->ideal, "an ideal view image from the eye (e.g. slitview render --eye X,Y,Z)")->group(b);
+  cmd->add_option("--ideal", a->ideal, "an ideal view image from --eye (e.g. slitview render --eye X,Y,Z); with --ipd or --sweep "
+                                       "the eye at --eye is checked too and alone compared with it")->group(b);
   const char* o = "Output";
   cmd->add_option("--report", a->report, "write the JSON report to this file")->group(o);
   cmd->add_option("--out", a->out, "or into this folder as tearing.json")->group(o);

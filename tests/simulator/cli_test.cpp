@@ -247,6 +247,18 @@ TEST(SimulatorCli, CheckTearingExitCodes) {
   r = runSlitview({"check-tearing", frames, "--display", geometry, "--ipd", "63", "--max-jump-px", "3", "--report",
                    report.string()});
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  // Two eyes and an ideal view: the eye at --eye is checked too and alone
+  // compared with the ideal view.
+  r = runSlitview({"check-tearing", frames, "--display", geometry, "--ipd", "63", "--ideal", ideal, "--max-jump-px", "3",
+                   "--max-rmse", "1e-6", "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+  j = readJson(report);
+  ASSERT_EQ(j["eyes"].size(), 3u);
+  EXPECT_EQ(j["eyes"][2]["name"], "eye");
+  EXPECT_TRUE(j["eyes"][0]["tearing"]["ideal"].is_null());
+  EXPECT_FALSE(j["eyes"][2]["tearing"]["ideal"].is_null());
+  ASSERT_EQ(j["failures"].size(), 1u);
+  EXPECT_TRUE(contains(j["failures"][0].get<std::string>(), "at eye (")) << j["failures"][0];
 
   // 2: usage and settings.
   EXPECT_EQ(runSlitview({"check-tearing", frames, "--display", geometry, "--report", report.string()}).exitCode, 2);
