@@ -162,6 +162,7 @@ LoadedInput loadInput(const InputSpec& spec) {
       for (const auto& f : spec.frames) {
         if (fs::is_directory(f))
           throw InputError(concat(f, ": is a folder; give one folder of frames, or a list of image files"));
+        if (!fs::exists(f)) throw InputError(concat(f, ": no such file or folder"));
         files.emplace_back(f);
       }
       source = spec.frames[0];

@@ -130,6 +130,14 @@ TEST(Inputs, RefusedFrames) {
     EXPECT_TRUE(contains(e.what(), "R = 4")) << e.what();
     EXPECT_TRUE(contains(e.what(), "three")) << e.what();
   }
+  // A path that does not exist: said so, not counted as one frame.
+  spec.frames = {(dir / "no-such-frames").string()};
+  try {
+    loadInput(spec);
+    FAIL() << "a missing path was accepted";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(contains(e.what(), "no-such-frames: no such file or folder")) << e.what();
+  }
   // An unreadable file.
   std::ofstream(dir / "broken.png") << "not a png";
   spec.frames = {(dir / "broken.png").string(), (dir / "broken.png").string(), (dir / "broken.png").string(),
