@@ -15,6 +15,12 @@
 //    subdivided until each edge's projected midpoint is within 0.02 pixel of
 //    the midpoint of its projected ends (linear interpolation in the image is
 //    then within about that of the true mapping; shells' cells likewise).
+//    In composite and iso such a view may turn the planes to face the way
+//    it maps them linearly (flattestPlaneNormal: constant z for a hybrid
+//    view, no subdivision at all); the spacing then shrinks so that no ray
+//    through the image's centre or corners samples more coarsely than with
+//    the default planes (more planes than settings.slices where rays meet
+//    them obliquely).
 //  - Shells: spheres centred on C, radii spaced the same way between a lower
 //    bound of the distance from C to the box (the largest signed distance to
 //    its six face planes, 0 when C is inside) and the farthest corner. Each
@@ -544,6 +550,12 @@ class Slices3dRenderer final : public GlVolumeRenderer {
     glm::dvec3 eye{0.0};      // centre of projection (orthographic: the near plane's centre)
     glm::dvec3 rayDir{0.0};   // orthographic: the common ray direction
     glm::dvec3 normal{0.0};   // planes
+    // Planes turned away from the default normal (views without a matrix,
+    // see draw()): the spacing is computed as for planes facing
+    // spacingNormal, then scaled by spacingScale (<= 1) so that no probe ray
+    // samples more coarsely than it would have.
+    glm::dvec3 spacingNormal{0.0};
+    double spacingScale = 1.0;
     double spacing = 1.0;
   };
   // The slicing program for one mode (a variant per mode keeps the others'
@@ -565,6 +577,20 @@ std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double d
   if (!(range > 0.0)) return {0, 0.0};
   int count = slices > 0 ? slices : std::max(1, static_cast<int>(std::ceil(range / defaultStep - 1e-9)));
   return {count, range / count};
+}
+
+// The smallest cosine between n and the rays through the image's centre
+// and corners (unit directions); 0 when a ray has no direction.
+double minProbeCos(const View& view, const glm::dvec3& n) {
+  const double w = view.width(), h = view.height();
+  double m = 1.0;
+  for (auto [px, py] : {std::pair{0.5, 0.5}, {0.0, 0.0}, {1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}}) {
+    glm::dvec3 d = view.ray(px * w, py * h).direction;
+    double l = glm::length(d);
+    if (!(l > 0.0) || !std::isfinite(l)) return 0.0;
+    m = std::min(m, glm::dot(d / l, n));
+  }
+  return m;
 }
 
 GLuint Slices3dRenderer::sliceProgram(bool shellVertices, RenderMode mode) {
@@ -648,6 +674,20 @@ void Slices3dRenderer::drawPlanes(const FrameSetup& f, Frame& fr, const Box& box
   }
   auto [count, spacing] = surfaceSpacing(dmin, dmax, f.settings->slices, defaultStepMm(volume(), *f.scene));
   if (count == 0) return;
+  if (fr.spacingScale < 1.0) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto& c : box.corners) {
+      double d = glm::dot(fr.spacingNormal, c - fr.eye);
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    auto [defaultCount, defaultSpacing] = surfaceSpacing(lo, hi, f.settings->slices, defaultStepMm(volume(), *f.scene));
+    if (defaultCount > 0) {
+      double want = defaultSpacing * fr.spacingScale;
+      count = std::max(1, static_cast<int>(std::ceil((dmax - dmin) / want - 1e-9)));
+      spacing = (dmax - dmin) / count;
+    }
+  }
   fr.spacing = spacing;
   GLuint prog = sliceProgram(false, f.settings->mode);
   setSliceUniforms(prog, f, fr, 0);
@@ -781,8 +821,19 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
   // against 0.011 with the default normal), while composite gets better
   // (CT head, 16 hybrid views of 512 x 512, 128 planes: RMSE 0.0087 against
   // 0.0107, and 9 times faster: no subdivision).
-  if (fr.rays == RayModel::PerVertex && (s.mode == RenderMode::Composite || s.mode == RenderMode::Isosurface))
-    fr.normal = flattestPlaneNormal(view, box.centre, box.size, fr.normal, centreRay);
+  if (fr.rays == RayModel::PerVertex && (s.mode == RenderMode::Composite || s.mode == RenderMode::Isosurface)) {
+    glm::dvec3 chosen = flattestPlaneNormal(view, box.centre, box.size, fr.normal, centreRay);
+    if (chosen != fr.normal) {
+      // Rays that meet the turned planes more obliquely get them closer
+      // together: each probe ray's sample spacing stays at most what the
+      // default planes gave it (the outer slits' rays of a hybrid view meet
+      // planes of constant z at up to 75 degrees).
+      double cosNew = minProbeCos(view, chosen), cosOld = minProbeCos(view, fr.normal);
+      fr.spacingNormal = fr.normal;
+      fr.spacingScale = cosOld > 0.0 ? std::min(1.0, cosNew / cosOld) : 1.0;
+      fr.normal = chosen;
+    }
+  }
 
   bool scratch = s.mode == RenderMode::MinimumIntensity || s.mode == RenderMode::AverageIntensity;
   if (scratch) {
