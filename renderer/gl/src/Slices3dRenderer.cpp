@@ -579,17 +579,27 @@ std::pair<int, double> surfaceSpacing(double lo, double hi, int slices, double d
   return {count, range / count};
 }
 
-// The smallest cosine between n and the rays through the image's centre
-// and corners (unit directions); 0 when a ray has no direction.
-double minProbeCos(const View& view, const glm::dvec3& n) {
+// The unit directions of the rays through the image's centre and corners,
+// or nothing when one has no direction.
+std::optional<std::array<glm::dvec3, 5>> probeRays(const View& view) {
   const double w = view.width(), h = view.height();
-  double m = 1.0;
-  for (auto [px, py] : {std::pair{0.5, 0.5}, {0.0, 0.0}, {1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}}) {
-    glm::dvec3 d = view.ray(px * w, py * h).direction;
+  const double px[5][2] = {{0.5, 0.5}, {0.0, 0.0}, {1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}};
+  std::array<glm::dvec3, 5> rays;
+  for (int i = 0; i < 5; ++i) {
+    glm::dvec3 d = view.ray(px[i][0] * w, px[i][1] * h).direction;
     double l = glm::length(d);
-    if (!(l > 0.0) || !std::isfinite(l)) return 0.0;
-    m = std::min(m, glm::dot(d / l, n));
+    if (!(l > 0.0) || !std::isfinite(l)) return std::nullopt;
+    rays[i] = d / l;
   }
+  return rays;
+}
+
+// The smallest cosine between n and the probe rays; 0 without them.
+double minProbeCos(const View& view, const glm::dvec3& n) {
+  auto rays = probeRays(view);
+  if (!rays) return 0.0;
+  double m = 1.0;
+  for (const auto& d : *rays) m = std::min(m, glm::dot(d, n));
   return m;
 }
 
@@ -819,7 +829,7 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
   // axis normals, e.g. constant z for a hybrid view of an axis-aligned
   // volume) alias into moire rings there (hybrid phantom MIP: RMSE 0.016
   // against 0.011 with the default normal), while composite gets better
-  // (CT head, 16 hybrid views of 512 x 512, 128 planes: RMSE 0.0087 against
+  // (CT head, 16 hybrid views of 512 x 512, 128 planes: RMSE 0.0089 against
   // 0.0107, and 9 times faster: no subdivision).
   if (fr.rays == RayModel::PerVertex && (s.mode == RenderMode::Composite || s.mode == RenderMode::Isosurface)) {
     glm::dvec3 chosen = flattestPlaneNormal(view, box.centre, box.size, fr.normal, centreRay);
@@ -922,15 +932,8 @@ double Slices3dRenderer::draw(const FrameSetup& f) {
 // is at least twice as linear. (Used for composite and iso; see draw().)
 glm::dvec3 flattestPlaneNormal(const View& view, const glm::dvec3& boxCentre, double boxSize,
                                const glm::dvec3& fallback, const glm::dvec3& centreRay) {
-  const double w = view.width(), h = view.height();
-  std::array<glm::dvec3, 5> rays;
-  const double px[5][2] = {{0.5, 0.5}, {0.0, 0.0}, {1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}};
-  for (int i = 0; i < 5; ++i) {
-    glm::dvec3 d = view.ray(px[i][0] * w, px[i][1] * h).direction;
-    double l = glm::length(d);
-    if (!(l > 0.0) || !std::isfinite(l)) return fallback;
-    rays[i] = d / l;
-  }
+  const auto rays = probeRays(view);
+  if (!rays) return fallback;
   const double r = 0.5 * boxSize;
   auto nonlinearity = [&](const glm::dvec3& n) {
     glm::dvec3 helper = std::abs(n.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
@@ -946,7 +949,7 @@ glm::dvec3 flattestPlaneNormal(const View& view, const glm::dvec3& boxCentre, do
     return err;
   };
   auto crossesEveryRay = [&](const glm::dvec3& n) {
-    for (const auto& d : rays)
+    for (const auto& d : *rays)
       if (!(glm::dot(d, n) > 0.1)) return false;
     return true;
   };
@@ -966,7 +969,6 @@ glm::dvec3 flattestPlaneNormal(const View& view, const glm::dvec3& boxCentre, do
   }
   return best;
 }
-
 
 std::unique_ptr<Renderer> createSlices3dRenderer(GlContext& context) {
   return std::make_unique<Slices3dRenderer>(context);
