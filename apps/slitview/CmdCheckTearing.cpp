@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "Commands.h"
+#include "SimulatorOptions.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/simulator/EyeViews.h"
@@ -20,14 +21,6 @@ namespace slitview::app {
 namespace fs = std::filesystem;
 namespace sim = slitview::simulator;
 using nlohmann::json;
-
-// Defined in CmdSimulate.cpp (the input options and eye of both commands).
-void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec);
-json simulatorInputJson(const sim::LoadedInput& in);
-glm::dvec3 parseEyeOption(const std::string& text, const multiview::DisplayGeometry& g);
-void printWarnings(const std::vector<std::string>& warnings);
-void addTearingOptions(CLI::App& cmd, sim::TearingOptions& o);
-void checkTearingOptions(const sim::TearingOptions& o);
 
 namespace {
 
@@ -61,16 +54,14 @@ int runCheck(const CheckArgs& a) {
     throw SettingsError("--max-rmse and --max-ideal-jump-px bound the difference against an ideal view: give --ideal IMAGE");
   if (a.maxRmse != -1.0 && !hasRmse) throw SettingsError("--max-rmse: must be >= 0");
   if (a.maxIdealJumpPx != -1.0 && !hasIdealJump) throw SettingsError("--max-ideal-jump-px: must be >= 0");
-  if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
-  if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
+  checkEyeSetOptions(a.ipdMm, a.sweep);
   if (a.sweep > 0 && a.ipdMm > 0.0) throw SettingsError("check-tearing: give --ipd or --sweep, not both");
   checkTearingOptions(a.tearing);
 
-  sim::LoadedInput in = sim::loadInput(a.input);
-  printWarnings(in.warnings);
+  SimulatorInput loaded = loadSimulatorInput(a.input, a.eye);
+  const sim::LoadedInput& in = loaded.in;
   const multiview::DisplayGeometry& g = in.geometry;
-  glm::dvec3 centre = parseEyeOption(a.eye, g);
-  sim::checkEye(g, centre);
+  const glm::dvec3 centre = loaded.centre;
   std::vector<std::pair<std::string, glm::dvec3>> eyes;
   if (a.sweep > 0) {
     auto pos = sim::sweepPositions(g, centre, a.sweep, a.sweepZones);

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "Commands.h"
+#include "SimulatorOptions.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/simulator/Draw.h"
@@ -96,6 +97,19 @@ void printWarnings(const std::vector<std::string>& warnings) {
   for (const auto& w : warnings) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
 }
 
+void checkEyeSetOptions(double ipdMm, int sweep) {
+  if (sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
+  if (ipdMm != 0.0 && !(ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
+}
+
+SimulatorInput loadSimulatorInput(const sim::InputSpec& spec, const std::string& eye) {
+  SimulatorInput r{sim::loadInput(spec)};
+  printWarnings(r.in.warnings);
+  r.centre = parseEyeOption(eye, r.in.geometry);
+  sim::checkEye(r.in.geometry, r.centre);
+  return r;
+}
+
 namespace {
 
 struct SimulateArgs {
@@ -119,16 +133,14 @@ int runSimulate(const SimulateArgs& a) {
   if (a.view != "ortho" && a.view != "perspective" && a.view != "top" && a.view != "all")
     throw SettingsError(concat("--view: expected ortho, perspective, top or all, got '", a.view, "'"));
   if (a.fovDeg < 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179), or 0 to fit the screen");
-  if (a.sweep < 0) throw SettingsError("--sweep: the number of eye positions must be positive");
-  if (a.ipdMm != 0.0 && !(a.ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
+  checkEyeSetOptions(a.ipdMm, a.sweep);
   if (a.sweepFps < 1 || a.sweepFps > 100) throw SettingsError("--sweep-fps: expected 1 to 100");
   checkTearingOptions(a.tearing);
 
-  sim::LoadedInput in = sim::loadInput(a.input);
-  printWarnings(in.warnings);
+  SimulatorInput loaded = loadSimulatorInput(a.input, a.eye);
+  const sim::LoadedInput& in = loaded.in;
   const multiview::DisplayGeometry& g = in.geometry;
-  glm::dvec3 centre = parseEyeOption(a.eye, g);
-  sim::checkEye(g, centre);
+  const glm::dvec3 centre = loaded.centre;
 
   std::vector<std::pair<std::string, glm::dvec3>> eyes;
   if (a.ipdMm > 0.0) {
