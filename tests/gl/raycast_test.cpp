@@ -53,6 +53,9 @@
 #include "GlTestSupport.h"
 #include "TestSupport.h"
 #include "slitview/gl/GlContext.h"
+#include "slitview/multiview/DisplayGeometry.h"
+#include "slitview/multiview/Frames.h"
+#include "slitview/multiview/Projection.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Phantom.h"
 #include "slitview/renderer/Renderer.h"
@@ -579,6 +582,320 @@ TEST(Raycast, EightBitRaySetupIsClearlyWorse) {
     EXPECT_GT(dq.maxAbs, kIssueBound);
     EXPECT_LE(df.maxAbs, kIssueBound);
     EXPECT_GT(coverage(qi), 0.2);  // still a picture, only a worse one
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Display views (rays from PoleRays in the shader) and image plans.
+
+// A display's pixel count scaled by `pixelScale` (the same geometry in mm).
+multiview::DisplayGeometry scaledDisplay(multiview::DisplayGeometry g, double pixelScale) {
+  g.screenWidthPx = static_cast<int>(std::lround(g.screenWidthPx * pixelScale));
+  g.screenHeightPx = static_cast<int>(std::lround(g.screenHeightPx * pixelScale));
+  g.validate();
+  return g;
+}
+
+// One slit (n = 1, so R = 1): 120 x 90 pixels on 240 x 180 mm.
+multiview::DisplayGeometry singleSlitDisplay() {
+  multiview::DisplayGeometry g;
+  g.name = "test-1";
+  g.screenWidthMm = 240;
+  g.screenHeightMm = 180;
+  g.screenWidthPx = 120;
+  g.screenHeightPx = 90;
+  g.slits = 1;
+  g.regions = 1;
+  g.shutterDistanceMm = 80;
+  g.viewingDistanceMm = 500;
+  g.validate();
+  return g;
+}
+
+// The CT head upright (162 mm tall, 245 mm deep) at 0.9 of the screen's
+// height per 300 mm, turned 25 degrees, its centre 0.4 D behind the screen:
+// in front of the shutter on every display used here.
+Scene displayScene(const multiview::DisplayGeometry& g) {
+  double scale = 0.9 * g.screenHeightMm / 300.0;
+  return test::centredScene(*ctHead(), glm::translate(glm::dmat4(1.0), glm::dvec3(0.0, 0.0, -0.4 * g.shutterDistanceMm)) *
+                                           glm::rotate(glm::dmat4(1.0), glm::radians(25.0), glm::dvec3(0.0, 1.0, 0.0)) *
+                                           glm::scale(glm::dmat4(1.0), glm::dvec3(scale)) * test::headUpright());
+}
+
+// The shutter frames of (g, model, N) as an image plan.
+ImagePlan framesPlan(const multiview::DisplayGeometry& g, multiview::ProjectionModel model,
+                     const std::vector<std::unique_ptr<View>>& views) {
+  multiview::FramePlan fp = multiview::framePlan(g, model, static_cast<int>(views.size()));
+  ImagePlan plan;
+  plan.width = g.screenWidthPx;
+  plan.height = g.screenHeightPx;
+  for (const auto& v : views) plan.views.push_back(v.get());
+  plan.images = fp.phases;
+  plan.columnView.resize(static_cast<std::size_t>(plan.images) * plan.width);
+  for (int k = 0; k < plan.images; ++k)
+    for (int x = 0; x < plan.width; ++x) plan.columnView[static_cast<std::size_t>(k) * plan.width + x] = fp.viewAt(k, x);
+  return plan;
+}
+
+// Largest difference between two depth images: inf must match inf, finite
+// values are compared; a finite value against inf counts as inf.
+double depthDiff(const ImageGray& a, const ImageGray& b) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) {
+    bool fa = std::isfinite(a.pixels[i]), fb = std::isfinite(b.pixels[i]);
+    if (fa != fb) return std::numeric_limits<double>::infinity();
+    if (fa) worst = std::max(worst, static_cast<double>(std::abs(a.pixels[i] - b.pixels[i])));
+  }
+  return worst;
+}
+
+// A plan of the shutter frames equals the frames composed from single-view
+// renders (strip-masked, which render the same pixels as full views). Both
+// take each pixel's ray from the same description by the same shader, so
+// they agree exactly; 1e-5 leaves room for nothing else. Depth too.
+// Returns the plan's result.
+ImagePlanResult expectPlanEqualsComposedViews(const std::string& name, Renderer& r, const multiview::DisplayGeometry& g,
+                                              multiview::ProjectionModel model, int viewCount, const Scene& scene,
+                                              const RenderSettings& s) {
+  auto views = multiview::makeViews(g, model, viewCount);
+  ImagePlan plan = framesPlan(g, model, views);
+  auto t0 = std::chrono::steady_clock::now();
+  ImagePlanResult frames = r.renderPlan(plan, scene, s);
+  auto t1 = std::chrono::steady_clock::now();
+  multiview::StripMasks masks = multiview::stripMasks(g, model, viewCount);
+  std::vector<ImageRGBA> viewImages;
+  std::vector<ImageRGBA> viewDepths;  // depth as RGBA (r) so that composeFrames can slice it
+  for (int v = 0; v < viewCount; ++v) {
+    RenderResult one = r.render(*views[v], scene, s, masks.masks[v]);
+    ImageRGBA d(g.screenWidthPx, g.screenHeightPx);
+    EXPECT_TRUE(one.depth.has_value()) << name;
+    if (one.depth)
+      for (std::size_t i = 0; i < d.pixels.size(); ++i) d.pixels[i].r = one.depth->pixels[i];
+    viewImages.push_back(std::move(one.image));
+    viewDepths.push_back(std::move(d));
+  }
+  auto t2 = std::chrono::steady_clock::now();
+  auto expected = multiview::composeFrames(viewImages, g, model);
+  auto expectedDepth = multiview::composeFrames(viewDepths, g, model);
+  EXPECT_EQ(frames.images.size(), expected.size()) << name;
+  EXPECT_EQ(frames.depth.size(), expected.size()) << name;
+  EXPECT_DOUBLE_EQ(frames.stats.pixels, plan.pixels()) << name;
+  double worst = 0.0, worstDepth = 0.0, cover = 0.0;
+  for (std::size_t k = 0; k < expected.size() && k < frames.images.size(); ++k) {
+    double d = compareImages(frames.images[k], expected[k]).maxAbs;
+    worst = std::max(worst, d);
+    cover += coverage(frames.images[k]) / static_cast<double>(expected.size());
+    if (d > 1e-5) test::writeFailureImages("raycast-failures/" + name + "_frame" + std::to_string(k), frames.images[k], expected[k]);
+    if (k < frames.depth.size()) {
+      ImageGray e(g.screenWidthPx, g.screenHeightPx);
+      for (std::size_t i = 0; i < e.pixels.size(); ++i) e.pixels[i] = expectedDepth[k].pixels[i].r;
+      worstDepth = std::max(worstDepth, depthDiff(frames.depth[k], e));
+    }
+  }
+  std::printf("[raycast] plan %-34s %d views, %zu frames %dx%d: max abs %.3g, depth %.3g mm, coverage %.2f; "
+              "plan %.3f s, %d single-view renders %.3f s\n",
+              name.c_str(), viewCount, expected.size(), g.screenWidthPx, g.screenHeightPx, worst, worstDepth, cover,
+              std::chrono::duration<double>(t1 - t0).count(), viewCount, std::chrono::duration<double>(t2 - t1).count());
+  EXPECT_LE(worst, 1e-5) << name;
+  EXPECT_LE(worstDepth, 1e-4) << name;
+  EXPECT_GT(cover, 0.05) << name << ": the head should be in the frames";
+  return frames;
+}
+
+TEST(RaycastPlan, ShutterFramesEqualComposedSingleViewRenders) {
+  auto vol = ctHead();
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  RenderSettings s;
+  using multiview::ProjectionModel;
+  struct Case {
+    std::string name;
+    multiview::DisplayGeometry g;
+    ProjectionModel model;
+    int views;
+  };
+  multiview::DisplayGeometry gaps = scaledDisplay(multiview::preset("desktop-48-gaps"), 0.25);  // 200 x 150 px
+  multiview::DisplayGeometry single = scaledDisplay(multiview::preset("desktop-16-single"), 0.25);  // R = n = 16
+  const Case cases[] = {
+      {"gaps-slit", gaps, ProjectionModel::Slit, 48},
+      {"gaps-hybrid", gaps, ProjectionModel::Hybrid, 48},
+      {"gaps-hybrid-12-views", gaps, ProjectionModel::Hybrid, 12},
+      {"gaps-eye-64", gaps, ProjectionModel::Eye, 64},
+      {"r-equals-n-hybrid", single, ProjectionModel::Hybrid, 16},
+      {"r-equals-n-eye-8", single, ProjectionModel::Eye, 8},
+      {"one-slit-hybrid", singleSlitDisplay(), ProjectionModel::Hybrid, 1},
+      {"one-slit-slit", singleSlitDisplay(), ProjectionModel::Slit, 1},
+  };
+  for (const Case& c : cases) expectPlanEqualsComposedViews(c.name, r, c.g, c.model, c.views, displayScene(c.g), s);
+}
+
+// Every mode, shading, clipping, cropping, jitter, the 8-bit setup and no
+// empty-space skipping go through the per-column path the same way.
+TEST(RaycastPlan, EveryModeAndOptionEqualsComposedSingleViewRenders) {
+  auto vol = ctHead();
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "ct-bone"));
+  multiview::DisplayGeometry g = scaledDisplay(multiview::preset("desktop-48"), 0.2);  // 160 x 120 px
+  Scene scene = displayScene(g);
+  auto settingsFor = [](const std::string& what) {
+    RenderSettings s;
+    if (what == "shaded") s.shading = true;
+    if (what == "mip") s.mode = RenderMode::MaximumIntensity;
+    if (what == "minip") s.mode = RenderMode::MinimumIntensity;
+    if (what == "average") s.mode = RenderMode::AverageIntensity;
+    if (what == "iso") s.mode = RenderMode::Isosurface, s.isoValue = 400.0;
+    if (what == "clipped-cropped") {
+      s.clipPlanes = {{0.0, 0.0, 1.0, 5.0}, {-0.6, 0.0, 0.8, 30.0}};
+      glm::dvec3 e = ctHead()->extentMm();
+      s.cropBoxMm = std::make_pair(glm::dvec3(0.0, 0.1 * e.y, 0.0), glm::dvec3(0.8 * e.x, e.y, 0.9 * e.z));
+    }
+    if (what == "jitter") s.jitter = true;
+    if (what == "8-bit") s.quantizeRaySetup8bit = true;
+    if (what == "no-ess-no-termination") s.emptySpaceSkipping = false, s.earlyTermination = 1.0;
+    return s;
+  };
+  for (const char* what : {"shaded", "mip", "minip", "average", "iso", "clipped-cropped", "jitter", "8-bit",
+                           "no-ess-no-termination"})
+    expectPlanEqualsComposedViews(std::string("hybrid-") + what, r, g, multiview::ProjectionModel::Hybrid, 48, scene,
+                                  settingsFor(what));
+}
+
+// Columns without a view stay transparent black (depth inf); one plan may
+// mix views of any kind (pole rays, orbit, orthographic), and a view with
+// neither PoleRays nor a matrix (per-pixel ray textures) still renders.
+TEST(RaycastPlan, MixedViewsAndEmptyColumns) {
+  auto vol = phantom();
+  auto& r = raycastFor(vol, test::resolvedPreset(*vol, "phantom-steps"));
+  Scene scene = test::centredScene(*vol);
+  multiview::DisplayGeometry g;  // desktop-48 at 96 x 72 px, the phantom at 0.8 scale
+  g.screenWidthPx = 96;
+  g.screenHeightPx = 72;
+  g.validate();
+  Scene displayed = test::centredScene(*vol, glm::scale(glm::dmat4(1.0), glm::dvec3(0.8)));
+  multiview::HybridView hybrid(g, g.slitCentre(20));
+  MatrixView orbitView(orbitMatrix(glm::dvec3(0.0), 20.0, 10.0, 420.0, 30.0, 96.0 / 72.0, 50.0, 2000.0), 96, 72);
+  MatrixView ortho(glm::ortho(-160.0, 160.0, -120.0, 120.0, 10.0, 1000.0) *
+                       glm::lookAt(glm::dvec3(300.0, 200.0, 400.0), glm::dvec3(0.0), glm::dvec3(0.0, 1.0, 0.0)),
+                   96, 72);
+  NoMatrixView hidden(orbitView);
+  for (bool withHidden : {false, true}) {
+    ImagePlan plan;
+    plan.width = 96;
+    plan.height = 72;
+    plan.views = {&hybrid, &orbitView, &ortho};
+    if (withHidden) plan.views.push_back(&hidden);
+    plan.images = 3;
+    int n = static_cast<int>(plan.views.size());
+    for (int k = 0; k < plan.images; ++k)
+      for (int x = 0; x < plan.width; ++x) plan.columnView.push_back(x % 7 == 3 ? -1 : (x / 5 + k) % n);
+    ImagePlanResult res = r.renderPlan(plan, displayed, RenderSettings{});
+    ASSERT_EQ(res.images.size(), 3u);
+    ASSERT_EQ(res.depth.size(), 3u);
+    std::vector<RenderResult> single;
+    for (const View* v : plan.views) single.push_back(r.render(*v, displayed, RenderSettings{}, {}));
+    double worst = 0.0, worstDepth = 0.0;
+    int emptyWrong = 0;
+    for (int k = 0; k < plan.images; ++k)
+      for (int y = 0; y < plan.height; ++y)
+        for (int x = 0; x < plan.width; ++x) {
+          int v = plan.viewAt(k, x);
+          if (v < 0) {
+            emptyWrong += res.images[k].at(x, y) != glm::vec4(0.0f) || !std::isinf(res.depth[k].at(x, y));
+            continue;
+          }
+          worst = std::max(worst, static_cast<double>(channelMax(res.images[k].at(x, y) - single[v].image.at(x, y))));
+          float a = res.depth[k].at(x, y), b = single[v].depth->at(x, y);
+          if (std::isinf(a) != std::isinf(b)) worstDepth = std::numeric_limits<double>::infinity();
+          else if (!std::isinf(a)) worstDepth = std::max(worstDepth, static_cast<double>(std::abs(a - b)));
+        }
+    std::printf("[raycast] plan mixed views%s: max abs %.3g, depth %.3g mm\n", withHidden ? " (with a view without matrix)" : "",
+                worst, worstDepth);
+    EXPECT_EQ(emptyWrong, 0);
+    EXPECT_LE(worst, 1e-5);
+    EXPECT_LE(worstDepth, 1e-4);
+    for (const auto& one : single) EXPECT_GT(coverage(one.image), 0.1);
+  }
+  // A plan whose columns are all -1 draws nothing.
+  ImagePlan none;
+  none.width = 96;
+  none.height = 72;
+  none.views = {&hybrid};
+  none.images = 2;
+  none.columnView.assign(2 * 96, -1);
+  ImagePlanResult empty = r.renderPlan(none, scene, RenderSettings{});
+  ASSERT_EQ(empty.images.size(), 2u);
+  EXPECT_TRUE(allZero(empty.images[0]) && allZero(empty.images[1]));
+  EXPECT_EQ(empty.stats.samples, 0.0);
+  EXPECT_EQ(empty.stats.pixels, 0.0);
+}
+
+// Rays from PoleRays (display views: hybrid, and pinholes at the slit or
+// the eye) against the reference, at the issue's bound: float rays set up
+// relative to the screen point keep the accuracy of double-precision ones.
+TEST(RaycastPlan, DisplayViewsMatchReference) {
+  auto vol = ctHead();
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  multiview::DisplayGeometry g;  // desktop-48 at 96 x 72 px
+  g.screenWidthPx = 96;
+  g.screenHeightPx = 72;
+  g.validate();
+  Scene scene = displayScene(g);
+  RenderSettings s;
+  multiview::HybridView hybrid(g, g.slitCentre(40));  // an outer slit: oblique rays
+  auto slit = multiview::makeView(g, multiview::ProjectionModel::Slit, 5, 48);
+  multiview::EyeView eye = multiview::idealView(g, glm::dvec3(-60.0, 30.0, 600.0));
+  compare("ct-display-hybrid", vol, tf, hybrid, scene, s, kIssueBound, kRmseBound);
+  compare("ct-display-slit", vol, tf, *slit, scene, s, kIssueBound, kRmseBound);
+  compare("ct-display-eye", vol, tf, eye, scene, s, kIssueBound, kRmseBound);
+  RenderSettings mip;
+  mip.mode = RenderMode::MaximumIntensity;
+  compare("ct-display-hybrid-mip", vol, tf, hybrid, scene, mip, kModeMaxBound, kModeRmseBound);
+}
+
+// The depth image: mm along the ray from its start to where the opacity
+// first reaches 0.5, as the reference has it.
+TEST(RaycastPlan, DepthMatchesReference) {
+  auto vol = ctHead();
+  auto tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  multiview::DisplayGeometry g;
+  g.screenWidthPx = 96;
+  g.screenHeightPx = 72;
+  g.validate();
+  multiview::HybridView hybrid(g, g.slitCentre(20));
+  MatrixView orbitView = orbit(96, 30.0, 10.0);
+  for (RenderMode m : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::AverageIntensity,
+                       RenderMode::Isosurface}) {
+    RenderSettings s;
+    s.mode = m;
+    s.isoValue = 400.0;
+    for (const View* v : {static_cast<const View*>(&hybrid), static_cast<const View*>(&orbitView)}) {
+      Scene scene = v == &hybrid ? displayScene(g) : ctScene();
+      auto a = raycastFor(vol, tf).render(*v, scene, s, {});
+      auto e = reference(vol, tf, *v, scene, s);
+      ASSERT_TRUE(a.depth && e.depth);
+      // mip's depth is where the maximum lies, ill-conditioned on plateaus;
+      // the others move with the image only.
+      int mismatched = 0, finite = 0, far = 0;
+      double worst = 0.0;
+      for (std::size_t i = 0; i < a.depth->pixels.size(); ++i) {
+        float x = a.depth->pixels[i], y = e.depth->pixels[i];
+        if (std::isinf(x) != std::isinf(y)) {
+          ++mismatched;
+          continue;
+        }
+        if (std::isinf(x)) continue;
+        ++finite;
+        double d = std::abs(x - y);
+        worst = std::max(worst, d);
+        far += d > 0.5;
+      }
+      std::string name = renderModeName(m) + (v == &hybrid ? "-hybrid" : "-orbit");
+      std::printf("[raycast] depth %-16s %d finite, %d inf mismatched, %d over 0.5 mm, max %.3g mm\n", name.c_str(),
+                  finite, mismatched, far, worst);
+      EXPECT_GT(finite, static_cast<int>(a.depth->pixels.size() / 10)) << name;
+      EXPECT_LE(mismatched, static_cast<int>(a.depth->pixels.size() / 200)) << name;
+      if (m != RenderMode::MaximumIntensity) {
+        EXPECT_LE(far, finite / 100) << name;
+      }
+    }
   }
 }
 

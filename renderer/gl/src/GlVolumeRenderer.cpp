@@ -264,38 +264,33 @@ void GlVolumeRenderer::drawWorldTriangles(const std::vector<WorldVertex>& vertic
   glBindVertexArray(0);
 }
 
-GLuint GlVolumeRenderer::program(const std::string& name, const char* vertexSource, const char* fragmentBody) {
+GLuint GlVolumeRenderer::program(const std::string& name, const char* vertexSource, const char* fragmentBody,
+                                 const char* extensions) {
   for (auto& [n, p] : programs_)
     if (n == name) return p;
-  std::string fs = std::string("#version 330 core\n") + kCommonGlsl + fragmentBody;
+  std::string fs = std::string("#version 330 core\n") + extensions + kCommonGlsl + fragmentBody;
   GLuint p = compileProgram(vertexSource, fs.c_str(), name.c_str());
   programs_.emplace_back(name, p);
   return p;
 }
 
-RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
-                                      const PixelMask& mask) {
+FrameSetup GlVolumeRenderer::beginFrame(const Scene& scene, const RenderSettings& settings, int w, int h) {
   settings.validate();
   if (!volume_) throw SettingsError(concat(name(), ": no volume set"));
   if (!haveTf_) throw SettingsError(concat(name(), ": no transfer function set"));
   if (glApiOwner() != &context_) context_.makeCurrent();
-  int w = view.width(), h = view.height();
   if (w <= 0 || h <= 0) throw SettingsError(concat(name(), ": image size ", w, "x", h, " must be positive"));
-  if (!mask.empty() && (mask.width != w || mask.height != h))
-    throw SettingsError(concat(name(), ": pixel mask is ", mask.width, "x", mask.height, ", the view ", w, "x", h));
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c)
       if (!std::isfinite(scene.volumeToWorld[c][r])) throw SettingsError("scene transform is not finite");
   if (std::abs(glm::determinant(glm::dmat3(scene.volumeToWorld))) < 1e-12)
     throw SettingsError("scene transform is singular");
 
-  auto start = std::chrono::steady_clock::now();
   if (!target_ || target_->width() != w || target_->height() != h) {
     target_.reset();
     target_.emplace(w, h);
   }
   FrameSetup f;
-  f.view = &view;
   f.scene = &scene;
   f.settings = &settings;
   f.volumeToWorld = scene.volumeToWorld;
@@ -310,6 +305,24 @@ RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, cons
   }
   f.width = w;
   f.height = h;
+  useMask_ = false;
+
+  target_->bind();
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  return f;
+}
+
+RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
+                                      const PixelMask& mask) {
+  int w = view.width(), h = view.height();
+  auto start = std::chrono::steady_clock::now();
+  FrameSetup f = beginFrame(scene, settings, w, h);
+  if (!mask.empty() && (mask.width != w || mask.height != h))
+    throw SettingsError(concat(name(), ": pixel mask is ", mask.width, "x", mask.height, ", the view ", w, "x", h));
+  f.view = &view;
 
   // The mask as a texture, bottom row first (GL's orientation).
   useMask_ = !mask.empty();
@@ -327,23 +340,23 @@ RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, cons
     glActiveTexture(GL_TEXTURE0);
   }
 
-  target_->bind();
-  glDisable(GL_DEPTH_TEST);
-  glDisable(GL_CULL_FACE);
-  glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   RenderResult result;
   result.stats.samples = draw(f);
   glFinish();
   checkGlError(name().c_str());
   result.image = target_->read();
+  result.depth = drawnDepth();
   glDisable(GL_BLEND);
   if (useMask_) {
     std::size_t inside = 0;
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
-        if (mask.contains(x, y)) ++inside;
-        else result.image.at(x, y) = glm::vec4(0.0f);
+        if (mask.contains(x, y)) {
+          ++inside;
+        } else {
+          result.image.at(x, y) = glm::vec4(0.0f);
+          if (result.depth) result.depth->at(x, y) = std::numeric_limits<float>::infinity();
+        }
       }
     result.stats.pixels = static_cast<double>(inside);
   } else {

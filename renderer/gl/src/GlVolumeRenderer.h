@@ -65,13 +65,25 @@ class GlVolumeRenderer : public Renderer {
   // Draw into the bound, cleared (transparent black) render target. Return
   // the number of volume samples taken (an estimate where the GPU decides).
   virtual double draw(const FrameSetup& frame) = 0;
+  // The depth image of the last draw() (RenderResult::depth, top row first),
+  // for methods that make one; render() sets it to inf outside the mask.
+  virtual std::optional<ImageGray> drawnDepth() { return std::nullopt; }
+  // What render() does before draw(), for methods that draw several images
+  // per call (renderPlan): checks the volume, transfer function, settings,
+  // scene and size, makes the context current, and binds the cleared render
+  // target of w x h, with no pixel mask. The returned setup has no view.
+  FrameSetup beginFrame(const Scene& scene, const RenderSettings& settings, int w, int h);
+  // The render target's colour, top row first.
+  ImageRGBA readTarget() const { return target_->read(); }
   // Set every uniform of kCommonGlsl on `program` (which must be in use) and
   // bind the textures to units 0 (volume), 1 (transfer function), 2 (mask).
   void setCommonUniforms(GLuint program, const FrameSetup& frame) const;
   // Draw triangles (3 vertices each) in world coordinates through the view.
   void drawWorldTriangles(const std::vector<WorldVertex>& vertices, const FrameSetup& frame);
-  // Compile "#version 330 core" + kCommonGlsl + body, cached by name.
-  GLuint program(const std::string& name, const char* vertexSource, const char* fragmentBody);
+  // Compile "#version 330 core" + extensions + kCommonGlsl + body, cached by
+  // name (extensions: #extension lines, which must precede the code).
+  GLuint program(const std::string& name, const char* vertexSource, const char* fragmentBody,
+                 const char* extensions = "");
 
   const Volume& volume() const { return *volume_; }
   const TransferFunction& transferFunction() const { return tf_; }

@@ -1,21 +1,48 @@
 // raycast: fragment-shader ray casting over a full-screen quad.
 //
-// Ray setup comes from the view, whatever its projection model: per render
-// the view's ray through every pixel centre (View::ray(x + 0.5, y + 0.5),
-// world mm, direction of any length) goes into two textures, origin RGB32F
-// and direction RGBA32F (GL row order, bottom row first). The shader takes
-// each ray into the volume frame with uWorldToVolume and cuts it to the
-// (cropped) volume box with the slab method and to the clip planes (world),
-// in float, sharing the ray parameter t between both frames; steps are
-// measured in world mm (|direction| mm per unit t), so rays that are not
-// unit length (hybrid projection) are stepped correctly.
+// Ray setup happens in the shader, from a small description per view (six
+// vec4 texels, one row per view of the uViews texture): the ray through
+// pixel position q = (px, py, 1) (row 0 at the top) has origin Ro q and
+// direction Rd q, two 3x3 affine maps computed once per view on the CPU in
+// double, plus the ray parameter where the view's rays start (tMin) and
+// whether the direction is to be normalised:
+//  - views with PoleRays (hybrid, slit and eye views of a display): origin
+//    the screen point (x0 + px dx, y0 - py dy, 0), direction
+//    ((x - c) / P_h, (y - y_e) / P_v, -1), tMin = -min(P_h, P_v) (rays start
+//    at Z = min(P_h, P_v)); the origin lies at the scene, so float keeps the
+//    ray well-conditioned.
+//  - matrix views: from the inverse matrix and the centre of projection:
+//    a pinhole has origin the centre and direction M^-1 (nx, ny, 1, 1) xyz
+//    - centre w (affine in q), normalised; an orthographic matrix (rays not
+//    through one point) parallel rays from the near plane.
+//  - any other view (neither): the old per-pixel ray textures (origin RGB32F,
+//    direction RGB32F, GL rows), filled from View::ray on the CPU.
+// A description is used only after it reproduced View::ray (start point and
+// unit direction, to 1e-9 relative) at the image corners and centre.
+// The shader moves each ray's origin to its point nearest the box centre
+// before cutting it, so the ray parameters stay of the box's size (not the
+// eye's distance), takes the ray into the volume frame with uWorldToVolume
+// and cuts it to the (cropped) volume box with the slab method and to the
+// clip planes (world), in float, sharing the ray parameter t between both
+// frames; steps are measured in world mm (|direction| mm per unit t), so
+// rays that are not unit length (hybrid projection) are stepped correctly.
 //
-// The one number taken from the CPU is the segment count N of each ray
-// (the direction texture's w; 0 where the ray misses the clipped box),
-// from the same cut done in double: N = ceil(L / step) jumps where L / step
-// crosses an integer, and a float L would pick the other N on rays within
-// float error of such a point, moving all their samples by up to half a
-// step (measured: up to 1.1/255 on the CT head before this).
+// Image plans (renderPlan, ImagePlan.h): one pass per output image; the
+// shader takes each column's view from the plan's row of that image (an
+// R32I texture, -1: left transparent black) and the view's description
+// from uViews, so a plan of R shutter frames from N views costs R passes
+// and R read-backs, and every pixel's ray is the one render(view) gives it
+// (render is a one-view pass, uFixedView = 0): frames equal frames composed
+// from single-view renders exactly. A plan with a view that has no
+// description goes through Renderer::renderPlan (view by view).
+//
+// Segment count: N = ceil(L / step) of the ray's length L inside the box,
+// as the reference counts it in double. Float L differs from it by a few
+// ulps of the ray parameters; a length within that slack below a whole
+// number of steps counts as that number, so rays whose L / step is exactly
+// an integer (axis-aligned rays through the phantom's box) keep the
+// reference's N. Elsewhere a ray within float error of an integer may
+// take the other N, moving its samples by up to half a step.
 //
 // Integration follows the CPU reference exactly (ReferenceRenderer.cpp):
 //  - composite: the clipped interval of L mm is split into N equal
@@ -68,15 +95,25 @@
 //
 // Samples (RenderStats::samples) are counted exactly in the shader (volume
 // texture reads, gradients included: 6 per shaded sample) into a second
-// colour attachment of the render target and summed on the CPU.
+// colour attachment of the render target (RG32F) and summed on the CPU. Its
+// second channel is the depth image, as the reference defines it: mm along
+// the ray from its start to where the accumulated opacity first reaches
+// 0.5 (composite, inside the crossing segment from its extinction), the
+// maximum / minimum (mip / minip), the entry (average), the hit (iso);
+// inf where there is none.
 //
 // Settings: the base validates them; raycast also refuses a step that
 // would take more than 2^20 steps along the longest ray through the box
-// (SettingsError naming "step"). No depth image (optional for GL methods).
+// (SettingsError naming "step").
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "GlVolumeRenderer.h"
@@ -97,8 +134,13 @@ constexpr double kMaxStepsPerRay = 1 << 20;
 constexpr std::size_t kMaxTfPoints = 64;
 
 const char* const kFragmentBody = R"(
-uniform sampler2D uRayOrigin;   // unit 3: world mm, GL rows
-uniform sampler2D uRayDir;      // unit 4: world mm per unit t; w: segment count (0: misses)
+uniform sampler2D uRayOrigin;   // unit 3: views without a description: world mm, GL rows,
+uniform sampler2D uRayDir;      // unit 4: direction, world mm per unit t; texel 2x hi, 2x + 1 lo
+uniform bool uRayTexture;       // the view's rays come from uRayOrigin / uRayDir
+uniform sampler2D uViews;       // unit 7: row v: view v's ray description, texels 0-5 hi, 6-11 lo
+uniform isampler2D uColumnView; // unit 8: row 0, per column: the view index, -1 none
+uniform int uFixedView;         // >= 0: every column shows this view; -1: uColumnView
+uniform vec3 uBoxCentreWorld;   // the rays' origins move next to this point
 uniform sampler3D uBrickRange;  // unit 5: min, max data value per brick (apron included)
 uniform sampler3D uBrickEmpty;  // unit 6: 1 where the brick has opacity
 uniform bool uUseBricks;
@@ -115,7 +157,7 @@ uniform float uIsoMargin;
 uniform vec3 uIsoColour;
 
 layout(location = 0) out vec4 fragColor;
-layout(location = 1) out vec4 fragSamples;
+layout(location = 1) out vec4 fragAux;  // samples, depth mm (-1: none)
 
 // The transfer function evaluated exactly, as TransferFunction::evaluate
 // does (keys resolved to data values, right-continuous at jumps), when it
@@ -165,66 +207,133 @@ float brickExit(ivec3 b, vec3 o, vec3 d) {
   return tExit;
 }
 
-void emit(vec4 c) {
+void emit(vec4 c, float depthMm) {
   fragColor = c;
-  fragSamples = vec4(gSamples, 0.0, 0.0, 1.0);
+  fragAux = vec4(gSamples, depthMm, 0.0, 1.0);
 }
 
-void main() {
-  if (masked()) discard;
-  ivec2 px = ivec2(gl_FragCoord.xy);
-  vec3 oW = texelFetch(uRayOrigin, px, 0).xyz;
-  vec4 dirAndCount = texelFetch(uRayDir, px, 0);
-  vec3 dW = dirAndCount.xyz;
-  if (!uQuantize && dirAndCount.w < 0.5) discard;  // misses the clipped box (double precision)
-  float mmPerT = length(dW);
-  if (!(mmPerT > 0.0)) discard;
-  vec3 o = (uWorldToVolume * vec4(oW, 1.0)).xyz;
-  vec3 d = mat3(uWorldToVolume) * dW;
+// The ray setup runs in double where the GL has it (ARB_gpu_shader_fp64,
+// GL 4.0): the segment count then follows the reference's rule on a length
+// as exact as the reference's own. Otherwise in float, with the slack of
+// the top. Every double input comes as a float pair hi + lo.
+#ifdef GL_ARB_gpu_shader_fp64
+#define REAL double
+#define REAL3 dvec3
+#define REAL4 dvec4
+#define REAL4X4 dmat4
+const bool kDoubleSetup = true;
+#else
+#define REAL float
+#define REAL3 vec3
+#define REAL4 vec4
+#define REAL4X4 mat4
+const bool kDoubleSetup = false;
+#endif
+uniform mat4 uWorldToVolumeLo;  // the lo parts of uWorldToVolume, uBoxMin, uBoxMax,
+uniform vec3 uBoxMinLo;         // uClipPlanes and uStep
+uniform vec3 uBoxMaxLo;
+uniform vec4 uClipPlanesLo[6];
+uniform float uStepLo;
 
-  // Slab method against the (cropped) box, volume frame; t >= 0.
-  float t0 = 0.0, t1 = 3.0e38;
+// The pixel's ray, cut to the (cropped) box and the clip planes: entry o
+// and direction d (volume frame), direction dW (world), the ray parameter
+// tEnd of the exit (0 at the entry), the segment count n, mm per unit of
+// the parameter, and the depth of the entry (mm from the view's ray start).
+// False where the ray misses.
+bool setUpRay(ivec2 px, out vec3 o, out vec3 d, out vec3 dW, out float tEnd, out int n, out float mmPerT,
+              out float depthBase) {
+  REAL3 oW, dirW;
+  REAL tMin = 0.0;  // where the view's ray starts (t = 0 of View::ray)
+  if (uRayTexture) {
+    ivec2 hi = ivec2(2 * px.x, px.y), lo = hi + ivec2(1, 0);
+    oW = REAL3(texelFetch(uRayOrigin, hi, 0).xyz) + REAL3(texelFetch(uRayOrigin, lo, 0).xyz);
+    dirW = REAL3(texelFetch(uRayDir, hi, 0).xyz) + REAL3(texelFetch(uRayDir, lo, 0).xyz);
+  } else {
+    int v = uFixedView >= 0 ? uFixedView : texelFetch(uColumnView, ivec2(px.x, 0), 0).r;
+    if (v < 0) return false;
+    REAL3 q = REAL3(gl_FragCoord.x, uViewport.y - gl_FragCoord.y, 1.0);  // pixel position, row 0 top
+    REAL4 r[6];
+    for (int i = 0; i < 6; ++i)
+      r[i] = REAL4(texelFetch(uViews, ivec2(i, v), 0)) + REAL4(texelFetch(uViews, ivec2(i + 6, v), 0));
+    oW = REAL3(dot(r[0].xyz, q), dot(r[1].xyz, q), dot(r[2].xyz, q));
+    dirW = REAL3(dot(r[3].xyz, q), dot(r[4].xyz, q), dot(r[5].xyz, q));
+    tMin = r[0].w;
+    if (r[1].w > 0.5) dirW = normalize(dirW);
+  }
+  REAL mm = length(dirW);
+  if (!(mm > 0.0)) return false;
+  // The origin moves to the ray's point nearest the box centre: the cut
+  // then works with ray parameters of the box's size.
+  REAL tc = dot(REAL3(uBoxCentreWorld) - oW, dirW) / (mm * mm);
+  oW += tc * dirW;
+  tMin -= tc;
+  REAL4X4 w2v = REAL4X4(uWorldToVolume) + REAL4X4(uWorldToVolumeLo);
+  REAL3 ov = (w2v * REAL4(oW, 1.0)).xyz;
+  REAL3 dv = (w2v * REAL4(dirW, 0.0)).xyz;
+  REAL3 boxMin = REAL3(uBoxMin) + REAL3(uBoxMinLo), boxMax = REAL3(uBoxMax) + REAL3(uBoxMaxLo);
+
+  // Slab method against the box, volume frame; t >= tMin.
+  REAL t0 = tMin, t1 = 3.0e38;
   for (int a = 0; a < 3; ++a) {
-    if (d[a] == 0.0) {
-      if (o[a] < uBoxMin[a] || o[a] > uBoxMax[a]) discard;
+    if (dv[a] == 0.0) {
+      if (ov[a] < boxMin[a] || ov[a] > boxMax[a]) return false;
     } else {
-      float ta = (uBoxMin[a] - o[a]) / d[a], tb = (uBoxMax[a] - o[a]) / d[a];
+      REAL ta = (boxMin[a] - ov[a]) / dv[a], tb = (boxMax[a] - ov[a]) / dv[a];
       t0 = max(t0, min(ta, tb));
       t1 = min(t1, max(ta, tb));
     }
   }
   // Clip planes, world frame: keep dot(n, p) + w >= 0.
   for (int i = 0; i < uClipCount; ++i) {
-    float at0 = dot(uClipPlanes[i].xyz, oW) + uClipPlanes[i].w;
-    float slope = dot(uClipPlanes[i].xyz, dW);
+    REAL4 plane = REAL4(uClipPlanes[i]) + REAL4(uClipPlanesLo[i]);
+    REAL at0 = dot(plane.xyz, oW) + plane.w;
+    REAL slope = dot(plane.xyz, dirW);
     if (slope == 0.0) {
-      if (at0 < 0.0) discard;
+      if (at0 < 0.0) return false;
     } else if (slope > 0.0) {
       t0 = max(t0, -at0 / slope);
     } else {
       t1 = min(t1, -at0 / slope);
     }
   }
-  if (!(t0 < t1) || t1 > 1.0e38) discard;
+  if (!(t0 < t1) || t1 > 1.0e38) return false;
+  // N = ceil(L / step): the reference's rule, or with the slack of float L.
+  REAL step = REAL(uStep) + REAL(uStepLo);
+  REAL slack = kDoubleSetup ? REAL(1e-9) : REAL(4e-7) * (abs(t0) + abs(t1)) * mm / step;
+  n = max(int(ceil((t1 - t0) * mm / step - slack)), 1);
+  o = vec3(ov + t0 * dv);
+  d = vec3(dv);
+  dW = vec3(dirW);
+  tEnd = float(t1 - t0);
+  mmPerT = float(mm);
+  depthBase = float((t0 - tMin) * mm);
+  return true;
+}
+
+void main() {
+  if (masked()) discard;
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  vec3 o, d, dW;
+  float t1, mmPerT, depthBase;
+  int n;
+  if (!setUpRay(px, o, d, dW, t1, n, mmPerT, depthBase)) discard;
+  float t0 = 0.0;
+  // Depth of ray parameter t: depthBase + t depthScale.
+  float depthScale = mmPerT;
 
   if (uQuantize) {
-    // The old ray setup: entry and exit through 8-bit texture coordinates.
-    vec3 qa = round((o + t0 * d) / uVolumeExtent * 255.0) / 255.0 * uVolumeExtent;
+    // The old ray setup: entry and exit through 8-bit texture coordinates,
+    // stepped between the rounded points with their own count.
+    vec3 qa = round(o / uVolumeExtent * 255.0) / 255.0 * uVolumeExtent;
     vec3 qb = round((o + t1 * d) / uVolumeExtent * 255.0) / 255.0 * uVolumeExtent;
+    depthScale = mmPerT * t1;
     o = qa;
     d = qb - qa;
-    t0 = 0.0;
     t1 = 1.0;
     mmPerT = length(mat3(uVolumeToWorld) * d);
+    n = max(int(ceil(mmPerT / uStep - 1e-5)), 1);
   }
 
-  // The segment count comes from the CPU (the reference's rule on the
-  // double-precision length): ceil() of a float length would differ from
-  // it where L / step lies within float error of an integer, moving every
-  // sample of such a ray by up to half a step. The 8-bit setup counts its
-  // own (quantised) length.
-  float lengthMm = (t1 - t0) * mmPerT;
-  int n = uQuantize ? max(int(ceil(lengthMm / uStep - 1e-5)), 1) : int(dirAndCount.w + 0.5);
   float dt = (t1 - t0) / float(n);
   float h = dt * mmPerT;
   vec3 towardsEye = -dW;
@@ -233,6 +342,7 @@ void main() {
     float frac = uJitter ? hash12(uvec2(px)) : 0.5;
     vec3 colour = vec3(0.0);
     float alpha = 0.0;
+    float depthMm = -1.0;
     int k = 0;
     while (k < n) {
       float tm = t0 + (float(k) + frac) * dt;
@@ -257,13 +367,19 @@ void main() {
           rgb = shade(rgb, gradientWorld(p), towardsEye);
         }
         float trans = 1.0 - alpha;
+        if (depthMm < 0.0 && alpha + trans * a >= 0.5) {
+          // Inside this segment, from its extinction (as the reference).
+          float tau = -log(max(1.0 - c.a, 1.0e-30)) / uTfRefStep;
+          float u = clamp(log(trans / 0.5) / tau, 0.0, h);
+          depthMm = depthBase + float(k) * dt * depthScale + u;
+        }
         colour += trans * a * rgb;
         alpha += trans * a;
         if (alpha >= uEarlyTermination) break;
       }
       ++k;
     }
-    emit(vec4(colour, alpha));
+    emit(vec4(colour, alpha), depthMm);
     return;
   }
 
@@ -275,6 +391,7 @@ void main() {
       float f = sgn * sampleAt(o + (t0 + float(k) * dt) * d);
       if (f > best) { best = f; bestK = k; }
     }
+    float bestT = t0 + float(bestK) * dt;
     // Golden-section search between the neighbours of the best sample.
     float a = t0 + float(max(bestK - 1, 0)) * dt, b = t0 + float(min(bestK + 1, n)) * dt;
     const float g = 0.6180339887;
@@ -291,9 +408,10 @@ void main() {
         f2 = sgn * sampleAt(o + x2 * d);
       }
     }
-    best = max(best, max(f1, f2));
+    if (f1 > best) { best = f1; bestT = x1; }
+    if (f2 > best) { best = f2; bestT = x2; }
     float gv = greyOf(sgn * best);
-    emit(vec4(gv, gv, gv, 1.0));
+    emit(vec4(gv, gv, gv, 1.0), depthBase + bestT * depthScale);
     return;
   }
 
@@ -301,7 +419,7 @@ void main() {
     float sum = 0.0;
     for (int k = 0; k < n; ++k) sum += sampleAt(o + (t0 + (float(k) + 0.5) * dt) * d);
     float gv = greyOf(sum / float(n));
-    emit(vec4(gv, gv, gv, 1.0));
+    emit(vec4(gv, gv, gv, 1.0), depthBase);
     return;
   }
 
@@ -340,15 +458,98 @@ void main() {
     }
   }
   if (hitT < 0.0) {
-    fragColor = vec4(0.0);
-    fragSamples = vec4(gSamples, 0.0, 0.0, 1.0);
+    emit(vec4(0.0), -1.0);
     return;
   }
   vec3 p = o + hitT * d;
   gSamples += 6.0;
-  emit(vec4(shade(uIsoColour, gradientWorld(p), towardsEye), 1.0));
+  emit(vec4(shade(uIsoColour, gradientWorld(p), towardsEye), 1.0), depthBase + hitT * depthScale);
 }
 )";
+
+// One view's ray description (see the top): texels 0-2 the rows of the
+// origin map, 3-5 of the direction map, each applied to (px, py, 1);
+// texel 0 w: tMin; texel 1 w: 1 where the direction is normalised. Texels
+// 6-11: what the double values lose in float (lo parts).
+using RayDescription = std::array<glm::vec4, 12>;
+
+// A double as a float pair: hi = float(x), lo = float(x - hi).
+template <typename V>
+std::pair<glm::vec<V::length(), float>, glm::vec<V::length(), float>> hiLo(const V& x) {
+  glm::vec<V::length(), float> hi(x);
+  return {hi, glm::vec<V::length(), float>(x - V(hi))};
+}
+
+// The description's ray through pixel position (px, py), in double: its
+// start point (at tMin) and unit direction.
+std::pair<glm::dvec3, glm::dvec3> describedRay(const std::array<glm::dvec4, 6>& r, double px, double py) {
+  glm::dvec3 q(px, py, 1.0), o, d;
+  for (int a = 0; a < 3; ++a) {
+    o[a] = glm::dot(glm::dvec3(r[a]), q);
+    d[a] = glm::dot(glm::dvec3(r[3 + a]), q);
+  }
+  return {o + r[0].w * d, glm::normalize(d)};
+}
+
+// The ray description of a view with PoleRays or a matrix (see the top),
+// or nullopt when it has neither or the description does not reproduce
+// View::ray.
+std::optional<RayDescription> describeRays(const View& view) {
+  const double w = view.width(), h = view.height();
+  std::array<glm::dvec4, 6> r{};
+  if (auto p = view.poleRays()) {
+    // Origin: the screen point; direction per mm of z; start at Z = min(P_h, P_v).
+    r[0] = {p->dx, 0.0, p->x0, -std::min(p->poleH, p->poleV)};
+    r[1] = {0.0, -p->dy, p->y0, 0.0};
+    r[2] = {0.0, 0.0, 0.0, 0.0};
+    r[3] = {p->dx / p->poleH, 0.0, (p->x0 - p->centreX) / p->poleH, 0.0};
+    r[4] = {0.0, -p->dy / p->poleV, (p->y0 - p->centreY) / p->poleV, 0.0};
+    r[5] = {0.0, 0.0, -1.0, 0.0};
+  } else if (auto m = view.matrix()) {
+    glm::dmat4 inv = glm::inverse(*m);
+    // Homogeneous world point of clip (nx, ny, z, 1), nx = 2 px / w - 1,
+    // ny = 1 - 2 py / h: affine in (px, py); columns d/dpx, d/dpy, constant.
+    auto clipPoint = [&](double z) {
+      return std::array<glm::dvec4, 3>{inv[0] * (2.0 / w), inv[1] * (-2.0 / h), -inv[0] + inv[1] + z * inv[2] + inv[3]};
+    };
+    Ray centre = view.ray(0.5 * w, 0.5 * h);
+    if (view.ray(0.0, 0.0).origin == view.ray(w, h).origin) {
+      // Pinhole: origin the centre C, direction far point - C = h.xyz - C h.w.
+      auto f = clipPoint(1.0);
+      glm::dvec3 c = centre.origin;
+      for (int a = 0; a < 3; ++a) {
+        r[a] = {0.0, 0.0, c[a], 0.0};
+        r[3 + a] = {f[0][a] - c[a] * f[0].w, f[1][a] - c[a] * f[1].w, f[2][a] - c[a] * f[2].w, 0.0};
+      }
+      r[1].w = 1.0;
+      glm::dvec3 dc = glm::dvec3(r[3].x, r[4].x, r[5].x) * (0.5 * w) + glm::dvec3(r[3].y, r[4].y, r[5].y) * (0.5 * h) +
+                      glm::dvec3(r[3].z, r[4].z, r[5].z);
+      if (glm::dot(dc, centre.direction) < 0.0)
+        for (int a = 3; a < 6; ++a) r[a] = -r[a];
+    } else {
+      // Parallel rays from the near plane: origin (affine, h.w constant), one direction.
+      auto n = clipPoint(-1.0);
+      for (int a = 0; a < 3; ++a) {
+        r[a] = glm::dvec4(n[0][a], n[1][a], n[2][a], 0.0) / n[2].w;
+        r[3 + a] = {0.0, 0.0, centre.direction[a], 0.0};
+      }
+      r[0].w = 0.0;
+    }
+  } else {
+    return std::nullopt;
+  }
+  // Check against View::ray where the rays differ most (corners) and at the centre.
+  for (auto [px, py] : {std::pair{0.0, 0.0}, {w, 0.0}, {0.0, h}, {w, h}, {0.5 * w, 0.5 * h}}) {
+    Ray v = view.ray(px, py);
+    auto [start, dir] = describedRay(r, px, py);
+    double scale = glm::length(v.origin) + 1.0;
+    if (!(glm::length(start - v.origin) <= 1e-9 * scale && glm::length(dir - glm::normalize(v.direction)) <= 1e-9))
+      return std::nullopt;
+  }
+  RayDescription out;
+  for (int i = 0; i < 6; ++i) std::tie(out[i], out[i + 6]) = hiLo(r[i]);
+  return out;
+}
 
 class RaycastRenderer final : public GlVolumeRenderer {
  public:
@@ -358,14 +559,17 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glGenTextures(1, &directionTexture_);
     glGenTextures(1, &brickRangeTexture_);
     glGenTextures(1, &brickEmptyTexture_);
-    glGenTextures(1, &samplesTexture_);
+    glGenTextures(1, &auxTexture_);
+    glGenTextures(1, &viewsTexture_);
+    glGenTextures(1, &columnTexture_);
     checkGlError("RaycastRenderer()");
   }
 
   ~RaycastRenderer() override {
     if (glApiOwner() != &context()) return;  // the context is gone or another one is current
-    GLuint textures[] = {originTexture_, directionTexture_, brickRangeTexture_, brickEmptyTexture_, samplesTexture_};
-    glDeleteTextures(5, textures);
+    GLuint textures[] = {originTexture_, directionTexture_, brickRangeTexture_, brickEmptyTexture_,
+                         auxTexture_,    viewsTexture_,     columnTexture_};
+    glDeleteTextures(7, textures);
     glDeleteVertexArrays(1, &quadVao_);
   }
 
@@ -381,12 +585,102 @@ class RaycastRenderer final : public GlVolumeRenderer {
     emptyBrickSize_ = 0;  // re-classify the bricks at the next render
   }
 
+  // One pass and one read-back (colour, and samples with depth) per image.
+  ImagePlanResult renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings) override {
+    plan.validate();
+    std::vector<RayDescription> table;
+    table.reserve(plan.views.size());
+    for (const View* v : plan.views) {
+      auto d = describeRays(*v);
+      if (!d) return Renderer::renderPlan(plan, scene, settings);  // per-pixel ray textures, view by view
+      table.push_back(*d);
+    }
+    GLint maxTexture = 0;
+    glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxTexture);
+    if (static_cast<GLint>(table.size()) > maxTexture) return Renderer::renderPlan(plan, scene, settings);
+
+    auto start = std::chrono::steady_clock::now();
+    ImagePlanResult out;
+    if (plan.images == 0) return out;
+    FrameSetup f = beginFrame(scene, settings, plan.width, plan.height);
+    if (table.empty()) table.emplace_back();  // every column -1: nothing is drawn, the texture is never read
+    uploadViews(table);
+    bool drawn = beginDraw(f, false);
+    for (int k = 0; k < plan.images; ++k) {
+      if (k > 0) clearTarget();
+      if (drawn) {
+        glActiveTexture(GL_TEXTURE8);
+        glBindTexture(GL_TEXTURE_2D, columnTexture_);
+        glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+        const int* row = plan.columnView.data() + static_cast<std::size_t>(k) * plan.width;
+        if (columnWidth_ != plan.width) {
+          glTexImage2D(GL_TEXTURE_2D, 0, GL_R32I, plan.width, 1, 0, GL_RED_INTEGER, GL_INT, row);
+          setNearest2D();
+          columnWidth_ = plan.width;
+        } else {
+          glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, plan.width, 1, GL_RED_INTEGER, GL_INT, row);
+        }
+        glActiveTexture(GL_TEXTURE0);
+        out.stats.samples += drawImage(f, -1);
+      }
+      out.images.push_back(readTarget());
+      out.depth.push_back(drawn ? std::move(*depth_) : ImageGray(plan.width, plan.height, kInf));
+    }
+    endDraw();
+    checkGlError("raycast plan");
+    out.stats.pixels = plan.pixels();
+    out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+  }
+
  protected:
   double draw(const FrameSetup& f) override {
+    depth_.reset();
+    auto d = describeRays(*f.view);
+    if (d) uploadViews({*d});
+    if (!beginDraw(f, !d)) {
+      depth_ = ImageGray(f.width, f.height, kInf);
+      return 0.0;
+    }
+    if (!d) uploadRays(f);
+    double samples = drawImage(f, 0);
+    endDraw();
+    return samples;
+  }
+
+  std::optional<ImageGray> drawnDepth() override { return std::move(depth_); }
+
+ private:
+  static constexpr float kInf = std::numeric_limits<float>::infinity();
+
+  static void bindTexture(int unit, GLenum target, GLuint texture) {
+    glActiveTexture(GL_TEXTURE0 + unit);
+    glBindTexture(target, texture);
+  }
+
+  // How far a GPU sample's classification can reach beyond the exact data
+  // interval: two lookup-table cells over the table's span (the volume's
+  // range), which also covers the 16-bit texture's rounding.
+  double valueMargin() const {
+    const Volume& v = volume();
+    double span = std::max(static_cast<double>(v.maxValue) - v.minValue, 1.0);
+    return 2.0 * span / kTfTableCells;
+  }
+
+  // The step the rays take: the reference's, a quarter of the smallest
+  // spacing (see the top), unless settings.stepMm is set.
+  static double rayStep(const FrameSetup& f) {
+    return f.settings->stepMm > 0.0 ? f.settings->stepMm : 0.5 * f.stepMm;
+  }
+
+  // Checks the step, prepares the bricks, binds the program with every
+  // uniform and attaches the samples / depth target (cleared). Returns
+  // false, with nothing bound, where there is nothing to draw (empty crop
+  // box). rayTexture: the view's rays come from uploadRays.
+  bool beginDraw(const FrameSetup& f, bool rayTexture) {
     const RenderSettings& s = *f.settings;
     const Volume& vol = volume();
-    // The reference's step: a quarter of the smallest spacing (see the top).
-    double step = s.stepMm > 0.0 ? s.stepMm : 0.5 * f.stepMm;
+    double step = rayStep(f);
     glm::dvec3 boxSize = glm::max(f.boxMaxVol - f.boxMinVol, glm::dvec3(0.0));
     double longestMm = glm::length(glm::dvec3(f.volumeToWorld * glm::dvec4(boxSize, 0.0)));
     glm::dmat3 lin(f.volumeToWorld);
@@ -397,9 +691,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
       throw SettingsError(concat("step: ", step, " mm gives ", std::ceil(longestMm / step),
                                  " steps along the longest ray through the volume; raycast allows at most ",
                                  kMaxStepsPerRay, " (use a larger step)"));
-    if (!(boxSize.x > 0.0 && boxSize.y > 0.0 && boxSize.z > 0.0)) return 0.0;  // crop box empty
+    if (!(boxSize.x > 0.0 && boxSize.y > 0.0 && boxSize.z > 0.0)) return false;  // crop box empty
 
-    uploadRays(f, step);
     bool useBricks = s.emptySpaceSkipping &&
                      (s.mode == RenderMode::Composite || s.mode == RenderMode::Isosurface);
     if (useBricks) {
@@ -407,7 +700,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
       if (s.mode == RenderMode::Composite && emptyBrickSize_ != s.brickSize) classifyBricks();
     }
 
-    GLuint prog = program("raycast", FullscreenQuad::kVertexShader, kFragmentBody);
+    GLuint prog = program("raycast", FullscreenQuad::kVertexShader, kFragmentBody,
+                          "#extension GL_ARB_gpu_shader_fp64 : enable\n");
     glUseProgram(prog);
     setCommonUniforms(prog, f);
     auto loc = [&](const char* n) { return glGetUniformLocation(prog, n); };
@@ -415,17 +709,34 @@ class RaycastRenderer final : public GlVolumeRenderer {
     bindTexture(4, GL_TEXTURE_2D, directionTexture_);
     bindTexture(5, GL_TEXTURE_3D, brickRangeTexture_);
     bindTexture(6, GL_TEXTURE_3D, brickEmptyTexture_);
+    bindTexture(7, GL_TEXTURE_2D, viewsTexture_);
+    bindTexture(8, GL_TEXTURE_2D, columnTexture_);
     glActiveTexture(GL_TEXTURE0);
     glUniform1i(loc("uRayOrigin"), 3);
     glUniform1i(loc("uRayDir"), 4);
     glUniform1i(loc("uBrickRange"), 5);
     glUniform1i(loc("uBrickEmpty"), 6);
+    glUniform1i(loc("uViews"), 7);
+    glUniform1i(loc("uColumnView"), 8);
+    glUniform1i(loc("uRayTexture"), rayTexture ? 1 : 0);
+    glm::vec3 boxCentre(glm::dvec3(f.volumeToWorld * glm::dvec4(0.5 * (f.boxMinVol + f.boxMaxVol), 1.0)));
+    glUniform3fv(loc("uBoxCentreWorld"), 1, &boxCentre[0]);
     glUniform1i(loc("uUseBricks"), useBricks ? 1 : 0);
     glm::vec3 brickMm(glm::dvec3(brickSize_) * vol.spacingMm);
     glUniform3fv(loc("uBrickMm"), 1, &brickMm[0]);
     glUniform3i(loc("uBrickCount"), brickCount_.x, brickCount_.y, brickCount_.z);
     glUniform1i(loc("uMode"), glslModeIndex(s.mode));
     glUniform1f(loc("uStep"), static_cast<float>(step));
+    // The lo parts of the double inputs of the ray setup.
+    glm::mat4 w2vLo(f.worldToVolume - glm::dmat4(glm::mat4(f.worldToVolume)));
+    glUniformMatrix4fv(loc("uWorldToVolumeLo"), 1, GL_FALSE, &w2vLo[0][0]);
+    glm::vec3 boxMinLo = hiLo(f.boxMinVol).second, boxMaxLo = hiLo(f.boxMaxVol).second;
+    glUniform3fv(loc("uBoxMinLo"), 1, &boxMinLo[0]);
+    glUniform3fv(loc("uBoxMaxLo"), 1, &boxMaxLo[0]);
+    std::vector<glm::vec4> planesLo(6, glm::vec4(0.0f));
+    for (std::size_t i = 0; i < s.clipPlanes.size() && i < 6; ++i) planesLo[i] = hiLo(s.clipPlanes[i]).second;
+    glUniform4fv(loc("uClipPlanesLo"), 6, &planesLo[0][0]);
+    glUniform1f(loc("uStepLo"), static_cast<float>(step - static_cast<float>(step)));
     glUniform1f(loc("uEarlyTermination"), static_cast<float>(s.earlyTermination));
     glUniform1i(loc("uShading"), s.shading ? 1 : 0);
     glUniform1i(loc("uJitter"), s.jitter ? 1 : 0);
@@ -448,114 +759,113 @@ class RaycastRenderer final : public GlVolumeRenderer {
     } else {
       glUniform1i(loc("uTfCount"), 0);
     }
+    fixedViewLoc_ = loc("uFixedView");
 
     // A second colour attachment of the bound render target receives the
-    // sample count per pixel; it is detached again before returning.
-    glBindTexture(GL_TEXTURE_2D, samplesTexture_);
-    if (samplesSize_ != glm::ivec2(f.width, f.height)) {
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_R32F, f.width, f.height, 0, GL_RED, GL_FLOAT, nullptr);
+    // sample count and the depth per pixel; endDraw() detaches it.
+    glBindTexture(GL_TEXTURE_2D, auxTexture_);
+    if (auxSize_ != glm::ivec2(f.width, f.height)) {
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RG32F, f.width, f.height, 0, GL_RG, GL_FLOAT, nullptr);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      samplesSize_ = glm::ivec2(f.width, f.height);
+      auxSize_ = glm::ivec2(f.width, f.height);
     }
     glBindTexture(GL_TEXTURE_2D, 0);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, samplesTexture_, 0);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, auxTexture_, 0);
     const GLenum both[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
     glDrawBuffers(2, both);
-    const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-    glClearBufferfv(GL_COLOR, 1, zero);
-
+    clearAux();
     glDisable(GL_BLEND);
+    return true;
+  }
+
+  // Samples 0, depth -1 (none) wherever no fragment is written.
+  static void clearAux() {
+    const float none[4] = {0.0f, -1.0f, 0.0f, 0.0f};
+    glClearBufferfv(GL_COLOR, 1, none);
+  }
+
+  // Both attachments back to their cleared state, between the images of a plan.
+  static void clearTarget() {
+    const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    glClearBufferfv(GL_COLOR, 0, zero);
+    clearAux();
+  }
+
+  // One pass over the bound target: every column from view fixedView, or
+  // (-1) each from the column texture. Reads the samples and depth back
+  // (depth_, top row first) and returns the samples.
+  double drawImage(const FrameSetup& f, int fixedView) {
+    glUniform1i(fixedViewLoc_, fixedView);
     glBindVertexArray(quadVao_);
     glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
     glBindVertexArray(0);
-
-    std::vector<float> counts(static_cast<std::size_t>(f.width) * f.height);
+    std::vector<glm::vec2> aux(static_cast<std::size_t>(f.width) * f.height);
     glReadBuffer(GL_COLOR_ATTACHMENT1);
     glPixelStorei(GL_PACK_ALIGNMENT, 4);
-    glReadPixels(0, 0, f.width, f.height, GL_RED, GL_FLOAT, counts.data());
+    glReadPixels(0, 0, f.width, f.height, GL_RG, GL_FLOAT, aux.data());
     glReadBuffer(GL_COLOR_ATTACHMENT0);
-    glDrawBuffers(1, both);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, 0, 0);
-    glUseProgram(0);
-    checkGlError("raycast draw");
     double samples = 0.0;
-    for (float c : counts) samples += c;
+    depth_.emplace(f.width, f.height);
+    for (int y = 0; y < f.height; ++y)
+      for (int x = 0; x < f.width; ++x) {
+        const glm::vec2& a = aux[static_cast<std::size_t>(f.height - 1 - y) * f.width + x];
+        samples += a.x;
+        depth_->at(x, y) = a.y < 0.0f ? kInf : a.y;
+      }
     return samples;
   }
 
- private:
-  static void bindTexture(int unit, GLenum target, GLuint texture) {
-    glActiveTexture(GL_TEXTURE0 + unit);
-    glBindTexture(target, texture);
+  void endDraw() {
+    const GLenum first = GL_COLOR_ATTACHMENT0;
+    glDrawBuffers(1, &first);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, 0, 0);
+    glUseProgram(0);
+    checkGlError("raycast draw");
   }
 
-  // How far a GPU sample's classification can reach beyond the exact data
-  // interval: two lookup-table cells over the table's span (the volume's
-  // range), which also covers the 16-bit texture's rounding.
-  double valueMargin() const {
-    const Volume& v = volume();
-    double span = std::max(static_cast<double>(v.maxValue) - v.minValue, 1.0);
-    return 2.0 * span / kTfTableCells;
+  // The views' ray descriptions, one row each.
+  void uploadViews(const std::vector<RayDescription>& table) {
+    glActiveTexture(GL_TEXTURE7);
+    glBindTexture(GL_TEXTURE_2D, viewsTexture_);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    int rows = static_cast<int>(table.size());
+    if (viewRows_ != rows) {
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, 12, rows, 0, GL_RGBA, GL_FLOAT, table.data());
+      setNearest2D();
+      viewRows_ = rows;
+    } else {
+      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, 12, rows, GL_RGBA, GL_FLOAT, table.data());
+    }
+    glActiveTexture(GL_TEXTURE0);
   }
 
-  // The rays through the pixel centres (world mm), and per ray the number
-  // of segments the reference would use: N = ceil(L / step) for the length
-  // L (mm) of the ray inside the cropped box and the clip planes, 0 where
-  // it misses them. Cut exactly as ReferenceRenderer.cpp does, in double.
-  void uploadRays(const FrameSetup& f, double step) {
+  // Views with neither PoleRays nor a matrix: the rays through the pixel
+  // centres (world mm), from View::ray on the CPU, as hi / lo texel pairs.
+  void uploadRays(const FrameSetup& f) {
     const View& view = *f.view;
     const int w = f.width, h = f.height;
-    const auto& planes = f.settings->clipPlanes;
-    std::vector<glm::vec3> origins(static_cast<std::size_t>(w) * h);
-    std::vector<glm::vec4> directions(origins.size());
+    std::vector<glm::vec3> origins(static_cast<std::size_t>(2 * w) * h), directions(origins.size());
     for (int y = 0; y < h; ++y) {
-      std::size_t row = static_cast<std::size_t>(h - 1 - y) * w;  // GL: bottom row first
+      std::size_t row = static_cast<std::size_t>(h - 1 - y) * 2 * w;  // GL: bottom row first
       for (int x = 0; x < w; ++x) {
         Ray r = view.ray(x + 0.5, y + 0.5);
-        double count = 0.0, mmPerT = glm::length(r.direction);
-        glm::dvec3 o(f.worldToVolume * glm::dvec4(r.origin, 1.0)), d(f.worldToVolume * glm::dvec4(r.direction, 0.0));
-        double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
-        bool hit = mmPerT > 0.0 && std::isfinite(mmPerT);
-        for (int a = 0; a < 3 && hit; ++a) {
-          if (d[a] == 0.0) {
-            hit = o[a] >= f.boxMinVol[a] && o[a] <= f.boxMaxVol[a];
-            continue;
-          }
-          double ta = (f.boxMinVol[a] - o[a]) / d[a], tb = (f.boxMaxVol[a] - o[a]) / d[a];
-          if (ta > tb) std::swap(ta, tb);
-          t0 = std::max(t0, ta);
-          t1 = std::min(t1, tb);
-        }
-        for (std::size_t i = 0; i < planes.size() && hit; ++i) {
-          glm::dvec3 nrm(planes[i]);
-          double at0 = glm::dot(nrm, r.origin) + planes[i].w, slope = glm::dot(nrm, r.direction);
-          if (slope == 0.0) hit = at0 >= 0.0;
-          else if (slope > 0.0) t0 = std::max(t0, -at0 / slope);
-          else t1 = std::min(t1, -at0 / slope);
-        }
-        if (hit && t0 < t1 && std::isfinite(t1))
-          count = std::max(std::ceil((t1 - t0) * mmPerT / step - 1e-9), 1.0);
-        origins[row + x] = glm::vec3(r.origin);
-        directions[row + x] = glm::vec4(glm::vec3(r.direction), static_cast<float>(count));
+        std::tie(origins[row + 2 * x], origins[row + 2 * x + 1]) = hiLo(r.origin);
+        std::tie(directions[row + 2 * x], directions[row + 2 * x + 1]) = hiLo(r.direction);
       }
     }
     bool resize = raySize_ != glm::ivec2(w, h);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-    glActiveTexture(GL_TEXTURE3);
-    glBindTexture(GL_TEXTURE_2D, originTexture_);
-    if (resize) {
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, w, h, 0, GL_RGB, GL_FLOAT, origins.data());
-      setNearest2D();
-    } else {
-      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGB, GL_FLOAT, origins.data());
-    }
-    glBindTexture(GL_TEXTURE_2D, directionTexture_);
-    if (resize) {
-      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w, h, 0, GL_RGBA, GL_FLOAT, directions.data());
-      setNearest2D();
-    } else {
-      glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, directions.data());
+    for (auto [unit, texture, data] : {std::tuple{3, originTexture_, origins.data()},
+                                       std::tuple{4, directionTexture_, directions.data()}}) {
+      glActiveTexture(GL_TEXTURE0 + unit);
+      glBindTexture(GL_TEXTURE_2D, texture);
+      if (resize) {
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, 2 * w, h, 0, GL_RGB, GL_FLOAT, data);
+        setNearest2D();
+      } else {
+        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, 2 * w, h, GL_RGB, GL_FLOAT, data);
+      }
     }
     glActiveTexture(GL_TEXTURE0);
     raySize_ = glm::ivec2(w, h);
@@ -634,8 +944,11 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
   GLuint quadVao_ = 0;
   GLuint originTexture_ = 0, directionTexture_ = 0, brickRangeTexture_ = 0, brickEmptyTexture_ = 0,
-         samplesTexture_ = 0;
-  glm::ivec2 raySize_{0}, samplesSize_{0};
+         auxTexture_ = 0, viewsTexture_ = 0, columnTexture_ = 0;
+  glm::ivec2 raySize_{0}, auxSize_{0};
+  int viewRows_ = 0, columnWidth_ = 0;  // sizes of the views and column textures
+  GLint fixedViewLoc_ = -1;
+  std::optional<ImageGray> depth_;      // of the last drawImage()
   int brickSize_ = 0;       // brick size of brickRange_
   int emptyBrickSize_ = 0;  // brick size the empty-brick texture was classified for (0: stale)
   glm::ivec3 brickCount_{1};
