@@ -1,13 +1,15 @@
 # renderer core: volumes, readers, transfer functions, images, cameras,
-# the CPU reference renderer. No GL in its headers or sources.
-file(GLOB SLITVIEW_RENDERER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# the CPU reference renderer and the cpu method (src/cpu). No GL in its headers or sources.
+file(GLOB SLITVIEW_RENDERER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp)
 add_library(slitview_renderer STATIC ${SLITVIEW_RENDERER_SOURCES})
 add_library(slitview::renderer ALIAS slitview_renderer)
-target_include_directories(slitview_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(slitview_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                             PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(slitview_renderer PRIVATE SLITVIEW_DATA_DIR="${SLITVIEW_DATA_DIR}")
 target_link_libraries(slitview_renderer
   PUBLIC glm::glm Threads::Threads
-  PRIVATE slitview_warnings nlohmann_json::nlohmann_json PkgConfig::OIIO ZLIB::ZLIB
+  PRIVATE slitview_warnings nlohmann_json::nlohmann_json PkgConfig::OIIO ZLIB::ZLIB TBB::tbb PkgConfig::HWY
           gdcmMSFF gdcmDSED gdcmCommon)
 target_include_directories(slitview_renderer PRIVATE ${GDCM_INCLUDE_DIRS})
 
@@ -24,4 +26,17 @@ target_link_libraries(slitview_renderer_gl
 if(SLITVIEW_WITH_GLFW)
   target_link_libraries(slitview_renderer_gl PRIVATE glfw)
   target_compile_definitions(slitview_renderer_gl PRIVATE SLITVIEW_WITH_GLFW=1)
+endif()
+
+# bench_renderer_cpu: the cpu method's samples/s against the machine's trilinear peak.
+if(SLITVIEW_WITH_BENCHMARKS)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_executable(bench_renderer_cpu ${CMAKE_CURRENT_SOURCE_DIR}/bench/cpu_bench.cpp)
+    target_include_directories(bench_renderer_cpu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+    target_link_libraries(bench_renderer_cpu PRIVATE slitview_renderer slitview_multiview slitview_warnings
+                          benchmark::benchmark)
+  else()
+    message(STATUS "Google Benchmark not found: bench_renderer_cpu is not built")
+  endif()
 endif()

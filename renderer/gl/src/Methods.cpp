@@ -2,16 +2,18 @@
 #include "slitview/gl/Methods.h"
 
 #include "GlVolumeRenderer.h"
+#include "slitview/renderer/CpuRenderer.h"
 #include "slitview/renderer/Error.h"
 
 namespace slitview::gl {
 
-std::vector<std::string> rendererNames() { return {"reference", "raycast", "slices2d", "slices3d", "splat"}; }
+std::vector<std::string> rendererNames() { return {"reference", "cpu", "raycast", "slices2d", "slices3d", "splat"}; }
 
-bool rendererNeedsGl(const std::string& name) { return name != "reference"; }
+bool rendererNeedsGl(const std::string& name) { return name != "reference" && name != "cpu"; }
 
 std::unique_ptr<Renderer> createRenderer(const std::string& name, GlContext* context) {
   if (name == "reference") return createReferenceRenderer();
+  if (name == "cpu") return createCpuRenderer();
   bool known = false;
   for (const auto& n : rendererNames()) known = known || n == name;
   if (!known) {

@@ -1,6 +1,7 @@
-// Creating renderers by name: the CPU reference and the GL methods.
+// Creating renderers by name: the CPU methods and the GL methods.
 //
 //   reference  CPU, double precision, the ground truth (no GL context needed)
+//   cpu        CPU, float SIMD packet ray casting built for multiview frames (no GL context)
 //   raycast    GL fragment-shader ray casting
 //   slices2d   GL, axis-aligned 2D-texture slice stacks
 //   slices3d   GL, 3D texture, view-aligned planes or spherical shells

@@ -1,0 +1,388 @@
+// The cpu method's SIMD kernels (see RayKernel.h), compiled once per
+// Highway target (foreach_target.h) and dispatched at run time to the best
+// one the CPU supports.
+//
+// A packet holds one ray per lane. Every iteration takes one sample per
+// active lane: a lane whose next sample lies in a skippable brick first
+// jumps to its first sample beyond that brick, and a lane leaves the packet
+// when its samples run out or (composite) its opacity reaches the early
+// termination threshold. The packet ends when every lane has left.
+//
+// int16 volumes: one 32-bit gather at the byte offset of voxel (i, j, k)
+// returns voxels (i, j, k) and (i + 1, j, k) in its low and high halves
+// (little endian), so the 8 trilinear corners cost 4 gathers.
+
+// SSSE3 adds nothing over SSE4 here: one target less to compile.
+#define HWY_DISABLED_TARGETS HWY_SSSE3
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/RayKernel.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+#include <hwy/contrib/math/math-inl.h>
+
+#include <cmath>
+#include <limits>
+
+#include "cpu/RayKernel.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace slitview::cpu {
+namespace HWY_NAMESPACE {
+namespace {
+
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MF = hn::Mask<DF>;
+
+// Trilinear reconstruction at voxel coordinates (x, y, z), clamped to the
+// volume (Volume::sampleTrilinear in float).
+class Sampler {
+ public:
+  explicit Sampler(const KernelVolume& v)
+      : v_(v),
+        hiX_(hn::Set(df_, v.hiX)),
+        hiY_(hn::Set(df_, v.hiY)),
+        hiZ_(hn::Set(df_, v.hiZ)),
+        strideY_(hn::Set(di_, v.strideY)),
+        strideZ_(hn::Set(di_, v.strideZ)) {}
+
+  VF operator()(VF x, VF y, VF z) const {
+    const VF zero = hn::Zero(df_);
+    x = hn::Min(hn::Max(x, zero), hiX_);
+    y = hn::Min(hn::Max(y, zero), hiY_);
+    z = hn::Min(hn::Max(z, zero), hiZ_);
+    const VF x0 = hn::Floor(x), y0 = hn::Floor(y), z0 = hn::Floor(z);
+    const VF fx = hn::Sub(x, x0), fy = hn::Sub(y, y0), fz = hn::Sub(z, z0);
+    const VI idx = hn::Add(hn::ConvertTo(di_, x0),
+                           hn::Add(hn::Mul(hn::ConvertTo(di_, y0), strideY_), hn::Mul(hn::ConvertTo(di_, z0), strideZ_)));
+    VF c00a, c00b, c10a, c10b, c01a, c01b, c11a, c11b;
+    if (v_.voxels16 != nullptr) {
+      const std::int32_t* base = reinterpret_cast<const std::int32_t*>(v_.voxels16);
+      const VI off = hn::Add(idx, idx);  // bytes
+      const VI offY = hn::Add(strideY_, strideY_), offZ = hn::Add(strideZ_, strideZ_);
+      const VI w00 = hn::GatherOffset(di_, base, off);
+      const VI w10 = hn::GatherOffset(di_, base, hn::Add(off, offY));
+      const VI w01 = hn::GatherOffset(di_, base, hn::Add(off, offZ));
+      const VI w11 = hn::GatherOffset(di_, base, hn::Add(hn::Add(off, offY), offZ));
+      c00a = low(w00), c00b = high(w00), c10a = low(w10), c10b = high(w10);
+      c01a = low(w01), c01b = high(w01), c11a = low(w11), c11b = high(w11);
+    } else {
+      const float* p = v_.voxels32;
+      const VI one = hn::Set(di_, 1);
+      const VI i10 = hn::Add(idx, strideY_), i01 = hn::Add(idx, strideZ_), i11 = hn::Add(i10, strideZ_);
+      c00a = hn::GatherIndex(df_, p, idx), c00b = hn::GatherIndex(df_, p, hn::Add(idx, one));
+      c10a = hn::GatherIndex(df_, p, i10), c10b = hn::GatherIndex(df_, p, hn::Add(i10, one));
+      c01a = hn::GatherIndex(df_, p, i01), c01b = hn::GatherIndex(df_, p, hn::Add(i01, one));
+      c11a = hn::GatherIndex(df_, p, i11), c11b = hn::GatherIndex(df_, p, hn::Add(i11, one));
+    }
+    const VF c00 = lerp(c00a, c00b, fx), c10 = lerp(c10a, c10b, fx);
+    const VF c01 = lerp(c01a, c01b, fx), c11 = lerp(c11a, c11b, fx);
+    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+  }
+
+ private:
+  static VF lerp(VF a, VF b, VF f) { return hn::MulAdd(f, hn::Sub(b, a), a); }
+  VF low(VI w) const { return hn::ConvertTo(df_, hn::ShiftRight<16>(hn::ShiftLeft<16>(w))); }
+  VF high(VI w) const { return hn::ConvertTo(df_, hn::ShiftRight<16>(w)); }
+
+  const KernelVolume& v_;
+  DF df_;
+  DI di_;
+  VF hiX_, hiY_, hiZ_;
+  VI strideY_, strideZ_;
+};
+
+// The rays of one packet, loaded from the batch at `first`.
+struct Packet {
+  VF baseX, baseY, baseZ, stepX, stepY, stepZ, samples;
+  Packet(const RayBatch& b, int first, DF df)
+      : baseX(hn::LoadU(df, b.baseX + first)),
+        baseY(hn::LoadU(df, b.baseY + first)),
+        baseZ(hn::LoadU(df, b.baseZ + first)),
+        stepX(hn::LoadU(df, b.stepX + first)),
+        stepY(hn::LoadU(df, b.stepY + first)),
+        stepZ(hn::LoadU(df, b.stepZ + first)),
+        samples(hn::LoadU(df, b.samples + first)) {}
+};
+
+// Empty-space skipping: moves lanes (in `active`) whose sample k lies in a
+// skippable brick to their first sample past that brick; returns the new k.
+class Skipper {
+ public:
+  explicit Skipper(const KernelBricks& b)
+      : b_(b),
+        inv_(hn::Set(df_, 1.0f / b.size)),
+        size_(hn::Set(df_, b.size)),
+        lastX_(hn::Set(df_, static_cast<float>(b.countX - 1))),
+        lastY_(hn::Set(df_, static_cast<float>(b.countY - 1))),
+        lastZ_(hn::Set(df_, static_cast<float>(b.countZ - 1))),
+        countX_(hn::Set(di_, b.countX)),
+        countXY_(hn::Set(di_, b.countX * b.countY)) {}
+
+  bool enabled() const { return b_.skip != nullptr; }
+
+  // x, y, z: the lanes' sample positions at k.
+  VF skip(const Packet& p, VF k, VF x, VF y, VF z, MF active) const {
+    const VF zero = hn::Zero(df_);
+    const VF bx = hn::Min(hn::Floor(hn::Mul(hn::Max(x, zero), inv_)), lastX_);
+    const VF by = hn::Min(hn::Floor(hn::Mul(hn::Max(y, zero), inv_)), lastY_);
+    const VF bz = hn::Min(hn::Floor(hn::Mul(hn::Max(z, zero), inv_)), lastZ_);
+    const VI index = hn::Add(hn::ConvertTo(di_, bx),
+                             hn::Add(hn::Mul(hn::ConvertTo(di_, by), countX_), hn::Mul(hn::ConvertTo(di_, bz), countXY_)));
+    const VI flag = hn::GatherIndex(di_, b_.skip, hn::IfThenElseZero(hn::RebindMask(di_, active), index));
+    const MF empty = hn::And(active, hn::RebindMask(df_, hn::Ne(flag, hn::Zero(di_))));
+    if (hn::AllFalse(df_, empty)) return k;
+    // Steps (in units of k) to where the ray leaves the brick along each
+    // axis; the volume's outer bricks reach to infinity (clamping puts every
+    // outside sample in them).
+    const VF steps = hn::Min(exitSteps(x, p.stepX, bx, lastX_),
+                             hn::Min(exitSteps(y, p.stepY, by, lastY_), exitSteps(z, p.stepZ, bz, lastZ_)));
+    // The first sample strictly beyond the exit, at least one step on.
+    const VF next = hn::Add(k, hn::Max(hn::Floor(hn::Add(steps, hn::Set(df_, 1.0f))), hn::Set(df_, 1.0f)));
+    return hn::IfThenElse(empty, next, k);
+  }
+
+ private:
+  VF exitSteps(VF u, VF du, VF brick, VF last) const {
+    const VF inf = hn::Set(df_, std::numeric_limits<float>::infinity());
+    const VF zero = hn::Zero(df_);
+    const MF up = hn::Gt(du, zero), down = hn::Lt(du, zero);
+    const VF hiFace = hn::IfThenElse(hn::Eq(brick, last), inf, hn::Mul(hn::Add(brick, hn::Set(df_, 1.0f)), size_));
+    const VF loFace = hn::IfThenElse(hn::Eq(brick, zero), hn::Neg(inf), hn::Mul(brick, size_));
+    const VF face = hn::IfThenElse(up, hiFace, loFace);
+    const VF t = hn::Div(hn::Sub(face, u), du);
+    return hn::IfThenElse(hn::Or(up, down), t, inf);
+  }
+
+  const KernelBricks& b_;
+  DF df_;
+  DI di_;
+  VF inv_, size_, lastX_, lastY_, lastZ_;
+  VI countX_, countXY_;
+};
+
+// Renderer.h's shading of colour (r, g, b) at voxel coordinates (x, y, z).
+void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, const RayBatch& b, int first, VF& r,
+           VF& g, VF& bl) {
+  const DF df;
+  const VF one = hn::Set(df, 1.0f);
+  const VF dx = hn::Sub(sample(hn::Add(x, one), y, z), sample(hn::Sub(x, one), y, z));
+  const VF dy = hn::Sub(sample(x, hn::Add(y, one), z), sample(x, hn::Sub(y, one), z));
+  const VF dz = hn::Sub(sample(x, y, hn::Add(z, one)), sample(x, y, hn::Sub(z, one)));
+  const float* m = s.gradientToWorld;
+  auto row = [&](int i) {
+    return hn::MulAdd(hn::Set(df, m[i]), dx, hn::MulAdd(hn::Set(df, m[3 + i]), dy, hn::Mul(hn::Set(df, m[6 + i]), dz)));
+  };
+  VF gx = row(0), gy = row(1), gz = row(2);
+  const VF len = hn::Sqrt(hn::MulAdd(gx, gx, hn::MulAdd(gy, gy, hn::Mul(gz, gz))));
+  const MF shaded = hn::Gt(len, hn::Set(df, s.epsilon));
+  const VF inv = hn::Div(hn::Neg(one), hn::IfThenElse(shaded, len, one));  // N = -grad / |grad|
+  VF nx = hn::Mul(gx, inv), ny = hn::Mul(gy, inv), nz = hn::Mul(gz, inv);
+  const VF vx = hn::LoadU(df, b.viewX + first), vy = hn::LoadU(df, b.viewY + first), vz = hn::LoadU(df, b.viewZ + first);
+  const VF facing = hn::MulAdd(nx, vx, hn::MulAdd(ny, vy, hn::Mul(nz, vz)));
+  const VF flip = hn::IfThenElse(hn::Lt(facing, hn::Zero(df)), hn::Neg(one), one);  // two-sided
+  nx = hn::Mul(nx, flip), ny = hn::Mul(ny, flip), nz = hn::Mul(nz, flip);
+  const VF diffuse = hn::Max(hn::Zero(df), hn::MulAdd(nx, hn::Set(df, s.light[0]),
+                                                      hn::MulAdd(ny, hn::Set(df, s.light[1]), hn::Mul(nz, hn::Set(df, s.light[2])))));
+  const VF hx = hn::LoadU(df, b.halfX + first), hy = hn::LoadU(df, b.halfY + first), hz = hn::LoadU(df, b.halfZ + first);
+  VF spec = hn::Max(hn::Zero(df), hn::MulAdd(nx, hx, hn::MulAdd(ny, hy, hn::Mul(nz, hz))));
+  for (int i = 0; i < 5; ++i) spec = hn::Mul(spec, spec);  // ^32
+  const VF lit = hn::MulAdd(hn::Set(df, 0.75f), diffuse, hn::Set(df, 0.25f));
+  const VF add = hn::Mul(hn::Set(df, 0.25f), spec);
+  auto apply = [&](VF c) {
+    return hn::IfThenElse(shaded, hn::Min(hn::Max(hn::MulAdd(c, lit, add), hn::Zero(df)), one), c);
+  };
+  r = apply(r), g = apply(g), bl = apply(bl);
+}
+
+// Front-to-back emission-absorption of one packet.
+void compositePacket(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const RayBatch& b,
+                     int first) {
+  const DF df;
+  const DI di;
+  const Packet p(b, first, df);
+  const VF h = hn::LoadU(df, b.stepMm + first), start = hn::LoadU(df, b.startMm + first);
+  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF stopAt = hn::Set(df, prm.earlyTermination);
+  const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
+  const VI tableLast = hn::Set(di, prm.table.last);
+  const float* entries = prm.table.entries;
+  VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero;
+  const VF gradientSamples = hn::Set(df, prm.shading.enabled ? 7.0f : 1.0f);
+  MF active = hn::Lt(k, p.samples);
+  while (!hn::AllFalse(df, active)) {
+    VF x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+    if (skipper.enabled()) {
+      const VF moved = skipper.skip(p, k, x, y, z, active);
+      active = hn::And(active, hn::Lt(moved, p.samples));
+      k = moved;
+      x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+    }
+    const VF v = sample(x, y, z);
+    const VI entry = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
+    const VI e4 = hn::ShiftLeft<2>(entry);
+    const VF tau = hn::GatherIndex(df, entries, e4);
+    const MF emits = hn::And(active, hn::Gt(tau, zero));
+    taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+    if (!hn::AllFalse(df, emits)) {
+      VF cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
+      VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
+      VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+      if (prm.shading.enabled) {
+        shade(prm.shading, sample, x, y, z, b, first, cr, cg, cb);
+        taken = hn::Add(taken, hn::IfThenElseZero(emits, hn::Sub(gradientSamples, one)));
+      }
+      const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, h)))));
+      const VF trans = hn::Sub(one, alpha);
+      const VF w = hn::Mul(trans, a);
+      const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
+      if (!hn::AllFalse(df, crosses)) {
+        // Where inside the segment the opacity reaches 0.5: trans exp(-tau u) = 0.5.
+        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
+                             hn::IfThenElse(crosses, tau, one));
+        depth = hn::IfThenElse(crosses, hn::Add(hn::MulAdd(k, h, start), hn::Min(hn::Max(u, zero), h)), depth);
+      }
+      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
+      alpha = hn::Add(alpha, w);
+    }
+    k = hn::Add(k, one);
+    active = hn::And(active, hn::And(hn::Lt(k, p.samples), hn::Lt(alpha, stopAt)));
+  }
+  hn::StoreU(r, df, b.r + first);
+  hn::StoreU(g, df, b.g + first);
+  hn::StoreU(bl, df, b.b + first);
+  hn::StoreU(alpha, df, b.a + first);
+  hn::StoreU(depth, df, b.depth + first);
+  hn::StoreU(taken, df, b.taken + first);
+}
+
+// Maximum / minimum (sign -1) intensity: the extreme sample and its index
+// (the first of equal ones); average: the mean.
+void intensityPacket(const KernelParams& prm, const Sampler& sample, const RayBatch& b, int first) {
+  const DF df;
+  const Packet p(b, first, df);
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df);
+  const bool average = prm.mode == KernelMode::Average;
+  const VF sign = hn::Set(df, prm.mode == KernelMode::Minimum ? -1.0f : 1.0f);
+  VF best = hn::Set(df, -std::numeric_limits<float>::infinity()), bestK = zero, sum = zero, k = zero;
+  MF active = hn::Lt(k, p.samples);
+  while (!hn::AllFalse(df, active)) {
+    const VF v = sample(hn::MulAdd(k, p.stepX, p.baseX), hn::MulAdd(k, p.stepY, p.baseY), hn::MulAdd(k, p.stepZ, p.baseZ));
+    if (average) {
+      sum = hn::Add(sum, hn::IfThenElseZero(active, v));
+    } else {
+      const MF better = hn::And(active, hn::Gt(hn::Mul(sign, v), best));
+      best = hn::IfThenElse(better, hn::Mul(sign, v), best);
+      bestK = hn::IfThenElse(better, k, bestK);
+    }
+    k = hn::Add(k, one);
+    active = hn::And(active, hn::Lt(k, p.samples));
+  }
+  const VF n = hn::Max(p.samples, one);
+  hn::StoreU(average ? hn::Div(sum, n) : hn::Mul(sign, best), df, b.r + first);
+  hn::StoreU(bestK, df, b.best + first);
+  hn::StoreU(p.samples, df, b.taken + first);
+}
+
+// Isosurface: the first sample at or above the iso value.
+void isoPacket(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const RayBatch& b, int first) {
+  const DF df;
+  const Packet p(b, first, df);
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df), level = hn::Set(df, prm.isoValue);
+  VF hit = hn::Set(df, -1.0f), taken = zero, k = zero;
+  MF active = hn::Lt(k, p.samples);
+  while (!hn::AllFalse(df, active)) {
+    VF x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+    // Skipped samples lie below the level (their brick's largest value
+    // does); the refinement brackets a hit with the sample position before
+    // it, taken or not.
+    if (skipper.enabled()) {
+      const VF moved = skipper.skip(p, k, x, y, z, active);
+      active = hn::And(active, hn::Lt(moved, p.samples));
+      k = moved;
+      x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+    }
+    const VF v = sample(x, y, z);
+    taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+    const MF found = hn::And(active, hn::Ge(v, level));
+    hit = hn::IfThenElse(found, k, hit);
+    k = hn::Add(k, one);
+    active = hn::And(hn::AndNot(found, active), hn::Lt(k, p.samples));
+  }
+  hn::StoreU(hit, df, b.best + first);
+  hn::StoreU(taken, df, b.taken + first);
+}
+
+}  // namespace
+
+void MarchRays(const KernelParams& prm, const RayBatch& b) {
+  const Sampler sample(prm.volume);
+  const Skipper skipper(prm.bricks);
+  const int lanes = static_cast<int>(hn::Lanes(DF()));
+  for (int first = 0; first < b.count; first += lanes) {
+    switch (prm.mode) {
+      case KernelMode::Composite: compositePacket(prm, sample, skipper, b, first); break;
+      case KernelMode::Maximum:
+      case KernelMode::Minimum:
+      case KernelMode::Average: intensityPacket(prm, sample, b, first); break;
+      case KernelMode::Iso: isoPacket(prm, sample, skipper, b, first); break;
+    }
+  }
+}
+
+double TrilinearLines(const KernelVolume& volume, int lines, int samplesPerLine, const float* start,
+                      const float* lineOffset, const float* step) {
+  const DF df;
+  const Sampler sample(volume);
+  const int lanes = static_cast<int>(hn::Lanes(df));
+  const VF iota = hn::Iota(df, 0.0f);
+  VF sum = hn::Zero(df);
+  for (int first = 0; first < lines; first += lanes) {
+    const VF line = hn::Add(iota, hn::Set(df, static_cast<float>(first)));
+    const VF x0 = hn::MulAdd(line, hn::Set(df, lineOffset[0]), hn::Set(df, start[0]));
+    const VF y0 = hn::MulAdd(line, hn::Set(df, lineOffset[1]), hn::Set(df, start[1]));
+    const VF z0 = hn::MulAdd(line, hn::Set(df, lineOffset[2]), hn::Set(df, start[2]));
+    VF k = hn::Zero(df);
+    for (int i = 0; i < samplesPerLine; ++i) {
+      sum = hn::Add(sum, sample(hn::MulAdd(k, hn::Set(df, step[0]), x0), hn::MulAdd(k, hn::Set(df, step[1]), y0),
+                                hn::MulAdd(k, hn::Set(df, step[2]), z0)));
+      k = hn::Add(k, hn::Set(df, 1.0f));
+    }
+  }
+  return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, sum)));
+}
+
+const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
+int Lanes() { return static_cast<int>(hn::Lanes(DF())); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace slitview::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace slitview::cpu {
+
+HWY_EXPORT(MarchRays);
+HWY_EXPORT(TrilinearLines);
+HWY_EXPORT(TargetName);
+HWY_EXPORT(Lanes);
+
+void marchRays(const KernelParams& params, const RayBatch& batch) { HWY_DYNAMIC_DISPATCH(MarchRays)(params, batch); }
+
+double trilinearLines(const KernelVolume& volume, int lines, int samplesPerLine, const float start[3],
+                      const float lineOffset[3], const float step[3]) {
+  return HWY_DYNAMIC_DISPATCH(TrilinearLines)(volume, lines, samplesPerLine, start, lineOffset, step);
+}
+
+const char* kernelTargetName() { return HWY_DYNAMIC_DISPATCH(TargetName)(); }
+int kernelLanes() { return HWY_DYNAMIC_DISPATCH(Lanes)(); }
+
+}  // namespace slitview::cpu
+#endif

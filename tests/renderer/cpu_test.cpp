@@ -1,0 +1,347 @@
+// The cpu method against the CPU reference: every mode on the Shepp-Logan
+// phantom and on the CT head (every second voxel, int16), clip planes and
+// crop boxes, depth; empty-space skipping leaves the image unchanged;
+// renderPlan on the shutter frames of hybrid and eye views equals render()
+// per view composed column by column; the output does not depend on the
+// thread count or the run.
+//
+// cpu samples at the reference's points (same explicit stepMm, early
+// termination off), so what differs is float against double and the
+// 8192-entry transfer-function table. The issue's bound is 2/255 per
+// channel; the measured values are printed next to each check.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "GlTestSupport.h"
+#include "TestSupport.h"
+#include "slitview/multiview/Frames.h"
+#include "slitview/multiview/Projection.h"
+#include "slitview/renderer/CpuRenderer.h"
+#include "slitview/renderer/Error.h"
+#include "slitview/renderer/Parallel.h"
+#include "slitview/renderer/Renderer.h"
+
+using namespace slitview;
+
+namespace {
+
+constexpr double k255 = 1.0 / 255.0;
+constexpr double kIssueBound = 2.0 * k255;
+
+std::shared_ptr<const Volume> phantom() { return test::sheppLoganVolume(64); }
+std::shared_ptr<const Volume> ctHead() { return test::ctHeadEverySecondVoxel(); }
+
+Scene ctScene() {
+  return test::centredScene(*ctHead(), glm::rotate(glm::dmat4(1.0), glm::radians(-90.0), glm::dvec3(1.0, 0.0, 0.0)));
+}
+
+MatrixView orbit(int size, double azimuth, double elevation, double distance) {
+  return MatrixView(orbitMatrix(glm::dvec3(0.0), azimuth, elevation, distance, 30.0, 1.0, 50.0, 2000.0), size, size);
+}
+
+std::unique_ptr<Renderer> cpuFor(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf) {
+  auto r = createCpuRenderer();
+  r->setVolume(vol);
+  r->setTransferFunction(tf);
+  return r;
+}
+
+// The reference's explicit step, early termination off: cpu takes the same samples.
+RenderSettings sameSamples(const Volume& vol, const Scene& scene, RenderMode mode = RenderMode::Composite) {
+  RenderSettings s;
+  s.mode = mode;
+  s.stepMm = 0.5 * defaultStepMm(vol, scene);
+  s.earlyTermination = 1.0;
+  return s;
+}
+
+bool sameImages(const ImageRGBA& a, const ImageRGBA& b) {
+  return a.width == b.width && a.height == b.height && a.pixels == b.pixels;
+}
+
+// cpu against the reference within `bound` per channel; prints the error.
+RenderResult compare(const std::string& name, const std::shared_ptr<const Volume>& vol, const TransferFunction& tf,
+                     const View& view, const Scene& scene, const RenderSettings& s, double bound = kIssueBound) {
+  auto cpu = cpuFor(vol, tf)->render(view, scene, s, {});
+  auto ref = test::referenceRender(vol, tf, view, scene, s);
+  ImageDiff d = compareImages(cpu.image, ref.image);
+  // Depth: where both reach opacity 0.5 (or hit), within one step.
+  int both = 0, close = 0;
+  for (std::size_t i = 0; i < cpu.depth->pixels.size(); ++i) {
+    float a = cpu.depth->pixels[i], b = ref.depth->pixels[i];
+    if (std::isinf(a) != std::isinf(b)) continue;
+    if (std::isinf(a)) continue;
+    ++both;
+    if (std::abs(a - b) <= s.stepMm + 1e-3) ++close;
+  }
+  std::printf("[cpu] %-26s max abs %.3f/255  rmse %.5f/255  depth within a step %d of %d  samples %.3g (reference %.3g)\n",
+              name.c_str(), d.maxAbs * 255.0, d.rmse * 255.0, close, both, cpu.stats.samples, ref.stats.samples);
+  EXPECT_LE(d.maxAbs, bound) << name;
+  EXPECT_GE(close, both * 99 / 100) << name;
+  EXPECT_GT(test::coverage(ref.image), 0.1) << name;
+  if (d.maxAbs > bound) test::writeFailureImages("cpu-failures/" + name, cpu.image, ref.image);
+  return cpu;
+}
+
+struct ModeCase {
+  const char* name;
+  RenderMode mode;
+  bool shading;
+};
+const ModeCase kModes[] = {
+    {"composite", RenderMode::Composite, false},     {"composite-shaded", RenderMode::Composite, true},
+    {"mip", RenderMode::MaximumIntensity, false},    {"minip", RenderMode::MinimumIntensity, false},
+    {"average", RenderMode::AverageIntensity, false}, {"iso", RenderMode::Isosurface, false},
+};
+
+// ---------------------------------------------------------------------------
+// Against the reference.
+
+TEST(Cpu, ModesOnPhantomMatchReference) {
+  auto vol = phantom();
+  Scene scene = test::centredScene(*vol);
+  // grey-ramp: continuous, so every pixel is well-conditioned (see tests/gl/raycast_test.cpp on jumps).
+  TransferFunction tf = test::resolvedPreset(*vol, "grey-ramp");
+  MatrixView view = orbit(64, 20.0, 25.0, 420.0);
+  for (const ModeCase& m : kModes) {
+    RenderSettings s = sameSamples(*vol, scene, m.mode);
+    s.shading = m.shading;
+    s.isoValue = 0.15;
+    compare(std::string("phantom-") + m.name, vol, tf, view, scene, s);
+  }
+}
+
+TEST(Cpu, ModesOnCtHeadMatchReference) {
+  auto vol = ctHead();
+  Scene scene = ctScene();
+  MatrixView view = orbit(64, 30.0, 10.0, 650.0);
+  for (const ModeCase& m : kModes) {
+    RenderSettings s = sameSamples(*vol, scene, m.mode);
+    s.shading = m.shading;
+    s.isoValue = 400.0;  // HU: bone
+    const char* preset = m.mode == RenderMode::Composite ? "ct-skin-bone" : "ct-bone";
+    compare(std::string("ct-") + m.name, vol, test::resolvedPreset(*vol, preset), view, scene, s);
+  }
+}
+
+TEST(Cpu, ClipPlaneAndCropBoxMatchReference) {
+  auto vol = ctHead();
+  Scene scene = ctScene();
+  TransferFunction tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  MatrixView view = orbit(64, -40.0, 15.0, 650.0);
+  for (const ModeCase& m : {kModes[0], kModes[1], kModes[2], kModes[5]}) {
+    RenderSettings s = sameSamples(*vol, scene, m.mode);
+    s.shading = m.shading;
+    s.isoValue = 400.0;
+    s.clipPlanes = {glm::dvec4(0.6, 0.0, 0.8, 10.0)};  // world: keep 0.6 x + 0.8 z + 10 >= 0
+    glm::dvec3 e = vol->extentMm();
+    s.cropBoxMm = std::make_pair(glm::dvec3(0.1 * e.x, 0.0, 0.2 * e.z), glm::dvec3(0.85 * e.x, 0.9 * e.y, e.z));
+    compare(std::string("ct-clipped-cropped-") + m.name, vol, tf, view, scene, s);
+  }
+}
+
+// At default settings (the half-voxel automatic step, early termination
+// 0.99, skipping on) cpu matches the reference at that step. (The
+// reference's own default is a quarter voxel; the half-voxel step's error
+// against it is printed, not bounded: it is the step's, not cpu's.)
+TEST(Cpu, DefaultSettingsMatchReferenceAtTheSameStep) {
+  auto vol = ctHead();
+  TransferFunction tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  MatrixView view = orbit(64, 30.0, 10.0, 650.0);
+  RenderSettings s;
+  auto cpu = cpuFor(vol, tf)->render(view, ctScene(), s, {});
+  RenderSettings half = s;
+  half.stepMm = defaultStepMm(*vol, ctScene());
+  ImageDiff d = compareImages(cpu.image, test::referenceRender(vol, tf, view, ctScene(), half).image);
+  ImageDiff dq = compareImages(cpu.image, test::referenceRender(vol, tf, view, ctScene(), s).image);
+  std::printf("[cpu] default settings against the reference at the same step: max abs %.3f/255 rmse %.4f/255; "
+              "at its quarter-voxel default: max abs %.2f/255 rmse %.3f/255\n",
+              d.maxAbs * 255, d.rmse * 255, dq.maxAbs * 255, dq.rmse * 255);
+  EXPECT_LE(d.maxAbs, kIssueBound);
+}
+
+// ---------------------------------------------------------------------------
+// Empty-space skipping and early termination.
+
+TEST(Cpu, EmptySpaceSkippingLeavesTheImageUnchanged) {
+  auto vol = ctHead();
+  Scene scene = ctScene();
+  MatrixView view = orbit(64, 30.0, 10.0, 650.0);
+  for (RenderMode mode : {RenderMode::Composite, RenderMode::Isosurface}) {
+    auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-bone"));
+    RenderSettings on = sameSamples(*vol, scene, mode), off = on;
+    on.isoValue = off.isoValue = 400.0;
+    off.emptySpaceSkipping = false;
+    auto a = r->render(view, scene, on, {});
+    auto b = r->render(view, scene, off, {});
+    std::printf("[cpu] %s: samples with skipping %.3g, without %.3g\n", renderModeName(mode).c_str(), a.stats.samples,
+                b.stats.samples);
+    EXPECT_TRUE(sameImages(a.image, b.image)) << renderModeName(mode);
+    EXPECT_EQ(a.depth->pixels, b.depth->pixels) << renderModeName(mode);
+    EXPECT_LT(a.stats.samples, 0.7 * b.stats.samples) << renderModeName(mode);
+    on.brickSize = 3;  // a brick size that does not divide the volume
+    EXPECT_TRUE(sameImages(r->render(view, scene, on, {}).image, b.image)) << renderModeName(mode);
+  }
+}
+
+TEST(Cpu, EarlyTerminationStopsAtTheThreshold) {
+  auto vol = ctHead();
+  Scene scene = ctScene();
+  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  MatrixView view = orbit(64, 30.0, 10.0, 650.0);
+  RenderSettings off = sameSamples(*vol, scene), on = off;
+  on.earlyTermination = 0.95;
+  auto a = r->render(view, scene, on, {});
+  auto b = r->render(view, scene, off, {});
+  ImageDiff d = compareImages(a.image, b.image);
+  std::printf("[cpu] early termination 0.95: samples %.3g against %.3g, max abs %.2f/255\n", a.stats.samples,
+              b.stats.samples, d.maxAbs * 255);
+  EXPECT_LT(a.stats.samples, 0.9 * b.stats.samples);
+  EXPECT_LE(d.maxAbs, 0.05 + 1e-6);  // what is left behind 0.95 opacity
+}
+
+// ---------------------------------------------------------------------------
+// Plans, masks, threads.
+
+// A small display: the default preset at 96 x 64 pixels.
+multiview::DisplayGeometry smallDisplay() {
+  multiview::DisplayGeometry g = multiview::preset(multiview::defaultPresetName());
+  g.screenHeightMm = g.screenWidthMm * 64.0 / 96.0;
+  g.screenWidthPx = 96;
+  g.screenHeightPx = 64;
+  g.validate();
+  return g;
+}
+
+ImagePlan framesPlan(const multiview::DisplayGeometry& g, multiview::ProjectionModel model,
+                     const std::vector<std::unique_ptr<View>>& owners) {
+  multiview::FramePlan fp = multiview::framePlan(g, model, static_cast<int>(owners.size()));
+  ImagePlan plan;
+  plan.width = g.screenWidthPx;
+  plan.height = g.screenHeightPx;
+  for (const auto& v : owners) plan.views.push_back(v.get());
+  plan.images = fp.phases;
+  plan.columnView = fp.view;
+  return plan;
+}
+
+TEST(Cpu, PlanEqualsViewsComposedColumnByColumn) {
+  auto vol = ctHead();
+  multiview::DisplayGeometry g = smallDisplay();
+  // The head, 0.6 of the screen width across, centred on the screen plane.
+  double scale = 0.6 * g.screenWidthMm / vol->extentMm().x;
+  Scene scene = ctScene();
+  scene.volumeToWorld = glm::scale(glm::dmat4(1.0), glm::dvec3(scale)) * scene.volumeToWorld;
+  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  for (auto model : {multiview::ProjectionModel::Hybrid, multiview::ProjectionModel::Eye}) {
+    auto owners = multiview::makeViews(g, model, 8);
+    ImagePlan plan = framesPlan(g, model, owners);
+    for (RenderMode mode : {RenderMode::Composite, RenderMode::MaximumIntensity}) {
+      RenderSettings s;
+      s.mode = mode;
+      ImagePlanResult frames = r->renderPlan(plan, scene, s);
+      ASSERT_EQ(static_cast<int>(frames.images.size()), plan.images);
+      std::vector<RenderResult> views;
+      for (const View* v : plan.views) views.push_back(r->render(*v, scene, s, {}));
+      double worst = 0.0, worstDepth = 0.0;
+      for (int k = 0; k < plan.images; ++k)
+        for (int x = 0; x < plan.width; ++x) {
+          int v = plan.viewAt(k, x);
+          for (int y = 0; y < plan.height; ++y) {
+            glm::vec4 want = v >= 0 ? views[v].image.at(x, y) : glm::vec4(0.0f);
+            glm::vec4 d = glm::abs(frames.images[k].at(x, y) - want);
+            worst = std::max(worst, static_cast<double>(std::max(std::max(d.r, d.g), std::max(d.b, d.a))));
+            float wantDepth = v >= 0 ? views[v].depth->at(x, y) : std::numeric_limits<float>::infinity();
+            float gotDepth = frames.depth[k].at(x, y);
+            if (!(std::isinf(wantDepth) && std::isinf(gotDepth)))
+              worstDepth = std::max(worstDepth, static_cast<double>(std::abs(gotDepth - wantDepth)));
+          }
+        }
+      std::printf("[cpu] plan of %s frames (%s): %d images, max abs %.3g, depth %.3g mm, %.3g samples\n",
+                  multiview::projectionModelName(model).c_str(), renderModeName(mode).c_str(), plan.images, worst,
+                  worstDepth, frames.stats.samples);
+      EXPECT_LE(worst, 1e-5);
+      EXPECT_LE(worstDepth, 1e-3);
+      EXPECT_EQ(frames.stats.pixels, plan.pixels());
+    }
+  }
+}
+
+TEST(Cpu, MaskedPixelsStayBlackAndOthersMatchTheFullRender) {
+  auto vol = ctHead();
+  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  MatrixView view = orbit(48, 30.0, 10.0, 650.0);
+  PixelMask mask;
+  mask.width = mask.height = 48;
+  mask.inside.assign(48 * 48, 0);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 48; ++x) mask.inside[y * 48 + x] = (x / 5 + y) % 3 == 0;
+  RenderSettings s;
+  auto full = r->render(view, ctScene(), s, {});
+  auto masked = r->render(view, ctScene(), s, mask);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 48; ++x) {
+      glm::vec4 want = mask.contains(x, y) ? full.image.at(x, y) : glm::vec4(0.0f);
+      ASSERT_EQ(masked.image.at(x, y), want) << x << ", " << y;
+    }
+}
+
+TEST(Cpu, BitIdenticalForOneAndTwoThreadsAndAcrossRuns) {
+  auto vol = ctHead();
+  multiview::DisplayGeometry g = smallDisplay();
+  auto owners = multiview::makeViews(g, multiview::ProjectionModel::Hybrid, 8);
+  ImagePlan plan = framesPlan(g, multiview::ProjectionModel::Hybrid, owners);
+  Scene scene = ctScene();
+  scene.volumeToWorld = glm::scale(glm::dmat4(1.0), glm::dvec3(0.6 * g.screenWidthMm / vol->extentMm().x)) *
+                        scene.volumeToWorld;
+  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  for (bool shading : {false, true}) {
+    RenderSettings s;
+    s.shading = shading;
+    setThreadCount(1);
+    ImagePlanResult one = r->renderPlan(plan, scene, s);
+    RenderResult oneView = r->render(*owners[3], scene, s, {});
+    setThreadCount(2);
+    ImagePlanResult two = r->renderPlan(plan, scene, s);
+    ImagePlanResult again = r->renderPlan(plan, scene, s);
+    RenderResult twoView = r->render(*owners[3], scene, s, {});
+    setThreadCount(0);
+    for (int k = 0; k < plan.images; ++k) {
+      EXPECT_TRUE(sameImages(one.images[k], two.images[k])) << k;
+      EXPECT_TRUE(sameImages(two.images[k], again.images[k])) << k;
+      EXPECT_EQ(one.depth[k].pixels, two.depth[k].pixels) << k;
+    }
+    EXPECT_EQ(one.stats.samples, two.stats.samples);
+    EXPECT_TRUE(sameImages(oneView.image, twoView.image));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Errors and registration.
+
+TEST(Cpu, SettingsErrors) {
+  auto r = createCpuRenderer();
+  EXPECT_EQ(r->name(), "cpu");
+  MatrixView view = orbit(16, 0.0, 0.0, 650.0);
+  r->setVolume(phantom());
+  r->setTransferFunction(test::resolvedPreset(*phantom(), "grey-ramp"));
+  RenderSettings bad;
+  bad.stepMm = -1.0;
+  EXPECT_THROW(r->render(view, Scene{}, bad, {}), SettingsError);
+  Scene singular;
+  singular.volumeToWorld = glm::dmat4(0.0);
+  singular.volumeToWorld[3][3] = 1.0;
+  EXPECT_THROW(r->render(view, singular, RenderSettings{}, {}), SettingsError);
+  PixelMask wrong;
+  wrong.width = wrong.height = 3;
+  wrong.inside.assign(9, 1);
+  EXPECT_THROW(r->render(view, Scene{}, RenderSettings{}, wrong), SettingsError);
+}
+
+}  // namespace
