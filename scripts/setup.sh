@@ -14,6 +14,9 @@ packages=(
   libglfw3-dev libosmesa6-dev libegl-dev libgl-dev libglm-dev
   libopenimageio-dev libgdcm-dev zlib1g-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libhwy-dev libtbb-dev
+  # fuzzing and sanitizers (scripts/fuzz.sh, scripts/sanitize.sh): clang, its libFuzzer and sanitizer runtimes
+  clang libclang-rt-14-dev
   # data and tools
   invesalius-examples python3-pydicom mricron-data
   python3-matplotlib python3-numpy

@@ -1,6 +1,12 @@
 # One GoogleTest program per file tests/<module>/<name>_test.cpp, named
 # <module>_<name>. Tests find data through SLITVIEW_DATA_DIR and write their
 # failure images under build/tests/output.
+# libFuzzer harnesses (tests/fuzz, clang only; scripts/fuzz.sh builds and runs them).
+option(SLITVIEW_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang only)" OFF)
+if(SLITVIEW_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 find_package(GTest REQUIRED)
 include(GoogleTest)
 

@@ -20,11 +20,13 @@ struct InfoArgs {
   bool glfw = false;
 };
 
+// Every string from a file (or a file name) goes through printableText:
+// JSON needs UTF-8, and a terminal must never see raw control bytes.
 nlohmann::json volumeJson(const Volume& v) {
   nlohmann::json j;
-  j["source"] = v.source;
+  j["source"] = printableText(v.source);
   j["format"] = v.format;
-  j["description"] = v.description;
+  j["description"] = printableText(v.description);
   j["dims"] = {v.dims.x, v.dims.y, v.dims.z};
   j["spacing_mm"] = {v.spacingMm.x, v.spacingMm.y, v.spacingMm.z};
   j["extent_mm"] = {v.extentMm().x, v.extentMm().y, v.extentMm().z};
@@ -35,13 +37,16 @@ nlohmann::json volumeJson(const Volume& v) {
   nlohmann::json dir = nlohmann::json::array();
   for (int c = 0; c < 3; ++c) dir.push_back({v.direction[c].x, v.direction[c].y, v.direction[c].z});
   j["direction"] = dir;  // columns: the i, j, k axes in the patient frame
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const auto& w : v.warnings) warnings.push_back(printableText(w));
+  j["warnings"] = warnings;
   return j;
 }
 
 void printVolume(const Volume& v) {
-  std::printf("source       %s\n", v.source.c_str());
+  std::printf("source       %s\n", printableText(v.source).c_str());
   std::printf("format       %s\n", v.format.c_str());
-  if (!v.description.empty()) std::printf("description  %s\n", v.description.c_str());
+  if (!v.description.empty()) std::printf("description  %s\n", printableText(v.description).c_str());
   std::printf("dims         %d x %d x %d\n", v.dims.x, v.dims.y, v.dims.z);
   std::printf("spacing      %.4g x %.4g x %.4g mm\n", v.spacingMm.x, v.spacingMm.y, v.spacingMm.z);
   std::printf("extent       %.1f x %.1f x %.1f mm\n", v.extentMm().x, v.extentMm().y, v.extentMm().z);
@@ -107,7 +112,8 @@ void addInfoCommand(CLI::App& app, Action& action) {
         if (args->json) out["gl"] = glJson(probes);
         else printGl(probes);
       }
-      if (args->json) std::cout << out.dump(2) << "\n";
+      // Replace, not throw, should a string still not be UTF-8 (GL driver strings).
+      if (args->json) std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return kOk;
     };
     (void)cmd;

@@ -76,7 +76,10 @@ Volume loadVolumeFromArgs(const VolumeArgs& args) {
     raw.headerBytes = args.rawHeaderBytes;
     options.raw = raw;
   }
-  return loadVolume(args.spec, options);
+  Volume v = loadVolume(args.spec, options);
+  // The reader's fallbacks (a value the file's standard lets it replace), said once.
+  for (const auto& w : v.warnings) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
+  return v;
 }
 
 Progress::Progress(std::string label, int total) : label_(std::move(label)), total_(total), tty_(isatty(2) != 0) {}

@@ -20,10 +20,19 @@
 // origin = position of the first slice; frame LPS.
 // Robustness: GDCM is lenient (it pads truncated pixel data) and, built with
 // assertions as in Debian, aborts or crashes on some malformed files. So each
-// file's element structure is walked first (lengths inside the file, VRs as
-// the dictionary says, codestream sizes as Rows/Columns say), and the series
-// is read in a forked child process with a capped address space: a crash
-// there becomes an InputError (SLITVIEW_DICOM_IN_PROCESS=1 reads in-process).
+// file's element structure is walked first, in this process and before GDCM
+// sees a byte (lengths inside the file, VRs as the dictionary says,
+// codestream sizes as Rows/Columns say, a deflated data set inflated no
+// further than Rows x Columns x Frames allow), and the volume size is checked
+// against the memory limit before any pixel is decoded: GDCM only ever gets
+// data whose sizes are known to fit. No process is forked, no global state
+// is changed after GDCM's one-time set-up: the reader may run on any thread.
+// Text (SeriesDescription, Modality) honours SpecificCharacterSet (ISO_IR 100
+// Latin-1 and ISO_IR 192 UTF-8 are transcoded; anything else that is not
+// UTF-8 is escaped). Wrong values are refused naming the file and the field
+// (PixelSpacing, ImageOrientationPatient, ImagePositionPatient, RescaleSlope,
+// DoseGridScaling); a missing PixelSpacing falls back to ImagerPixelSpacing or
+// 1 mm and Pixel Data longer than the image are used with a warning.
 #include <gdcmDataSet.h>
 #include <gdcmDict.h>
 #include <gdcmDicts.h>
@@ -50,12 +59,6 @@
 #include <set>
 #include <streambuf>
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
@@ -75,8 +78,8 @@ void quietGdcm() {
     gdcm::Trace::SetDebug(false);
     gdcm::Trace::SetWarning(false);
     gdcm::Trace::SetError(false);
-    // Build GDCM's dictionaries now, so that a forked reader inherits them
-    // instead of building them again each time.
+    // Build GDCM's dictionaries now, once, so that readers on several
+    // threads only ever read them.
     (void)gdcm::Global::GetInstance().GetDicts().GetPublicDict().GetDictEntry(gdcm::Tag(0x0028, 0x0010));
   });
 }
@@ -117,6 +120,25 @@ std::vector<double> nums(const gdcm::DataSet& ds, const gdcm::Tag& t) {
     b = e + 1;
   }
   return out;
+}
+
+// Whether the element is there with a value (not empty).
+bool present(const gdcm::DataSet& ds, const gdcm::Tag& t) { return !str(ds, t).empty(); }
+
+// Text of a string element as printable UTF-8, decoded by the
+// SpecificCharacterSet (0008,0005): ISO_IR 100 (Latin-1) is transcoded,
+// ISO_IR 192 is UTF-8; other repertoires keep ASCII and escape the rest.
+std::string text(const gdcm::DataSet& ds, const gdcm::Tag& t, const std::string& charset) {
+  const std::string raw = str(ds, t);
+  if (charset.find("IR 100") != std::string::npos) return printableText(latin1ToUtf8(raw));
+  return printableText(raw);
+}
+
+// "PixelSpacing (0028,0030)" for messages.
+std::string field(const char* name, const gdcm::Tag& t) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "(%04X,%04X)", t.GetGroup(), t.GetElement());
+  return concat(name, " ", buf);
 }
 
 // An unsigned short (US) value. Read by hand: gdcm::Attribute asserts (and
@@ -170,6 +192,7 @@ struct FileInfo {
   std::optional<double> spacingBetweenSlices, sliceThickness;
   std::optional<glm::dvec3> position;  // top-level ImagePositionPatient
   std::vector<FrameInfo> frameInfo;
+  std::vector<std::string> warnings;
 };
 
 // ---- the file's element structure ------------------------------------------
@@ -210,21 +233,32 @@ struct Layout {
 // slowly as empty elements) are left out of `usable`.
 // Inflates a raw deflate stream (the deflated transfer syntax); an error text
 // when it is corrupt, truncated, or inflates past the memory limit.
-std::optional<std::string> inflateRaw(const unsigned char* data, std::size_t size, std::vector<unsigned char>& out) {
+// With stopAtMax, inflation ends quietly after maxOut bytes (a prefix);
+// otherwise more than maxOut bytes is an error.
+std::optional<std::string> inflateRaw(const unsigned char* data, std::size_t size, std::vector<unsigned char>& out,
+                                      std::size_t maxOut, bool stopAtMax) {
   z_stream zs{};
   if (inflateInit2(&zs, -15) != Z_OK) return std::string("cannot initialise zlib");
-  const std::size_t cap = volumeMemoryLimitBytes() * 2;
   zs.next_in = const_cast<Bytef*>(data);
   zs.avail_in = static_cast<uInt>(std::min<std::size_t>(size, std::size_t(1) << 31));
   int rc = Z_OK;
   while (rc == Z_OK) {
     const std::size_t before = out.size();
-    out.resize(before + (std::size_t(1) << 20));
+    const std::size_t room = std::min<std::size_t>(std::size_t(1) << 20, maxOut + 1 - before);
+    out.resize(before + room);
     zs.next_out = out.data() + before;
-    zs.avail_out = 1u << 20;
+    zs.avail_out = static_cast<uInt>(room);
     rc = inflate(&zs, Z_NO_FLUSH);
     out.resize(out.size() - zs.avail_out);
-    if (out.size() > cap) rc = Z_MEM_ERROR;
+    if (out.size() > maxOut) {
+      inflateEnd(&zs);
+      if (stopAtMax) {
+        out.resize(maxOut);
+        return std::nullopt;
+      }
+      return concat("the deflated data set inflates to more than the ", maxOut,
+                    " bytes its Rows, Columns, NumberOfFrames and BitsAllocated allow (a decompression bomb?)");
+    }
   }
   inflateEnd(&zs);
   if (rc == Z_STREAM_END) return std::nullopt;
@@ -265,9 +299,26 @@ class StructureScan {
     if (!ts.empty() && gdcm::TransferSyntax::GetTSType(ts.c_str()) == gdcm::TransferSyntax::TS_END)
       return {concat("unknown transfer syntax '", ts, "'"), n_};
     if (ts == "1.2.840.10008.1.2.1.99") {
-      // Deflated explicit VR little endian: walk the inflated data set.
+      // Deflated explicit VR little endian: the image size first, from the
+      // start of the data set, then the whole of it, inflated no further
+      // than that size (and room for the other elements) allows.
+      const std::size_t limit = 2 * volumeMemoryLimitBytes();
+      std::size_t cap = std::min<std::size_t>(limit, std::size_t(64) << 20);
+      {
+        std::vector<unsigned char> head;
+        if (auto err = inflateRaw(b_.data() + p, n_ - p, head, std::size_t(1) << 20, true)) return {err, n_};
+        StructureScan probe(head);
+        probe.stopAtPixelData_ = true;
+        probe.walk(0, false, true);  // a prefix: ends in an error; what it saw before counts
+        if (probe.rows_ && probe.cols_) {
+          const std::size_t bytesPerSample = (probe.bits_.value_or(16) + 7) / 8;
+          const long double image = static_cast<long double>(*probe.rows_) * *probe.cols_ * probe.frames_.value_or(1) *
+                                    probe.samples_.value_or(1) * std::max<std::size_t>(bytesPerSample, 1);
+          cap = static_cast<std::size_t>(std::min<long double>(limit, image + (16u << 20)));
+        }
+      }
       std::vector<unsigned char> inflated;
-      if (auto err = inflateRaw(b_.data() + p, n_ - p, inflated)) return {err, n_};
+      if (auto err = inflateRaw(b_.data() + p, n_ - p, inflated, cap, false)) return {err, n_};
       // GDCM reads the whole inflated data set, so all of it must be sound.
       StructureScan inner(inflated);
       inner.stopAtPixelData_ = false;
@@ -507,8 +558,18 @@ class StructureScan {
       q += len;
     }
     if (pixelData) pixelEnd_ = q;
-    if (depth == 0 && g == 0x0028 && (e == 0x0010 || e == 0x0011) && len == 2)
-      (e == 0x0010 ? rows_ : cols_) = u16(p + hdr);
+    if (depth == 0 && g == 0x0028 && (e == 0x0010 || e == 0x0011 || e == 0x0100 || e == 0x0002) && len == 2 &&
+        p + hdr + 2 <= n_)
+      (e == 0x0010 ? rows_ : e == 0x0011 ? cols_ : e == 0x0100 ? bits_ : samples_) = u16(p + hdr);
+    if (depth == 0 && g == 0x0028 && e == 0x0008 && len > 0 && len < 16 && p + hdr + len <= n_) {
+      std::uint32_t n = 0;
+      const char* t = reinterpret_cast<const char*>(b_.data() + p + hdr);
+      std::size_t k = 0;
+      while (k < len && t[k] == ' ') ++k;
+      auto [ptr, ec] = std::from_chars(t + k, t + len, n);
+      if (ec == std::errc()) frames_ = n;
+      (void)ptr;
+    }
     return q;
   }
 
@@ -560,17 +621,16 @@ class StructureScan {
   bool stopAtPixelData_ = true;
   bool rle_ = false;
   bool jpegLike_ = false;
-  std::optional<std::uint32_t> rows_, cols_;
+  std::optional<std::uint32_t> rows_, cols_, bits_, samples_, frames_;
   std::vector<std::pair<std::size_t, std::uint32_t>> fragments_;  // (offset, length) of Pixel Data items
   std::optional<std::size_t> pixelEnd_;
 };
 
 bool looksLikeDicom(const fs::path& p, bool& hasPreamble) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw InputError(concat(p.string(), ": cannot open for reading (", std::strerror(errno), ")"));
+  const std::vector<unsigned char> prefix = detail::readFilePrefix(p, 132);  // regular files only
   unsigned char b[132] = {};
-  in.read(reinterpret_cast<char*>(b), sizeof b);
-  std::streamsize n = in.gcount();
+  std::memcpy(b, prefix.data(), prefix.size());
+  const std::size_t n = prefix.size();
   hasPreamble = n == 132 && std::memcmp(b + 128, "DICM", 4) == 0;
   if (hasPreamble) return true;
   // No preamble (old ACR-NEMA style or raw data set): the first group is 0002 or 0008.
@@ -620,7 +680,7 @@ void checkImageAttributes(const gdcm::DataSet& ds, const std::string& what) {
 // Reads the header of one file. Returns nullopt for files to skip (in a
 // folder: not DICOM, or not an image); throws for explicit files.
 std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
-  const std::string what = p.string();
+  const std::string what = printableText(p.string());
   bool preamble = false;
   if (!looksLikeDicom(p, preamble)) {
     if (explicitFile) throw InputError(concat(what, ": not a DICOM file (no 'DICM' marker at byte 128)"));
@@ -661,14 +721,17 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
   f.rows = *rows;
   f.cols = *cols;
   f.samples = usValue(ds, gdcm::Tag(0x0028, 0x0002)).value_or(1);
+  const std::string charset = str(ds, gdcm::Tag(0x0008, 0x0005));
   f.seriesUid = str(ds, gdcm::Tag(0x0020, 0x000e));
-  f.modality = str(ds, gdcm::Tag(0x0008, 0x0060));
-  f.seriesDescription = str(ds, gdcm::Tag(0x0008, 0x103e));
-  f.photometric = str(ds, gdcm::Tag(0x0028, 0x0004));
-  if (auto v = nums(ds, gdcm::Tag(0x0020, 0x0013)); v.size() == 1) f.instance = static_cast<int>(v[0]);
+  f.modality = text(ds, gdcm::Tag(0x0008, 0x0060), charset);
+  f.seriesDescription = text(ds, gdcm::Tag(0x0008, 0x103e), charset);
+  f.photometric = printableText(str(ds, gdcm::Tag(0x0028, 0x0004)));
+  if (auto v = nums(ds, gdcm::Tag(0x0020, 0x0013)); v.size() == 1 && std::abs(v[0]) < 2e9)
+    f.instance = static_cast<int>(v[0]);
   if (auto v = nums(ds, gdcm::Tag(0x0028, 0x0008)); v.size() == 1) {
     if (v[0] < 1 || v[0] > 1e6 || v[0] != std::floor(v[0]))
-      throw InputError(concat(what, ": NumberOfFrames '", str(ds, gdcm::Tag(0x0028, 0x0008)), "' is not valid"));
+      throw InputError(concat(what, ": NumberOfFrames '", printableText(str(ds, gdcm::Tag(0x0028, 0x0008))),
+                              "' is not valid"));
     f.frames = static_cast<int>(v[0]);
   }
 
@@ -681,11 +744,39 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
   const gdcm::Tag ipp(0x0020, 0x0032), iop(0x0020, 0x0037), pixelSpacing(0x0028, 0x0030),
       slope(0x0028, 0x1053), intercept(0x0028, 0x1052), sbs(0x0018, 0x0088), st(0x0018, 0x0050);
 
-  auto ps = nums(ds, pixelSpacing);
-  if (ps.size() != 2) ps = groupNums(sharedG, pixelMeasures, pixelSpacing);
-  if (ps.size() != 2 && !perFrame.empty()) ps = groupNums(&perFrame[0], pixelMeasures, pixelSpacing);
-  if (ps.size() != 2) ps = nums(ds, gdcm::Tag(0x0018, 0x1164));  // ImagerPixelSpacing
-  if (ps.size() == 2 && ps[0] > 0 && ps[1] > 0) f.pixelSpacing = glm::dvec2(ps[1], ps[0]);
+  // A value that is there must be right; a missing one has a fallback.
+  auto refuseUnless = [&](bool ok, const char* name, const gdcm::Tag& t, const gdcm::DataSet& where,
+                          const char* expected) {
+    if (!ok)
+      throw InputError(concat(what, ": ", field(name, t), " '", printableText(str(where, t)), "' is not valid (",
+                              expected, ")"));
+  };
+  auto positivePair = [](const std::vector<double>& v) { return v.size() == 2 && v[0] > 0 && v[1] > 0; };
+  std::vector<double> ps;
+  const char* psFrom = nullptr;
+  if (present(ds, pixelSpacing)) {
+    ps = nums(ds, pixelSpacing);
+    refuseUnless(positivePair(ps), "PixelSpacing", pixelSpacing, ds, "two positive numbers, in mm");
+  }
+  const gdcm::DataSet* firstFrameG = perFrame.empty() ? nullptr : &perFrame[0];
+  for (const gdcm::DataSet* g : {sharedG, firstFrameG}) {
+    if (!ps.empty() || !g) continue;
+    auto it = items(*g, pixelMeasures);
+    if (it.empty() || !present(it[0], pixelSpacing)) continue;
+    ps = nums(it[0], pixelSpacing);
+    refuseUnless(positivePair(ps), "PixelSpacing", pixelSpacing, it[0], "two positive numbers, in mm");
+  }
+  if (ps.empty() && present(ds, gdcm::Tag(0x0018, 0x1164))) {
+    ps = nums(ds, gdcm::Tag(0x0018, 0x1164));
+    refuseUnless(positivePair(ps), "ImagerPixelSpacing", gdcm::Tag(0x0018, 0x1164), ds, "two positive numbers, in mm");
+    psFrom = "ImagerPixelSpacing (0018,1164) used: the spacing at the detector, not in the patient";
+  }
+  if (ps.empty()) {
+    f.warnings.push_back(concat(what, ": no PixelSpacing (0028,0030); 1 mm pixels assumed"));
+  } else {
+    f.pixelSpacing = glm::dvec2(ps[1], ps[0]);
+    if (psFrom) f.warnings.push_back(concat(what, ": no PixelSpacing (0028,0030); ", psFrom));
+  }
 
   auto one = [](std::vector<double> v) -> std::optional<double> {
     if (v.size() == 1 && v[0] > 0) return v[0];
@@ -696,6 +787,38 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
   f.sliceThickness = one(nums(ds, st));
   if (!f.sliceThickness) f.sliceThickness = one(groupNums(sharedG, pixelMeasures, st));
 
+  // Geometry and rescale values, wherever they are (top level or a
+  // functional group item), must be right when they are there.
+  auto checkVector = [&](const gdcm::DataSet& where, const gdcm::Tag& t, const char* name, std::size_t n) {
+    if (!present(where, t)) return;
+    refuseUnless(nums(where, t).size() == n, name, t, where, n == 3 ? "three finite numbers" : "six finite numbers");
+  };
+  auto checkScalar = [&](const gdcm::DataSet& where, const gdcm::Tag& t, const char* name, bool nonZero) {
+    if (!present(where, t)) return;
+    auto v = nums(where, t);
+    refuseUnless(v.size() == 1 && (!nonZero || v[0] != 0.0), name, t, where,
+                 nonZero ? "one finite, non-zero number" : "one finite number");
+  };
+  auto checkGroups = [&](const gdcm::DataSet& g) {
+    for (const auto& it : items(g, planePosition)) checkVector(it, ipp, "ImagePositionPatient", 3);
+    for (const auto& it : items(g, planeOrientation)) checkVector(it, iop, "ImageOrientationPatient", 6);
+    for (const auto& it : items(g, valueTransform)) {
+      checkScalar(it, slope, "RescaleSlope", true);
+      checkScalar(it, intercept, "RescaleIntercept", false);
+    }
+  };
+  checkVector(ds, ipp, "ImagePositionPatient", 3);
+  checkVector(ds, iop, "ImageOrientationPatient", 6);
+  checkScalar(ds, slope, "RescaleSlope", true);
+  checkScalar(ds, intercept, "RescaleIntercept", false);
+  const gdcm::Tag doseScaling(0x3004, 0x000e);
+  if (present(ds, doseScaling)) {
+    auto v = nums(ds, doseScaling);
+    refuseUnless(v.size() == 1 && v[0] > 0, "DoseGridScaling", doseScaling, ds, "one positive number");
+  }
+  if (sharedG) checkGroups(*sharedG);
+  for (const auto& g : perFrame) checkGroups(g);
+
   auto topPos = nums(ds, ipp);
   if (topPos.size() == 3) f.position = glm::dvec3(topPos[0], topPos[1], topPos[2]);
   auto topIop = nums(ds, iop);
@@ -704,8 +827,8 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
   double topSlope = sliceSlopeOr(nums(ds, slope), sliceSlopeOr(groupNums(sharedG, valueTransform, slope), 1.0));
   double topIntercept =
       sliceSlopeOr(nums(ds, intercept), sliceSlopeOr(groupNums(sharedG, valueTransform, intercept), 0.0));
-  if (!nums(ds, gdcm::Tag(0x3004, 0x000e)).empty() && nums(ds, slope).empty())  // RT dose grid scaling
-    topSlope = sliceSlopeOr(nums(ds, gdcm::Tag(0x3004, 0x000e)), topSlope);
+  if (present(ds, doseScaling) && nums(ds, slope).empty())  // RT dose grid scaling
+    topSlope = sliceSlopeOr(nums(ds, doseScaling), topSlope);
 
   auto gridOffsets = nums(ds, gdcm::Tag(0x3004, 0x000c));  // RT dose GridFrameOffsetVector
   f.frameInfo.resize(static_cast<std::size_t>(f.frames));
@@ -731,7 +854,6 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
       glm::dvec3 c(fi.orientation[3], fi.orientation[4], fi.orientation[5]);
       fi.position = *f.position + gridOffsets[static_cast<std::size_t>(k)] * glm::normalize(glm::cross(r, c));
     }
-    if (fi.slope == 0.0) fi.slope = 1.0;
   }
   return f;
 }
@@ -782,6 +904,7 @@ void maskStoredBits(unsigned char* buf, std::size_t count, int bitsStored, bool 
 struct DecodedFile {
   VoxelType type;
   std::vector<unsigned char> buffer;  // frames of rows x cols, native byte order
+  std::string warning;                // e.g. Pixel Data longer than the image
 };
 
 // gdcm::ImageReader with fixes for inputs on which GDCM would abort on an
@@ -823,7 +946,7 @@ class GuardedImageReader : public gdcm::ImageReader {
 };
 
 DecodedFile decodeFile(const FileInfo& f) {
-  const std::string what = f.path.string();
+  const std::string what = printableText(f.path.string());
   std::vector<unsigned char> bytes = detail::readFileBytes(f.path);
 
   Layout layout = StructureScan(bytes).run();
@@ -870,7 +993,16 @@ DecodedFile decodeFile(const FileInfo& f) {
   if (image.GetBufferLength() != need)
     throw InputError(concat(what, ": decoded pixel data would be ", image.GetBufferLength(), " bytes, expected ", need));
 
-  DecodedFile out{*type, std::vector<unsigned char>(need)};
+  DecodedFile out{*type, std::vector<unsigned char>(need), {}};
+  // Longer than the image (beyond the one byte that pads an odd length):
+  // the image is the first Rows x Columns x Frames pixels, as PS3.5 8.1.1 lays them out.
+  if (!ts.IsEncapsulated() && !pd.IsUndefinedLength() && pf.GetBitsAllocated() % 8 == 0) {
+    const std::size_t stored = count * (pf.GetBitsAllocated() / 8);
+    if (std::size_t(pd.GetVL()) > stored + (stored % 2))
+      out.warning = concat(what, ": Pixel Data holds ", pd.GetVL(), " bytes, more than the ", stored, " that ", cols,
+                           "x", rows, "x", frames, " pixels of ", pf.GetBitsAllocated(),
+                           " bits need; the extra bytes are ignored");
+  }
   bool decoded = false;
   try {
     decoded = image.GetBuffer(reinterpret_cast<char*>(out.buffer.data()));
@@ -943,30 +1075,6 @@ std::string fmtPos(const glm::dvec3& p) { return concat("(", p.x, ", ", p.y, ", 
 
 namespace {
 
-// In the forked reader: caps its address space at what it has plus `extra`
-// bytes, so that a corrupt length that slipped through makes an allocation
-// fail (an error) instead of swapping the machine to a halt. Not under
-// AddressSanitizer, which reserves terabytes of address space.
-bool gIsolatedChild = false;
-
-void limitChildMemory(std::size_t extra) {
-#if !defined(__SANITIZE_ADDRESS__)
-  if (!gIsolatedChild) return;
-  std::ifstream statm("/proc/self/statm");
-  std::size_t pages = 0;
-  if (!(statm >> pages)) return;
-  const std::size_t have = pages * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
-  const rlim_t limit = static_cast<rlim_t>(have + extra + (std::size_t(1) << 30));
-  rlimit current{};
-  if (::getrlimit(RLIMIT_AS, &current) == 0 && current.rlim_cur != RLIM_INFINITY && current.rlim_cur < limit) return;
-  rlimit next{limit, current.rlim_max};
-  if (current.rlim_max != RLIM_INFINITY && current.rlim_max < limit) next.rlim_cur = current.rlim_max;
-  ::setrlimit(RLIMIT_AS, &next);
-#else
-  (void)extra;
-#endif
-}
-
 Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std::string& where) {
   quietGdcm();
 
@@ -985,8 +1093,8 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
   if (bySeries.size() > 1) {
     std::string list;
     for (const auto& [uid, fs_] : bySeries)
-      list += concat(list.empty() ? "" : "; ", uid.empty() ? "(no SeriesInstanceUID)" : uid, " (", fs_.size(),
-                     " files, e.g. ", fs_.front()->path.filename().string(),
+      list += concat(list.empty() ? "" : "; ", uid.empty() ? "(no SeriesInstanceUID)" : printableText(uid), " (",
+                     fs_.size(), " files, e.g. ", printableText(fs_.front()->path.filename().string()),
                      fs_.front()->seriesDescription.empty() ? "" : ", \"" + fs_.front()->seriesDescription + "\"",
                      ")");
     throw InputError(concat(where, ": found ", bySeries.size(),
@@ -1025,10 +1133,14 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
   glm::dvec3 rowCos(1, 0, 0), colCos(0, 1, 0);
   if (orientation.size() == 6) {
     glm::dvec3 r(orientation[0], orientation[1], orientation[2]), c(orientation[3], orientation[4], orientation[5]);
-    if (glm::length(r) > 0.5 && glm::length(c) > 0.5 && glm::length(glm::cross(r, c)) > 0.5) {
-      rowCos = glm::normalize(r);
-      colCos = glm::normalize(c);
-    }
+    if (!(glm::length(r) > 1e-3) || !(glm::length(c) > 1e-3) ||
+        !(glm::length(glm::cross(glm::normalize(r), glm::normalize(c))) > 0.5))
+      throw InputError(concat(first.path.string(),
+                              ": ImageOrientationPatient (0020,0037) '", orientation[0], "\\", orientation[1], "\\",
+                              orientation[2], "\\", orientation[3], "\\", orientation[4], "\\", orientation[5],
+                              "': the row and column directions are zero or (nearly) colinear"));
+    rowCos = glm::normalize(r);
+    colCos = glm::normalize(c);
   }
   const glm::dvec3 normal = glm::normalize(glm::cross(rowCos, colCos));
 
@@ -1096,7 +1208,6 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
   Volume v;
   v.dims = glm::ivec3(first.cols, first.rows, static_cast<int>(slices.size()));
   checkVolumeSize(v.dims, where);
-  limitChildMemory(v.voxelCount() * sizeof(float) * 3);
   v.spacingMm = glm::dvec3(first.pixelSpacing.x, first.pixelSpacing.y, sliceSpacing);
   v.direction = glm::dmat3(rowCos, colCos, normal);
   v.originMm = slices.front().position.value_or(first.position.value_or(glm::dvec3(0.0)));
@@ -1109,8 +1220,10 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
   v.values.resize(v.voxelCount());
   const std::size_t sliceVoxels = std::size_t(first.cols) * first.rows;
   std::optional<VoxelType> stored;
+  for (const auto& w : first.warnings) v.warnings.push_back(w);
   for (std::size_t i = 0; i < files.size(); ++i) {
     DecodedFile d = decodeFile(files[i]);
+    if (!d.warning.empty() && v.warnings.size() < 8) v.warnings.push_back(d.warning);
     if (!stored) stored = d.type;
     const std::size_t bpp = voxelTypeBytes(d.type);
     for (auto [frame, k] : targets[i]) {
@@ -1129,177 +1242,26 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
                          slices.size() != files.size() ? concat(", ", slices.size(), " slices") : "",
                          first.photometric == "MONOCHROME1" ? ", MONOCHROME1 (low values display white)" : "", note);
   v.updateRange();
+  checkVolumeGeometry(v, where);
   return v;
 }
 
-
-// ---- running GDCM in a child process ------------------------------------------------
-
-// Debian builds GDCM with assertions on, and some malformed files make it
-// abort (or crash) instead of reporting an error. So the series is read in a
-// forked child, which sends back the volume (or the InputError message)
-// through a pipe; a child that dies becomes an InputError here. Set
-// SLITVIEW_DICOM_IN_PROCESS=1 to read in this process (e.g. to debug).
-class PipeWriter {
- public:
-  explicit PipeWriter(int fd) : fd_(fd) {}
-  bool bytes(const void* p, std::size_t n) {
-    const char* c = static_cast<const char*>(p);
-    while (n > 0) {
-      ssize_t w = ::write(fd_, c, std::min<std::size_t>(n, std::size_t(1) << 24));
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) return false;
-      c += w;
-      n -= static_cast<std::size_t>(w);
-    }
-    return true;
-  }
-  template <typename T>
-  bool pod(const T& v) {
-    return bytes(&v, sizeof v);
-  }
-  bool text(const std::string& s) { return pod(static_cast<std::uint64_t>(s.size())) && bytes(s.data(), s.size()); }
-
- private:
-  int fd_;
-};
-
-class PipeReader {
- public:
-  explicit PipeReader(int fd) : fd_(fd) {}
-  bool bytes(void* p, std::size_t n) {
-    char* c = static_cast<char*>(p);
-    while (n > 0) {
-      ssize_t r = ::read(fd_, c, std::min<std::size_t>(n, std::size_t(1) << 24));
-      if (r < 0 && errno == EINTR) continue;
-      if (r <= 0) return false;
-      c += r;
-      n -= static_cast<std::size_t>(r);
-    }
-    return true;
-  }
-  template <typename T>
-  bool pod(T& v) {
-    return bytes(&v, sizeof v);
-  }
-  bool text(std::string& s, std::size_t maxLen) {
-    std::uint64_t n = 0;
-    if (!pod(n) || n > maxLen) return false;
-    s.resize(static_cast<std::size_t>(n));
-    return bytes(s.data(), s.size());
-  }
-
- private:
-  int fd_;
-};
-
-void sendVolume(PipeWriter& w, const Volume& v) {
-  w.pod('V');
-  w.pod(v.dims);
-  w.pod(v.spacingMm);
-  w.pod(v.originMm);
-  w.pod(v.direction);
-  w.pod(v.storedType);
-  w.pod(v.minValue);
-  w.pod(v.maxValue);
-  w.text(v.orientationFrame);
-  w.text(v.source);
-  w.text(v.format);
-  w.text(v.description);
-  w.pod(static_cast<std::uint64_t>(v.values.size()));
-  w.bytes(v.values.data(), v.values.size() * sizeof(float));
-}
-
-// Reads what the child sent; nullopt when the message is incomplete.
-std::optional<Volume> receiveVolume(PipeReader& r, std::string& error) {
-  char tag = 0;
-  if (!r.pod(tag)) return std::nullopt;
-  if (tag == 'E') {
-    if (!r.text(error, std::size_t(1) << 20)) return std::nullopt;
-    return Volume{};
-  }
-  if (tag != 'V') return std::nullopt;
-  Volume v;
-  std::uint64_t count = 0;
-  if (!r.pod(v.dims) || !r.pod(v.spacingMm) || !r.pod(v.originMm) || !r.pod(v.direction) || !r.pod(v.storedType) ||
-      !r.pod(v.minValue) || !r.pod(v.maxValue) || !r.text(v.orientationFrame, 1 << 20) || !r.text(v.source, 1 << 20) ||
-      !r.text(v.format, 1 << 20) || !r.text(v.description, 1 << 20) || !r.pod(count))
-    return std::nullopt;
-  if (count != v.voxelCount() || count * sizeof(float) > volumeMemoryLimitBytes()) return std::nullopt;
-  v.values.resize(static_cast<std::size_t>(count));
-  if (!r.bytes(v.values.data(), v.values.size() * sizeof(float))) return std::nullopt;
-  return v;
-}
-
-Volume readSeriesIsolated(const std::vector<fs::path>& filesOrFolder, const std::string& where) {
-  quietGdcm();
-  if (const char* e = std::getenv("SLITVIEW_DICOM_IN_PROCESS"); e && *e && std::string(e) != "0")
-    return readSeriesInProcess(filesOrFolder, where);
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) return readSeriesInProcess(filesOrFolder, where);
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    return readSeriesInProcess(filesOrFolder, where);
-  }
-  if (pid == 0) {  // child: read, send, leave without running exit handlers
-    ::close(fds[0]);
-    ::signal(SIGPIPE, SIG_IGN);
-    // Codec libraries and GDCM's assertions write to stderr; our errors
-    // travel through the pipe.
-    if (int devNull = ::open("/dev/null", O_WRONLY); devNull >= 0) ::dup2(devNull, 2);
-    gIsolatedChild = true;
-    limitChildMemory(2 * volumeMemoryLimitBytes());  // tightened once the size is known
-    PipeWriter w(fds[1]);
-    try {
-      Volume v = readSeriesInProcess(filesOrFolder, where);
-      sendVolume(w, v);
-    } catch (const InputError& e) {
-      w.pod('E');
-      w.text(e.what());
-    } catch (const std::bad_alloc&) {
-      w.pod('E');
-      w.text(concat(where, ": out of memory reading the DICOM series (corrupt lengths?)"));
-    } catch (const std::exception& e) {
-      w.pod('E');
-      w.text(concat(where, ": error reading the DICOM series: ", e.what()));
-    }
-    ::close(fds[1]);
-    ::_exit(0);
-  }
-  ::close(fds[1]);
-  PipeReader r(fds[0]);
-  std::string error;
-  std::optional<Volume> v;
-  try {
-    v = receiveVolume(r, error);
-  } catch (...) {  // bad_alloc in the parent
-    ::kill(pid, SIGKILL);
-  }
-  if (!v) ::kill(pid, SIGKILL);
-  ::close(fds[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (!v) {
-    if (WIFSIGNALED(status) && WTERMSIG(status) != SIGKILL)
-      throw InputError(concat(where, ": the DICOM decoder (GDCM) crashed on this input (", strsignal(WTERMSIG(status)),
-                              "): a malformed or unsupported file"));
-    throw InputError(concat(where, ": reading the DICOM series failed (the reader process ended early: out of memory?)"));
-  }
-  if (!error.empty()) throw InputError(error);
-  return std::move(*v);
-}
 
 }  // namespace
 
 Volume readDicomSeries(const std::vector<fs::path>& filesOrFolder) {
   if (filesOrFolder.empty()) throw InputError("DICOM: no files or folders given");
-  const std::string where = filesOrFolder.size() == 1
-                                ? filesOrFolder[0].string()
-                                : concat(filesOrFolder[0].string(), " (and ", filesOrFolder.size() - 1, " more)");
-  return readSeriesIsolated(filesOrFolder, where);
+  const std::string where = printableText(filesOrFolder.size() == 1
+                                              ? filesOrFolder[0].string()
+                                              : concat(filesOrFolder[0].string(), " (and ", filesOrFolder.size() - 1,
+                                                       " more)"));
+  try {
+    return readSeriesInProcess(filesOrFolder, where);
+  } catch (const InputError& e) {
+    throw InputError(printableText(e.what()));  // file names and header text escaped
+  } catch (const std::bad_alloc&) {
+    throw InputError(concat(where, ": out of memory reading the DICOM series"));
+  }
 }
 
 }  // namespace slitview

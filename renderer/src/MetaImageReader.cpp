@@ -38,7 +38,7 @@ struct Header {
   bool has(const std::string& k) const { return fields.count(lower(k)) != 0; }
   const std::string& get(const std::string& k) const { return fields.at(lower(k)).second; }
   [[noreturn]] void fail(const std::string& key, const std::string& why) const {
-    throw InputError(concat(path, ": MetaImage key '", key, "': ", why));
+    throw InputError(printableText(concat(path, ": MetaImage key '", key, "': ", why)));
   }
   std::vector<double> numbers(const std::string& key, std::size_t want) const {
     std::vector<double> out;
@@ -92,7 +92,7 @@ VoxelType parseType(const Header& h) {
 }  // namespace
 
 Volume readMetaImage(const fs::path& file) {
-  const std::string what = file.string();
+  const std::string what = printableText(file.string());
   std::vector<unsigned char> bytes = detail::readFileBytes(file);
 
   // "Key = Value" lines; ElementDataFile is the last one.
@@ -112,7 +112,7 @@ Volume readMetaImage(const fs::path& file) {
     std::size_t eq = line.find('=');
     if (eq == std::string::npos) {
       if (lineNo == 1) throw InputError(concat(what, ": not a MetaImage header (expected 'Key = Value' lines)"));
-      throw InputError(concat(what, ": MetaImage header line ", lineNo, " '", line, "' is not 'Key = Value'"));
+      throw InputError(printableText(concat(what, ": MetaImage header line ", lineNo, " '", line, "' is not 'Key = Value'")));
     }
     std::string key = trim(line.substr(0, eq));
     std::string value = trim(line.substr(eq + 1));
@@ -208,7 +208,7 @@ Volume readMetaImage(const fs::path& file) {
       h.fail("ElementDataFile", concat("'", df, "': several data files (LIST or a pattern) are not supported"));
     fs::path dataPath = df;
     if (dataPath.is_relative()) dataPath = file.parent_path() / dataPath;
-    dataWhat = dataPath.string();
+    dataWhat = printableText(dataPath.string());
     std::error_code ec;
     if (!fs::exists(dataPath, ec))
       h.fail("ElementDataFile", concat("'", df, "': ", dataPath.string(), " does not exist"));
@@ -262,9 +262,10 @@ Volume readMetaImage(const fs::path& file) {
   v.orientationFrame = "LPS";
   v.format = "MetaImage";
   v.source = what;
-  if (h.has("Comment")) v.description = h.get("Comment");
-  else if (h.has("Modality")) v.description = h.get("Modality");
+  if (h.has("Comment")) v.description = printableText(h.get("Comment"));
+  else if (h.has("Modality")) v.description = printableText(h.get("Modality"));
   v.updateRange();
+  checkVolumeGeometry(v, what);
   return v;
 }
 

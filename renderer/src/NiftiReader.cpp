@@ -8,12 +8,18 @@
 // dim[0] up to 7 with dims beyond the third of size 1.
 // Refused: NIfTI-2 and .hdr/.img pairs, other datatypes (RGB, complex,
 // 64-bit), bitpix that disagrees with the datatype, 4D data, and files that
-// hold fewer bytes than dim declares.
+// hold fewer bytes than dim declares. A .nii.gz is inflated only as far as
+// the header declares (vox_offset + the voxels): a small file that would
+// inflate to gigabytes costs no more than its volume.
+// Fallbacks (nifti1.h defines them), each with a warning: a degenerate or
+// non-finite sform is skipped for the qform, a pixdim that is zero or not
+// finite becomes 1 mm. The descrip field is kept as printable text.
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
 
+#include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -85,8 +91,12 @@ bool endsWithGz(const fs::path& p) {
 }  // namespace
 
 Volume readNifti(const fs::path& file) {
-  const std::string what = file.string();
-  std::vector<unsigned char> bytes = readFileMaybeGzip(file);
+  const std::string what = printableText(file.string());
+  std::vector<unsigned char> raw = detail::readFileBytes(file);
+  const bool gz = raw.size() >= 2 && raw[0] == 0x1f && raw[1] == 0x8b;
+  // A gzip'd file: the header first, the rest once its size is known.
+  std::vector<unsigned char> bytes =
+      gz ? detail::inflateBytes(raw.data(), raw.size(), what + " (gzip)", kHeaderBytes, true) : std::move(raw);
   if (bytes.size() < kHeaderBytes)
     throw InputError(concat(what, ": file of ", bytes.size(), " bytes is too short for a NIfTI-1 header (348 bytes)"));
 
@@ -145,6 +155,11 @@ Volume readNifti(const fs::path& file) {
   v.dims = dims;
   const std::size_t count = v.voxelCount();
   const std::size_t need = count * voxelTypeBytes(nt.type);
+  if (gz) {
+    if (voxOffset > detail::maxDecodedBytes())
+      throw InputError(concat(what, ": NIfTI vox_offset ", voxOffset, " is beyond the memory limit"));
+    bytes = detail::inflateBytes(raw.data(), raw.size(), what + " (gzip)", voxOffset + need, true);
+  }
   if (voxOffset > bytes.size() || bytes.size() - voxOffset < need)
     throw InputError(concat(what, ": NIfTI dim ", dims.x, "x", dims.y, "x", dims.z, " of ", voxelTypeName(nt.type),
                             " needs ", need, " bytes from vox_offset ", voxOffset, " but the file",
@@ -162,8 +177,13 @@ Volume readNifti(const fs::path& file) {
   // Spacing and orientation.
   glm::dvec3 pixdim;
   for (int i = 0; i < 3; ++i) {
-    double d = std::abs(finiteOr(hv.f32(80 + 4 * i), 1.0));
-    pixdim[i] = d > 0.0 ? d : 1.0;
+    const double raw = hv.f32(80 + 4 * i);
+    double d = std::abs(finiteOr(raw, 0.0));
+    if (!(d > 0.0)) {
+      v.warnings.push_back(concat(what, ": NIfTI pixdim[", i + 1, "] = ", raw, " is not a positive spacing; 1 mm used"));
+      d = 1.0;
+    }
+    pixdim[i] = d;
   }
   v.spacingMm = pixdim;
   const int qformCode = hv.i16(252);
@@ -185,6 +205,7 @@ Volume readNifti(const fs::path& file) {
         v.direction[c] = m[c] / len;
       }
     }
+    if (ok && !(std::abs(glm::determinant(v.direction)) > 1e-3)) ok = false;  // colinear axes
     if (ok) {
       v.originMm = t;
       placed = true;
@@ -192,6 +213,9 @@ Volume readNifti(const fs::path& file) {
       v.spacingMm = pixdim;
       v.direction = glm::dmat3(1.0);
     }
+    if (!ok)
+      v.warnings.push_back(concat(what, ": NIfTI sform (sform_code ", sformCode, ") is degenerate or not finite; ",
+                                  qformCode > 0 ? "the qform" : "pixdim spacing without orientation", " used instead"));
   }
   if (!placed && qformCode > 0) {
     double b = finiteOr(hv.f32(256), 0.0), c = finiteOr(hv.f32(260), 0.0), d = finiteOr(hv.f32(264), 0.0);
@@ -208,7 +232,7 @@ Volume readNifti(const fs::path& file) {
     const double qfac = hv.f32(76) < 0.0f ? -1.0 : 1.0;
     for (int r = 0; r < 3; ++r)
       for (int col = 0; col < 3; ++col) v.direction[col][r] = R[r][col] * (col == 2 ? qfac : 1.0);
-    v.originMm = glm::dvec3(finiteOr(hv.f32(268), 0.0), finiteOr(hv.f32(272), 0.0), finiteOr(hv.f32(276), 0.0));
+    v.originMm = glm::dvec3(hv.f32(268), hv.f32(272), hv.f32(276));  // not finite: refused below
     placed = true;
   }
 
@@ -222,9 +246,10 @@ Volume readNifti(const fs::path& file) {
     const char* descrip = reinterpret_cast<const char*>(bytes.data() + 148);
     std::string s(descrip, strnlen(descrip, 80));
     while (!s.empty() && s.back() == ' ') s.pop_back();
-    v.description = s;
+    v.description = printableText(s);
   }
   v.updateRange();
+  checkVolumeGeometry(v, what);
   return v;
 }
 

@@ -57,7 +57,7 @@ struct Header {
   bool has(const std::string& k) const { return fields.count(k) != 0; }
   const std::string& get(const std::string& k) const { return fields.at(k); }
   [[noreturn]] void fail(const std::string& field, const std::string& why) const {
-    throw InputError(concat(path, ": NRRD field '", field, "': ", why));
+    throw InputError(printableText(concat(path, ": NRRD field '", field, "': ", why)));
   }
 };
 
@@ -188,7 +188,7 @@ std::string frameName(const std::string& space) {
 }  // namespace
 
 Volume readNrrd(const fs::path& file) {
-  const std::string what = file.string();
+  const std::string what = printableText(file.string());
   std::vector<unsigned char> bytes = detail::readFileBytes(file);
 
   // Header: lines up to an empty line (attached data follow) or the end of file.
@@ -221,13 +221,14 @@ Volume readNrrd(const fs::path& file) {
     std::size_t sep = line.find(": ");
     if (sep == std::string::npos) {
       if (!line.empty() && line.back() == ':') sep = line.size() - 1;  // "field:" with an empty value
-      else throw InputError(concat(what, ": NRRD header line ", lineNo, " '", line, "' is not 'field: value'"));
+      else
+        throw InputError(printableText(concat(what, ": NRRD header line ", lineNo, " '", line, "' is not 'field: value'")));
     }
     std::string key = lower(trim(line.substr(0, sep)));
     std::string value = sep + 2 <= line.size() ? trim(line.substr(sep + 2)) : std::string();
     auto alias = fieldAliases().find(key);
     if (alias == fieldAliases().end())
-      throw InputError(concat(what, ": unknown NRRD field '", key, "' (line ", lineNo, ")"));
+      throw InputError(printableText(concat(what, ": unknown NRRD field '", key, "' (line ", lineNo, ")")));
     if (h.has(alias->second)) h.fail(alias->second, "given twice");
     h.fields[alias->second] = value;
   }
@@ -367,7 +368,7 @@ Volume readNrrd(const fs::path& file) {
       h.fail("data file", concat("'", df, "': several data files (LIST or a pattern) are not supported"));
     fs::path dataPath = df;
     if (dataPath.is_relative()) dataPath = file.parent_path() / dataPath;
-    dataWhat = dataPath.string();
+    dataWhat = printableText(dataPath.string());
     std::error_code ec;
     if (!fs::exists(dataPath, ec))
       h.fail("data file", concat("'", df, "': ", dataPath.string(), " does not exist"));
@@ -429,8 +430,9 @@ Volume readNrrd(const fs::path& file) {
   v.storedType = type;
   v.format = "NRRD";
   v.source = what;
-  v.description = h.has("content") ? h.get("content") : std::string();
+  v.description = h.has("content") ? printableText(h.get("content")) : std::string();
   v.updateRange();
+  checkVolumeGeometry(v, what);
   return v;
 }
 

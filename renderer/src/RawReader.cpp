@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "ReaderText.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/VolumeIO.h"
 
@@ -13,16 +14,17 @@ namespace fs = std::filesystem;
 namespace slitview {
 
 Volume readRaw(const fs::path& file, const RawOptions& options) {
-  const std::string what = file.string();
+  const std::string what = printableText(file.string());
   checkVolumeSize(options.dims, what);
   for (int a = 0; a < 3; ++a)
-    if (!(options.spacingMm[a] > 0.0) || !std::isfinite(options.spacingMm[a]))
+    if (!(options.spacingMm[a] >= 1e-6 && options.spacingMm[a] <= 1e6))
       throw InputError(concat(what, ": raw spacing ", options.spacingMm.x, " ", options.spacingMm.y, " ",
-                              options.spacingMm.z, " must be positive"));
+                              options.spacingMm.z, " must be positive (between 1e-6 and 1e6 mm)"));
 
   std::error_code ec;
   if (!fs::exists(file, ec)) throw InputError(concat(what, ": no such file"));
   if (fs::is_directory(file, ec)) throw InputError(concat(what, ": is a folder, expected a raw file"));
+  detail::checkRegularFile(file);  // a FIFO or device is refused, not read
   const std::uintmax_t fileSize = fs::file_size(file, ec);
   if (ec) throw InputError(concat(what, ": cannot read the file size (", ec.message(), ")"));
 
@@ -52,6 +54,7 @@ Volume readRaw(const fs::path& file, const RawOptions& options) {
   v.source = what;
   v.description = concat("raw ", voxelTypeName(options.type), options.bigEndian ? " big-endian" : " little-endian");
   v.updateRange();
+  checkVolumeGeometry(v, what);
   return v;
 }
 

@@ -10,9 +10,20 @@
 namespace slitview {
 
 namespace detail {  // defined in VolumeIO.cpp
+// The whole file; InputError naming it when it is not a regular file (never
+// blocks on a FIFO), cannot be read or is larger than the memory limit allows.
 std::vector<unsigned char> readFileBytes(const std::filesystem::path& file);
+// Its first n bytes (fewer when it is shorter); same checks.
+std::vector<unsigned char> readFilePrefix(const std::filesystem::path& file, std::size_t n);
+// InputError unless `file` is a regular file that can be opened.
+void checkRegularFile(const std::filesystem::path& file);
+// Inflates zlib / gzip data into at most maxOut bytes: more is an InputError,
+// or, with stopAtMax, the first maxOut bytes are returned and the rest is
+// never inflated (a declared size is reached).
 std::vector<unsigned char> inflateBytes(const unsigned char* data, std::size_t size, const std::string& what,
-                                        std::size_t maxOut);
+                                        std::size_t maxOut, bool stopAtMax = false);
+// Largest decoded byte stream a reader accepts (twice the volume memory limit, plus headers).
+std::size_t maxDecodedBytes();
 
 inline std::string trim(const std::string& s) {
   std::size_t b = 0, e = s.size();

@@ -39,7 +39,8 @@ struct Volume {
   float maxValue = 0.0f;
   std::string source;                 // path or spec it came from
   std::string format;                 // "DICOM", "NIfTI-1", "NRRD", "MetaImage", "raw", "phantom"
-  std::string description;            // free text: modality, series, file count
+  std::string description;            // free text: modality, series, file count (printable UTF-8)
+  std::vector<std::string> warnings;  // from the reader: fallbacks used, values ignored (printable UTF-8)
 
   std::size_t voxelCount() const {
     return static_cast<std::size_t>(dims.x) * static_cast<std::size_t>(dims.y) * static_cast<std::size_t>(dims.z);
