@@ -30,6 +30,7 @@ if(SLITVIEW_SANITIZE)
 endif()
 
 find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
 find_package(glm REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -40,6 +41,8 @@ find_package(PkgConfig REQUIRED)
 # names /usr/include/opencv4 as an include folder even when OpenCV's headers
 # are not installed, which CMake refuses.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# Google Highway (SIMD with runtime dispatch) for the cpu method.
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 if(SLITVIEW_WITH_GLFW)

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
+#include <set>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
@@ -17,6 +19,7 @@
 #include "slitview/multiview/Quilt.h"
 #include "slitview/multiview/RenderFrame.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace slitview::app {
@@ -38,12 +41,28 @@ struct RenderCmdArgs {
   std::string display;
   std::string model = "hybrid";
   int views = 0;  // 0 = one per slit
-  bool strips = false;
+  bool strips = false;   // refused: frames are always rendered strip-only
+  std::string output = "frames";
   std::string eye;  // X,Y,Z: the ideal view from this eye
   double depthFrontMm = -1.0, depthBackMm = -1.0;
   double rotateYDeg = 0.0, rotateXDeg = 0.0;
   bool noQuilt = false;
+  std::set<std::string> given;  // the options on the command line, by long name
 };
+
+// Refuses options that would have no effect in this kind of render, naming
+// what would make them apply (an option is never silently ignored).
+void refuseUnused(const RenderCmdArgs& a, std::initializer_list<const char*> options, const std::string& why) {
+  for (const char* o : options)
+    if (a.given.count(o)) throw SettingsError(concat(o, ": has no effect ", why));
+}
+
+void refuseRemoved(const RenderCmdArgs& a) {
+  if (a.strips)
+    throw SettingsError("--strips: removed; shutter frames are always rendered strip-only (each frame pixel once), "
+                        "full views only with --output views");
+  if (a.noQuilt) throw SettingsError("--no-quilt: removed; the quilt is written only when --output names it");
+}
 
 // The scene for a display (displayScene, Commands.h) with this command's
 // --orient, --rotate-y and --rotate-x.
@@ -65,6 +84,10 @@ std::string indexed(const char* stem, int i, const char* ext) {
 }
 
 int runDisplayRender(const RenderCmdArgs& a) {
+  refuseRemoved(a);
+  refuseUnused(a, {"--size", "--azimuth", "--elevation", "--distance", "--fov"},
+               "with --display or --eye (the display sets the image size and the cameras)");
+  if (!a.eye.empty()) refuseUnused(a, {"--model", "--views", "--output"}, "with --eye (it renders the one ideal view)");
   RenderSettings settings = renderSettingsFromArgs(a.render);
   multiview::DisplayGeometry g = multiview::loadDisplayGeometry(a.display);
   for (const auto& w : multiview::geometryWarnings(g)) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
@@ -89,8 +112,11 @@ int runDisplayRender(const RenderCmdArgs& a) {
     throw SettingsError(concat("--depth-front: ", budget.frontMm, " mm reaches the shutter (D = ", g.shutterDistanceMm, " mm)"));
   multiview::DepthRange clipRange = multiview::defaultDepthRange(g);
 
-  auto context = contextFor(a.render);
-  auto renderer = gl::createRenderer(a.render.method, context.get());
+  ChosenRenderer chosen = createRendererFor(a.render);
+  auto& context = chosen.context;
+  auto& renderer = chosen.renderer;
+  const std::string& methodName = chosen.method;
+  std::fprintf(stderr, "slitview: method %s (%s)\n", methodName.c_str(), chosen.why.c_str());
   auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
   TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
   Scene scene = displayScene(*volume, a, g, budget);
@@ -103,6 +129,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
                  {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
   j["settings"] = renderSettingsJson(a.render, settings);
+  j["method"] = {{"asked", a.render.method}, {"chosen", methodName}, {"why", chosen.why}};
   j["display"] = nlohmann::json::parse(multiview::displayGeometryJson(g));
   j["scene"] = {{"volume_to_world", matrixJson(scene.volumeToWorld)}, {"orient", a.orient},
                 {"depth_front_mm", budget.frontMm}, {"depth_back_mm", budget.backMm},
@@ -126,62 +153,86 @@ int runDisplayRender(const RenderCmdArgs& a) {
     return kOk;
   }
 
-  Progress progress("rendering views", views);
-  multiview::FrameRenderResult fr = multiview::renderFrame(*renderer, g, scene, settings, model, views, a.strips,
-                                                           clipRange, [&](int done, int) { progress.step(done); });
+  multiview::DisplayOutputs outputs = multiview::parseDisplayOutputs(a.output, "--output");
   auto viewList = multiview::makeViews(g, model, views, clipRange);
+  multiview::QuiltLayout layout = multiview::quiltLayout(views);
+  ImageRGBA8 quilt;
+  if (outputs.quilt) quilt = multiview::emptyQuilt8(layout, g.screenWidthPx, g.screenHeightPx);
+  std::vector<std::string> written;
+  multiview::DisplayRenderCallbacks cb;
+  cb.frame = [&](int k, const ImageRGBA& img) {
+    writeImage(out / "frames" / indexed("frame", k, ".png"), overBackground(img, background));
+    if (a.exr) writeImage(out / "frames" / indexed("frame", k, ".exr"), img);
+  };
+  cb.view = [&](int v, const ImageRGBA& img) {
+    ImageRGBA opaque = overBackground(img, background);
+    if (outputs.views) {
+      writeImage(out / "views" / indexed("view", v, ".png"), opaque);
+      if (a.exr) writeImage(out / "views" / indexed("view", v, ".exr"), img);
+    }
+    if (outputs.quilt) multiview::placeQuiltTile(quilt, layout, v, opaque);
+  };
+  int total = (outputs.frames ? g.regions : 0) + (outputs.views || outputs.quilt ? views : 0);
+  Progress progress("rendering " + outputs.list(), total);
+  cb.progress = [&](int done, int) { progress.step(done); };
+  multiview::DisplayRenderStats st =
+      multiview::renderDisplay(*renderer, g, scene, settings, model, views, outputs, clipRange, cb);
+  std::string quiltPath;
+  if (outputs.quilt) {
+    double aspect = static_cast<double>(g.screenWidthPx) / g.screenHeightPx;
+    quiltPath = multiview::quiltFileName("quilt", layout, aspect);
+    writeImage(out / quiltPath, quilt);
+  }
   nlohmann::json perView = nlohmann::json::array();
   for (int v = 0; v < views; ++v) {
-    writeImage(out / "views" / indexed("view", v, ".png"), overBackground(fr.views[v], background));
-    if (a.exr) writeImage(out / "views" / indexed("view", v, ".exr"), fr.views[v]);
     glm::dvec3 c = viewList[v]->centreOfProjection();
-    nlohmann::json pv{{"index", v}, {"centre_of_projection_mm", {c.x, c.y, c.z}},
-                      {"seconds", fr.viewStats[v].seconds}, {"pixels", fr.viewStats[v].pixels},
-                      {"samples", fr.viewStats[v].samples}};
+    nlohmann::json pv{{"index", v}, {"centre_of_projection_mm", {c.x, c.y, c.z}}};
     if (auto m = viewList[v]->matrix()) pv["matrix"] = matrixJson(*m);
     else pv["matrix"] = nullptr;  // hybrid: no 4x4 matrix; see DESIGN.md
     auto [s0, s1] = multiview::slitsOfView(g, v, views);
     if (model != multiview::ProjectionModel::Eye) pv["slits"] = {s0, s1};
     perView.push_back(pv);
   }
-  for (std::size_t k = 0; k < fr.frames.size(); ++k) {
-    writeImage(out / "frames" / indexed("frame", static_cast<int>(k), ".png"), overBackground(fr.frames[k], background));
-    if (a.exr) writeImage(out / "frames" / indexed("frame", static_cast<int>(k), ".exr"), fr.frames[k]);
-  }
-  std::string quiltPath;
-  if (!a.noQuilt) {
-    std::vector<ImageRGBA> opaque;
-    for (const auto& v : fr.views) opaque.push_back(overBackground(v, background));
-    quiltPath = multiview::writeQuilt(out, "quilt", opaque).filename().string();
-  }
+  double pixelsFull = static_cast<double>(views) * g.screenWidthPx * g.screenHeightPx;
   j["model"] = multiview::projectionModelName(model);
   j["views"] = views;
-  j["strips_only"] = a.strips;
+  j["outputs"] = {{"frames", outputs.frames}, {"views", outputs.views}, {"quilt", outputs.quilt}};
   j["per_view"] = perView;
-  j["frames"] = static_cast<int>(fr.frames.size());
+  j["frames"] = outputs.frames ? g.regions : 0;
   j["quilt"] = quiltPath.empty() ? nlohmann::json(nullptr) : nlohmann::json(quiltPath);
-  j["seconds"] = fr.seconds;
-  j["seconds_per_view"] = fr.seconds / views;
-  j["pixels_rendered"] = fr.pixelsRendered;
-  j["pixels_full"] = fr.pixelsFull;
-  j["pixel_share"] = fr.pixelsRendered / fr.pixelsFull;
+  j["seconds"] = st.seconds;
+  j["frames_seconds"] = st.framesSeconds;
+  j["views_seconds"] = st.viewsSeconds;
+  j["samples"] = st.samples;
+  j["threads"] = threadCount();
+  j["pixels_rendered"] = st.pixelsRendered;
+  j["pixels_full"] = pixelsFull;
+  j["pixel_share"] = st.pixelsRendered / pixelsFull;
+  j["image_bytes"] = st.peakImageBytes;
   std::ofstream(out / "render.json") << j.dump(2) << "\n";
-  std::printf("%s %s, %d %s views%s on %s: %.2f s (%.3f s per view), %.1f%% of the pixels -> %s\n",
-              a.render.method.c_str(), a.render.mode.c_str(), views, a.model.c_str(), a.strips ? " (strips only)" : "",
-              g.name.c_str(), fr.seconds, fr.seconds / views, 100.0 * fr.pixelsRendered / fr.pixelsFull,
-              out.c_str());
+  std::printf("%s %s, %d %s views on %s, %s: %.2f s (frames %.2f s, views %.2f s), %.1f%% of the full views' pixels -> %s\n",
+              methodName.c_str(), a.render.mode.c_str(), views, a.model.c_str(), g.name.c_str(),
+              outputs.list().c_str(), st.seconds, st.framesSeconds, st.viewsSeconds,
+              100.0 * st.pixelsRendered / pixelsFull, out.c_str());
   return kOk;
 }
 
 int runRender(const RenderCmdArgs& a) {
   if (!a.display.empty() || !a.eye.empty()) return runDisplayRender(a);
+  refuseRemoved(a);
+  refuseUnused(a, {"--model", "--views", "--output", "--depth-front", "--depth-back", "--rotate-y", "--rotate-x"},
+               "without --display (they set up a display's views; this renders one orbit view)");
   RenderSettings settings = renderSettingsFromArgs(a.render);
   auto [w, h] = parseSize(a.size, "--size");
   auto bg = parseNumbers(a.background, 3, "--background");
   if (a.fovDeg <= 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179)");
   if (a.distanceMm < 0) throw SettingsError("--distance: must be >= 0 (0 = automatic)");
-  auto context = contextFor(a.render);
-  auto renderer = gl::createRenderer(a.render.method, context.get());
+  ChosenRenderer chosen = createRendererFor(a.render);
+  auto& context = chosen.context;
+  auto& renderer = chosen.renderer;
+  const std::string& methodName = chosen.method;
+  std::fprintf(stderr, "slitview: method %s (%s)\n", methodName.c_str(), chosen.why.c_str());
+
 
   auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
   TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
@@ -209,6 +260,7 @@ int runRender(const RenderCmdArgs& a) {
   j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
                  {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
   j["settings"] = renderSettingsJson(a.render, settings);
+  j["method"] = {{"asked", a.render.method}, {"chosen", methodName}, {"why", chosen.why}};
   j["camera"] = {{"azimuth_deg", a.azimuthDeg}, {"elevation_deg", a.elevationDeg}, {"distance_mm", distance},
                  {"fov_deg", a.fovDeg}, {"orient", a.orient}};
   j["size"] = {w, h};
@@ -221,7 +273,7 @@ int runRender(const RenderCmdArgs& a) {
   j["pixels"] = result.stats.pixels;
   j["outputs"] = a.exr ? nlohmann::json({"render.png", "render.exr"}) : nlohmann::json({"render.png"});
   std::ofstream(out / "render.json") << j.dump(2) << "\n";
-  std::printf("%s %s %dx%d: %.3f s, %.3g samples -> %s\n", a.render.method.c_str(), a.render.mode.c_str(), w, h,
+  std::printf("%s %s %dx%d: %.3f s, %.3g samples -> %s\n", methodName.c_str(), a.render.mode.c_str(), w, h,
               seconds, result.stats.samples, (out / "render.png").c_str());
   return kOk;
 }
@@ -284,15 +336,21 @@ void addRenderCommand(CLI::App& app, Action& action) {
                   ") or a JSON file")->group(d);
   cmd->add_option("--model", a->model, "projection model per view: slit, hybrid or eye")->group(d)->capture_default_str();
   cmd->add_option("--views", a->views, "views per frame N (0 = one per slit)")->group(d);
-  cmd->add_flag("--strips", a->strips, "render only the pixels some shutter frame shows")->group(d);
+  cmd->add_option("--output", a->output, "what to render and write: a comma list of frames (the R shutter frames), "
+                  "views (the N full views), quilt")->group(d)->capture_default_str();
+  cmd->add_flag("--strips", a->strips, "(removed: shutter frames are always rendered strip-only; see --output)")->group("");
   cmd->add_option("--eye", a->eye, "X,Y,Z mm: render only the ideal view from this eye through the screen")->group(d);
   cmd->add_option("--depth-front", a->depthFrontMm, "fit the volume with this depth in front of the screen, mm")->group(d);
   cmd->add_option("--depth-back", a->depthBackMm, "fit the volume with this depth behind the screen, mm")->group(d);
   cmd->add_option("--rotate-y", a->rotateYDeg, "turn the volume about the vertical axis, degrees")->group(d);
   cmd->add_option("--rotate-x", a->rotateXDeg, "turn the volume about the horizontal axis, degrees")->group(d);
-  cmd->add_flag("--no-quilt", a->noQuilt, "do not write the quilt")->group(d);
+  cmd->add_flag("--no-quilt", a->noQuilt, "(removed: the quilt is written only when --output names it)")->group("");
   cmd->add_option("--out", a->out, "output folder")->required();
-  cmd->callback([a, &action] { action = [a] { return runRender(*a); }; });
+  cmd->callback([a, &action, cmd] {
+    for (const CLI::Option* o : cmd->get_options())
+      if (o->count() > 0 && !o->get_lnames().empty()) a->given.insert("--" + o->get_lnames().front());
+    action = [a] { return runRender(*a); };
+  });
 }
 
 }  // namespace slitview::app

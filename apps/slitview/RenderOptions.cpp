@@ -1,17 +1,26 @@
 #include "RenderOptions.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 
 #include "Commands.h"
 #include "slitview/gl/Methods.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/ImagePlan.h"
+#include "slitview/renderer/Parallel.h"
 
 namespace slitview::app {
 
 void addRenderOptions(CLI::App& cmd, RenderArgs& a) {
   std::string methods;
   for (const auto& n : gl::rendererNames()) methods += (methods.empty() ? "" : ", ") + n;
-  cmd.add_option("--method", a.method, "rendering method: " + methods)->capture_default_str();
+  cmd.add_option("--method", a.method, "rendering method: auto (raycast on a hardware GL, else cpu), " + methods)
+      ->capture_default_str();
+  cmd.add_option("--threads", a.threads, "CPU threads to render with (0 = all cores)")->capture_default_str();
+  cmd.add_option("--memory-limit", a.memoryLimitMiB, "most MiB of output images a render may hold")
+      ->capture_default_str();
   cmd.add_option("--mode", a.mode, "composite, mip, minip, average or iso")->capture_default_str();
   cmd.add_option("--tf", a.tf, "transfer function: a preset (ct-skin-bone, ct-bone, mr-brain, grey-ramp, "
                                "phantom-steps) or a JSON file")->capture_default_str();
@@ -76,7 +85,7 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
 
 nlohmann::json renderSettingsJson(const RenderArgs& a, const RenderSettings& s) {
   nlohmann::json j;
-  j["method"] = a.method;
+  j["method"] = a.method;  // as asked (auto included); render.json adds the method chosen
   j["mode"] = renderModeName(s.mode);
   j["transfer_function"] = a.tf;
   j["step_mm"] = s.stepMm;
@@ -100,6 +109,58 @@ nlohmann::json renderSettingsJson(const RenderArgs& a, const RenderSettings& s) 
     j["crop_box_mm"] = {s.cropBoxMm->first.x, s.cropBoxMm->first.y, s.cropBoxMm->first.z,
                         s.cropBoxMm->second.x, s.cropBoxMm->second.y, s.cropBoxMm->second.z};
   return j;
+}
+
+namespace {
+
+bool softwareGl(const gl::GlContext& c) {
+  auto info = c.info();
+  if (c.backend() == gl::Backend::OSMesa) return true;
+  std::string r = info.renderer;
+  std::transform(r.begin(), r.end(), r.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  for (const char* s : {"llvmpipe", "softpipe", "swrast", "software", "lavapipe"})
+    if (r.find(s) != std::string::npos) return true;
+  return false;
+}
+
+}  // namespace
+
+ChosenRenderer createRendererFor(const RenderArgs& a) {
+  if (a.threads < 0) throw SettingsError(concat("--threads: ", a.threads, " must be >= 1 (0 = all cores)"));
+  if (!(std::isfinite(a.memoryLimitMiB) && a.memoryLimitMiB > 0))
+    throw SettingsError(concat("--memory-limit: ", a.memoryLimitMiB, " MiB must be positive"));
+  setThreadCount(a.threads);
+  setRenderMemoryLimitBytes(static_cast<std::size_t>(a.memoryLimitMiB * 1024.0 * 1024.0));
+  ChosenRenderer c;
+  if (a.method != "auto") {
+    c.context = contextFor(a);
+    c.renderer = gl::createRenderer(a.method, c.context.get());
+    c.method = a.method;
+    c.why = "asked for";
+    return c;
+  }
+  // A hardware GL, where there is one: the backend asked for, else EGL
+  // (OSMesa is software by construction).
+  gl::Backend b = !a.gl.empty() ? gl::parseBackend(a.gl) : std::getenv("SLITVIEW_GL") ? gl::defaultBackend() : gl::Backend::EGL;
+  std::unique_ptr<gl::GlContext> context;
+  std::string glWhy;
+  try {
+    context = gl::GlContext::create(b, 16, 16, false);
+  } catch (const std::exception& e) {
+    glWhy = concat("no ", gl::backendName(b), " context (", e.what(), ")");
+  }
+  if (context && !softwareGl(*context)) {
+    c.context = std::move(context);
+    c.renderer = gl::createRenderer("raycast", c.context.get());
+    c.method = "raycast";
+    c.why = concat("auto: hardware GL (", c.context->info().renderer, ")");
+    return c;
+  }
+  if (context) glWhy = concat("software GL (", gl::backendName(b), ": ", context->info().renderer, ")");
+  c.renderer = gl::createRenderer("cpu", nullptr);
+  c.method = "cpu";
+  c.why = concat("auto: ", glWhy);
+  return c;
 }
 
 std::unique_ptr<gl::GlContext> contextFor(const RenderArgs& a) {

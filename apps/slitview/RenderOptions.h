@@ -15,7 +15,7 @@
 namespace slitview::app {
 
 struct RenderArgs {
-  std::string method = "raycast";
+  std::string method = "auto";
   std::string mode = "composite";
   std::string tf = "ct-skin-bone";
   std::string gl;  // backend name, empty = default
@@ -36,6 +36,8 @@ struct RenderArgs {
   double iso = 0.0;
   std::vector<std::string> clip;  // "nx,ny,nz,d"
   std::string crop;               // "x0,y0,z0,x1,y1,z1"
+  int threads = 0;                // 0 = all cores
+  double memoryLimitMiB = 8192.0; // output images a render may hold
 };
 
 void addRenderOptions(CLI::App& cmd, RenderArgs& args);
@@ -45,5 +47,18 @@ nlohmann::json renderSettingsJson(const RenderArgs& args, const RenderSettings& 
 
 // A GL context if the method needs one (null for the reference).
 std::unique_ptr<gl::GlContext> contextFor(const RenderArgs& args);
+
+// The renderer the options ask for, with its GL context (if any). `auto`
+// picks raycast where the GL is hardware and cpu where it is software
+// (llvmpipe, softpipe, OSMesa) or missing; `method` is the method chosen and
+// `why` says why (printed and written to render.json). Also applies
+// --threads and --memory-limit.
+struct ChosenRenderer {
+  std::unique_ptr<gl::GlContext> context;
+  std::unique_ptr<Renderer> renderer;
+  std::string method;
+  std::string why;
+};
+ChosenRenderer createRendererFor(const RenderArgs& args);
 
 }  // namespace slitview::app

@@ -100,7 +100,15 @@ glm::dmat4 screenMatrix(const DisplayGeometry& g, const glm::dvec3& eye, const D
 }  // namespace
 
 ScreenPinholeView::ScreenPinholeView(const DisplayGeometry& g, const glm::dvec3& eye, const DepthRange& depth)
-    : MatrixView(screenMatrix(g, eye, depth), g.screenWidthPx, g.screenHeightPx), eye_(eye) {}
+    : MatrixView(screenMatrix(g, eye, depth), g.screenWidthPx, g.screenHeightPx), eye_(eye) {
+  poles_.centreX = eye.x;
+  poles_.centreY = eye.y;
+  poles_.poleH = poles_.poleV = eye.z;
+  poles_.x0 = -0.5 * g.screenWidthMm;
+  poles_.y0 = 0.5 * g.screenHeightMm;
+  poles_.dx = g.mmPerPixelX();
+  poles_.dy = g.mmPerPixelY();
+}
 
 SlitView::SlitView(const DisplayGeometry& g, double slitX, const DepthRange& depth)
     : ScreenPinholeView(g, {slitX, g.eyeHeightMm, g.shutterDistanceMm}, depth) {}
@@ -119,6 +127,19 @@ HybridView::HybridView(const DisplayGeometry& g, double slitX)
       heightPx_(g.screenHeightPx) {
   if (!std::isfinite(slitX)) throw SettingsError("hybrid view: the slit position must be finite");
   g.validate();
+}
+
+std::optional<PoleRays> HybridView::poleRays() const {
+  PoleRays p;
+  p.centreX = s_;
+  p.centreY = ye_;
+  p.poleH = D_;
+  p.poleV = V_;
+  p.x0 = -0.5 * W_;
+  p.y0 = 0.5 * H_;
+  p.dx = W_ / widthPx_;
+  p.dy = H_ / heightPx_;
+  return p;
 }
 
 Ray HybridView::ray(double px, double py) const {

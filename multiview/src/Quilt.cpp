@@ -120,6 +120,23 @@ ImageRGBA assembleQuilt(const std::vector<ImageRGBA>& views, const QuiltLayout& 
   return q;
 }
 
+ImageRGBA8 emptyQuilt8(const QuiltLayout& layout, int tileW, int tileH) {
+  if (layout.cols < 1 || layout.rows < 1 || tileW < 1 || tileH < 1)
+    throw SettingsError(concat("quilt: ", layout.cols, "x", layout.rows, " tiles of ", tileW, "x", tileH,
+                               " must all be positive"));
+  return ImageRGBA8(tileW * layout.cols, tileH * layout.rows);
+}
+
+void placeQuiltTile(ImageRGBA8& quilt, const QuiltLayout& layout, int view, const ImageRGBA& image) {
+  if (view < 0 || view >= layout.tiles())
+    throw SettingsError(concat("quilt: view ", view, " outside the ", layout.cols, "x", layout.rows, " layout"));
+  const int tw = quilt.width / layout.cols, th = quilt.height / layout.rows;
+  if (image.width != tw || image.height != th)
+    throw SettingsError(concat("quilt: view ", view, " is ", image.width, "x", image.height, ", tiles are ", tw, "x", th));
+  auto [ox, oy] = tileOrigin(layout, view, tw, th);
+  placeRGBA8(quilt, image, ox, oy);
+}
+
 std::vector<ImageRGBA> splitQuilt(const ImageRGBA& quilt, const QuiltLayout& layout, int views) {
   if (layout.cols < 1 || layout.rows < 1) throw SettingsError("quilt: layout must have at least one tile");
   if (views < 1 || views > layout.tiles())

@@ -27,7 +27,8 @@ std::string lowerExtension(const fs::path& p) {
   return e;
 }
 
-void writeChannels(const fs::path& file, int width, int height, int channels, const float* data) {
+void writeChannels(const fs::path& file, int width, int height, int channels, const void* data,
+                   OIIO::TypeDesc dataType = OIIO::TypeDesc::FLOAT) {
   if (width <= 0 || height <= 0) throw InputError(concat(file.string(), ": cannot write an empty image"));
   if (file.has_parent_path()) fs::create_directories(file.parent_path());
   std::string ext = lowerExtension(file);
@@ -40,7 +41,7 @@ void writeChannels(const fs::path& file, int width, int height, int channels, co
   fs::path tmp = file;
   tmp += ".part" + ext;
   if (!out->open(tmp.string(), spec)) throw InputError(concat(file.string(), ": cannot open for writing: ", out->geterror()));
-  bool ok = out->write_image(OIIO::TypeDesc::FLOAT, data);
+  bool ok = out->write_image(dataType, data);
   ok = out->close() && ok;
   if (!ok) {
     std::error_code ec;
@@ -66,6 +67,27 @@ void writeImage(const fs::path& file, const ImageRGBA& image) {
     for (int c = 0; c < 4; ++c) data[i * 4 + c] = p[c];
   }
   writeChannels(file, image.width, image.height, 4, data.data());
+}
+
+ImageRGBA8::ImageRGBA8(int w, int h)
+    : width(w), height(h), rgba(static_cast<std::size_t>(std::max(w, 0)) * std::max(h, 0) * 4, 0) {}
+
+void placeRGBA8(ImageRGBA8& dst, const ImageRGBA& image, int ox, int oy) {
+  if (ox < 0 || oy < 0 || ox + image.width > dst.width || oy + image.height > dst.height)
+    throw SettingsError(concat("image of ", image.width, "x", image.height, " at (", ox, ", ", oy,
+                               ") does not fit an image of ", dst.width, "x", dst.height));
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x) {
+      glm::vec4 p = image.at(x, y);
+      if (p.a > 1e-6f) p = glm::vec4(glm::vec3(p) / p.a, p.a);
+      p = glm::clamp(p, glm::vec4(0.0f), glm::vec4(1.0f));
+      unsigned char* d = &dst.rgba[(static_cast<std::size_t>(oy + y) * dst.width + (ox + x)) * 4];
+      for (int c = 0; c < 4; ++c) d[c] = static_cast<unsigned char>(std::lround(p[c] * 255.0f));
+    }
+}
+
+void writeImage(const fs::path& file, const ImageRGBA8& image) {
+  writeChannels(file, image.width, image.height, 4, image.rgba.data(), OIIO::TypeDesc::UINT8);
 }
 
 void writeImage(const fs::path& file, const ImageGray& image) {

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <thread>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Parallel.h"
 
 namespace slitview {
 
@@ -104,9 +104,8 @@ Volume makeSheppLogan(int n, double sizeMm) {
   vol.format = "phantom";
   vol.description = concat("3D Shepp-Logan phantom (Kak & Slaney, modified densities), ", n, "^3 voxels of ", s,
                            " mm");
-  unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 16u));
-  auto work = [&](unsigned id) {
-    for (int k = static_cast<int>(id); k < n; k += static_cast<int>(threads)) {
+  parallelFor(0, n, 1, [&](int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
       double z = -1.0 + 2.0 * (k + 0.5) / n;
       for (int j = 0; j < n; ++j) {
         double y = -1.0 + 2.0 * (j + 0.5) / n;
@@ -116,11 +115,7 @@ Volume makeSheppLogan(int n, double sizeMm) {
         }
       }
     }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& t : pool) t.join();
+  });
   vol.updateRange();
   return vol;
 }

@@ -1,12 +1,11 @@
 #include "slitview/renderer/PhantomOracle.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <limits>
-#include <thread>
 #include <vector>
 
+#include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/Phantom.h"
 
 namespace slitview {
@@ -31,23 +30,16 @@ glm::dvec4 sheppLoganComposite(const Ray& worldRay, const Scene& scene, double s
 }
 
 ImageRGBA sheppLoganOracleImage(const View& view, const Scene& scene, double sizeMm, const TransferFunction& tf,
-                                const PixelMask& mask, unsigned threads) {
+                                const PixelMask& mask) {
   const int w = view.width(), h = view.height();
   ImageRGBA out(w, h);
-  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = std::min<unsigned>(threads, static_cast<unsigned>(std::max(1, h)));
-  std::atomic<int> nextRow{0};
-  auto work = [&] {
-    for (int y = nextRow++; y < h; y = nextRow++)
+  parallelFor(0, h, 1, [&](int y0, int y1) {
+    for (int y = y0; y < y1; ++y)
       for (int x = 0; x < w; ++x) {
         if (!mask.contains(x, y)) continue;
         out.at(x, y) = glm::vec4(sheppLoganComposite(view.ray(x + 0.5, y + 0.5), scene, sizeMm, tf));
       }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  });
   return out;
 }
 

@@ -33,15 +33,12 @@
 // sliceGeometry, shellTessellation, sliceInterpolation, emissionOnly,
 // splatOpacityThreshold, splatRadiusVoxels.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <mutex>
-#include <thread>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/Renderer.h"
 
 namespace slitview {
@@ -356,40 +353,24 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
 
-  unsigned hc = std::thread::hardware_concurrency();
-  unsigned threads = std::clamp(hc == 0 ? 2u : hc, 1u, static_cast<unsigned>(std::max(h, 1)));
-  std::atomic<int> nextRow{0};
-  std::mutex statsMutex;
-  double samples = 0.0, pixels = 0.0;
-  std::exception_ptr error;
-  auto work = [&] {
-    double mySamples = 0.0, myPixels = 0.0;
-    try {
-      Integrator integ(s);
-      for (int y = nextRow++; y < h; y = nextRow++) {
-        for (int x = 0; x < w; ++x) {
-          if (!mask.contains(x, y)) continue;
-          PixelResult p = integ.pixel(view.ray(x + 0.5, y + 0.5));
-          result.image.at(x, y) = glm::vec4(p.rgba);
-          result.depth->at(x, y) = static_cast<float>(p.depthMm);
-          mySamples += p.samples;
-          myPixels += 1.0;
-        }
+  // Rows in parallel; per-row sample and pixel counts are summed in row
+  // order afterwards, so the stats (like the images) do not depend on the
+  // thread count.
+  std::vector<double> rowSamples(h, 0.0), rowPixels(h, 0.0);
+  parallelFor(0, h, 1, [&](int y0, int y1) {
+    Integrator integ(s);
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < w; ++x) {
+        if (!mask.contains(x, y)) continue;
+        PixelResult p = integ.pixel(view.ray(x + 0.5, y + 0.5));
+        result.image.at(x, y) = glm::vec4(p.rgba);
+        result.depth->at(x, y) = static_cast<float>(p.depthMm);
+        rowSamples[y] += p.samples;
+        rowPixels[y] += 1.0;
       }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(statsMutex);
-      if (!error) error = std::current_exception();
-      nextRow = h;
-    }
-    std::lock_guard<std::mutex> lock(statsMutex);
-    samples += mySamples;
-    pixels += myPixels;
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  });
+  double samples = 0.0, pixels = 0.0;
+  for (int y = 0; y < h; ++y) samples += rowSamples[y], pixels += rowPixels[y];
 
   result.stats.samples = samples;
   result.stats.pixels = pixels;

@@ -1,6 +1,7 @@
 #include "slitview/renderer/Renderer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -82,6 +83,41 @@ double defaultStepMm(const Volume& volume, const Scene& scene) {
   }
   if (!std::isfinite(best)) throw SettingsError("step: the volume has no positive voxel spacing in the world frame");
   return 0.5 * best;
+}
+
+}  // namespace slitview
+
+namespace slitview {
+
+ImagePlanResult Renderer::renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings) {
+  plan.validate();
+  auto start = std::chrono::steady_clock::now();
+  ImagePlanResult out;
+  out.images.assign(plan.images, ImageRGBA(plan.width, plan.height));
+  bool anyDepth = false;
+  for (std::size_t v = 0; v < plan.views.size(); ++v) {
+    PixelMask mask = plan.viewMask(static_cast<int>(v));
+    bool used = false;
+    for (int x = 0; x < plan.width && !used; ++x) used = mask.inside[x] != 0;
+    if (!used) continue;
+    RenderResult r = render(*plan.views[v], scene, settings, mask);
+    out.stats.samples += r.stats.samples;
+    out.stats.pixels += r.stats.pixels;
+    if (r.depth && !anyDepth) {
+      anyDepth = true;
+      out.depth.assign(plan.images, ImageGray(plan.width, plan.height, std::numeric_limits<float>::infinity()));
+    }
+    for (int k = 0; k < plan.images; ++k)
+      for (int x = 0; x < plan.width; ++x) {
+        if (plan.viewAt(k, x) != static_cast<int>(v)) continue;
+        for (int y = 0; y < plan.height; ++y) {
+          out.images[k].at(x, y) = r.image.at(x, y);
+          if (anyDepth && r.depth) out.depth[k].at(x, y) = r.depth->at(x, y);
+        }
+      }
+  }
+  out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
 }
 
 }  // namespace slitview

@@ -1,5 +1,6 @@
 #include "slitview/renderer/View.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -35,6 +36,15 @@ glm::dvec3 unproject(const glm::dmat4& inv, double nx, double ny, double nz) {
 }
 
 }  // namespace
+
+Ray PoleRays::ray(double px, double py) const {
+  double x = screenX(px), y = screenY(py);
+  double z0 = std::min(poleH, poleV);
+  Ray r;
+  r.origin = {x + (centreX - x) * z0 / poleH, y + (centreY - y) * z0 / poleV, z0};
+  r.direction = {(x - centreX) / poleH, (y - centreY) / poleV, -1.0};
+  return r;
+}
 
 MatrixView::MatrixView(const glm::dmat4& worldToClip, int width, int height)
     : m_(worldToClip), inv_(1.0), eye_(0.0), width_(width), height_(height) {

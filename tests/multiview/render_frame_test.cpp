@@ -10,6 +10,7 @@
 #include "slitview/gl/GlContext.h"
 #include "slitview/gl/Methods.h"
 #include "slitview/multiview/RenderFrame.h"
+#include "slitview/renderer/Error.h"
 #include "slitview/renderer/Phantom.h"
 
 using namespace slitview;
@@ -55,7 +56,128 @@ void expectFramesEqual(const std::vector<ImageRGBA>& a, const std::vector<ImageR
   }
 }
 
+// A tiny display for the many combinations below: 80x60 pixels.
+DisplayGeometry tinyDisplay(int slits, int regions, double gapMm) {
+  DisplayGeometry g = smallDisplay();
+  g.name = "tiny";
+  g.screenWidthPx = 80;
+  g.screenHeightPx = 60;
+  g.slits = slits;
+  g.regions = regions;
+  g.slitGapMm = gapMm;
+  g.validate();
+  return g;
+}
+
+bool haveMethod(const std::string& name) {
+  for (const auto& n : gl::rendererNames())
+    if (n == name) return true;
+  return false;
+}
+
 }  // namespace
+
+TEST(RenderFrame, FramesRenderedDirectlyEqualFramesComposedFromFullViews) {
+  // renderDisplay renders the R shutter frames as one image plan (each
+  // frame pixel once, with the ray of the view shown there); the oracle
+  // renders every full view and composes the frames (composeFrames). Every
+  // model, with gaps, R = n and n = 1.
+  Fixture& f = fixture();
+  struct Case {
+    const char* name;
+    DisplayGeometry g;
+  };
+  std::vector<Case> cases = {{"n16_R4", tinyDisplay(16, 4, 0.0)},
+                             {"gaps", tinyDisplay(16, 4, 2.0)},
+                             {"R_eq_n", tinyDisplay(8, 8, 0.0)},
+                             {"n1", tinyDisplay(1, 1, 0.0)}};
+  std::vector<std::string> methods = {"reference", "raycast"};
+  if (haveMethod("cpu")) methods.push_back("cpu");
+  for (const std::string& method : methods) {
+    auto renderer = gl::createRenderer(method, gl::rendererNeedsGl(method) ? f.context.get() : nullptr);
+    renderer->setVolume(f.volume);
+    renderer->setTransferFunction(f.tf);
+    RenderSettings s;
+    s.earlyTermination = 2.0;
+    for (const Case& c : cases)
+      for (ProjectionModel model : {ProjectionModel::Slit, ProjectionModel::Hybrid, ProjectionModel::Eye}) {
+        int views = model == ProjectionModel::Eye ? 6 : c.g.slits;
+        std::string name = "render_display_" + method + "_" + c.name + "_" + projectionModelName(model);
+        auto oracle = renderFrame(*renderer, c.g, f.scene, s, model, views, false, defaultDepthRange(c.g));
+        std::vector<ImageRGBA> direct(c.g.regions);
+        DisplayRenderCallbacks cb;
+        int made = 0;
+        cb.frame = [&](int k, const ImageRGBA& img) { direct.at(k) = img; ++made; };
+        DisplayRenderStats st = renderDisplay(*renderer, c.g, f.scene, s, model, views, DisplayOutputs{},
+                                              defaultDepthRange(c.g), cb);
+        EXPECT_EQ(made, c.g.regions) << name;
+        expectFramesEqual(direct, oracle.frames, 1e-5, name);
+        // At most R screens of pixels: each frame pixel once, or fewer where
+        // one view's column is shown in several frames and a method
+        // renders it once for all of them (eye model).
+        double screens = double(c.g.regions) * c.g.screenWidthPx * c.g.screenHeightPx;
+        EXPECT_LE(st.pixelsRendered, screens) << name;
+        if (model != ProjectionModel::Eye) EXPECT_DOUBLE_EQ(st.pixelsRendered, screens) << name;
+      }
+  }
+}
+
+TEST(RenderFrame, ViewsAndQuiltOutputsAreTheFullViews) {
+  Fixture& f = fixture();
+  DisplayGeometry g = tinyDisplay(8, 4, 0.0);
+  auto renderer = gl::createRenderer("reference", nullptr);
+  renderer->setVolume(f.volume);
+  renderer->setTransferFunction(f.tf);
+  RenderSettings s;
+  auto oracle = renderFrame(*renderer, g, f.scene, s, ProjectionModel::Hybrid, 8, false, defaultDepthRange(g));
+  std::vector<ImageRGBA> views(8);
+  std::vector<int> order;
+  DisplayRenderCallbacks cb;
+  cb.frame = [&](int, const ImageRGBA&) { ADD_FAILURE() << "frames were not asked for"; };
+  cb.view = [&](int v, const ImageRGBA& img) { views.at(v) = img; order.push_back(v); };
+  DisplayOutputs out{false, true, false};
+  renderDisplay(*renderer, g, f.scene, s, ProjectionModel::Hybrid, 8, out, defaultDepthRange(g), cb);
+  EXPECT_EQ(order, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  expectFramesEqual(views, oracle.views, 1e-6, "render_display_views");
+}
+
+TEST(RenderFrame, OutputListsAreParsedAndMemoryIsCheckedFirst) {
+  DisplayOutputs o = parseDisplayOutputs("frames,quilt");
+  EXPECT_TRUE(o.frames);
+  EXPECT_FALSE(o.views);
+  EXPECT_TRUE(o.quilt);
+  EXPECT_EQ(o.list(), "frames,quilt");
+  EXPECT_THROW(parseDisplayOutputs("frames,frames"), SettingsError);
+  EXPECT_THROW(parseDisplayOutputs("views,mesh"), SettingsError);
+  EXPECT_THROW(parseDisplayOutputs(""), SettingsError);
+  // large-96 frames: 6 frames of 1920x1080 (colour and depth) and one view
+  // being scattered, about 300 MB; with every view and the quilt the 8-bit
+  // quilt (96 tiles, 800 MB) is added.
+  DisplayGeometry big = preset("large-96");
+  std::size_t frames = displayImageBytes(big, 96, DisplayOutputs{});
+  EXPECT_LT(frames, std::size_t(400) << 20);
+  std::size_t all = displayImageBytes(big, 96, DisplayOutputs{true, true, true});
+  EXPECT_GT(all, std::size_t(96) * 1920 * 1080 * 4);
+  EXPECT_LT(all, std::size_t(96) * 1920 * 1080 * 4 + (std::size_t(1) << 30));
+  // Over the limit: refused before any view is rendered.
+  struct Counting : Renderer {
+    int calls = 0;
+    std::string name() const override { return "counting"; }
+    void setVolume(std::shared_ptr<const Volume>) override {}
+    void setTransferFunction(const TransferFunction&) override {}
+    RenderResult render(const View& v, const Scene&, const RenderSettings&, const PixelMask&) override {
+      ++calls;
+      return {ImageRGBA(v.width(), v.height()), std::nullopt, {}};
+    }
+  } counting;
+  std::size_t saved = renderMemoryLimitBytes();
+  setRenderMemoryLimitBytes(frames - 1);
+  EXPECT_THROW(renderDisplay(counting, big, Scene{}, RenderSettings{}, ProjectionModel::Hybrid, 96, DisplayOutputs{},
+                             defaultDepthRange(big), {}),
+               SettingsError);
+  setRenderMemoryLimitBytes(saved);
+  EXPECT_EQ(counting.calls, 0);
+}
 
 TEST(RenderFrame, StripOnlyFramesEqualFramesFromFullViews) {
   Fixture& f = fixture();

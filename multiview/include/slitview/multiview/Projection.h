@@ -73,9 +73,12 @@ class ScreenPinholeView : public MatrixView {
   ScreenPinholeView(const DisplayGeometry& g, const glm::dvec3& eye, const DepthRange& depth);
   const glm::dvec3& eye() const { return eye_; }
   glm::dvec3 centreOfProjection() const override { return eye_; }  // exact, not recovered from the matrix
+  // Poles at the eye's z (horizontal and vertical), centre (eye.x, eye.y).
+  std::optional<PoleRays> poleRays() const override { return poles_; }
 
  private:
   glm::dvec3 eye_;
+  PoleRays poles_;
 };
 
 // `slit` model: pinhole at (s, y_e, D).
@@ -105,6 +108,8 @@ class HybridView : public View {
   std::optional<glm::dmat4> matrix() const override { return std::nullopt; }
   glm::dvec3 project(const glm::dvec3& p) const override;
   glm::dvec3 centreOfProjection() const override { return {s_, ye_, D_}; }
+  // Horizontal pole D, vertical pole V, centre (s, y_e).
+  std::optional<PoleRays> poleRays() const override;
   double slitX() const { return s_; }
   // The affine map of the plane z = Z to pixels: (px, py) = A (X, Y) + t,
   // as a 3x3 homogeneous matrix (column-major, GLM): exact for slices

@@ -45,6 +45,13 @@ std::optional<QuiltName> parseQuiltName(const std::string& fileName);
 ImageRGBA assembleQuilt(const std::vector<ImageRGBA>& views, const QuiltLayout& layout);
 std::vector<ImageRGBA> splitQuilt(const ImageRGBA& quilt, const QuiltLayout& layout, int views);
 
+// A quilt built view by view in 8 bits (for many large views): an empty
+// quilt of cols x rows tiles of tileW x tileH, and view v placed in its tile
+// (converted as 8-bit files are written). SettingsError for a view outside
+// the layout or of another size.
+ImageRGBA8 emptyQuilt8(const QuiltLayout& layout, int tileW, int tileH);
+void placeQuiltTile(ImageRGBA8& quilt, const QuiltLayout& layout, int view, const ImageRGBA& image);
+
 // Writes dir / quiltFileName(name, layout, aspect of view 0) and returns
 // that path. Layout: quiltLayout(N) unless given. InputError when writing fails.
 std::filesystem::path writeQuilt(const std::filesystem::path& dir, const std::string& name,

@@ -33,10 +33,24 @@ struct ImageGray {
   float at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * width + x]; }
 };
 
+// An 8-bit RGBA image with straight (not premultiplied) colour, as PNG holds
+// it: for outputs too large to keep as float (quilts of many views).
+struct ImageRGBA8 {
+  int width = 0;
+  int height = 0;
+  std::vector<unsigned char> rgba;  // 4 bytes per pixel, row 0 top
+  ImageRGBA8() = default;
+  ImageRGBA8(int w, int h);
+};
+// Copies `image` into dst with its top-left pixel at (ox, oy), converted as
+// writeImage converts to 8-bit files (straight colour, clamped, rounded).
+void placeRGBA8(ImageRGBA8& dst, const ImageRGBA& image, int ox, int oy);
+
 // Write by extension: .png (8-bit, straight RGBA by default, clamped),
 // .exr / .tif (float). Creates parent folders. Throws InputError on failure.
 void writeImage(const std::filesystem::path& file, const ImageRGBA& image);
 void writeImage(const std::filesystem::path& file, const ImageGray& image);
+void writeImage(const std::filesystem::path& file, const ImageRGBA8& image);
 // Read any format OpenImageIO reads; 1-4 channels become RGBA (grey to
 // RGB, missing alpha = 1). Throws InputError naming the file.
 ImageRGBA readImage(const std::filesystem::path& file);

@@ -27,8 +27,8 @@ glm::dvec4 sheppLoganComposite(const Ray& worldRay, const Scene& scene, double s
 
 // The oracle image of a view: one ray per pixel centre, View::ray(x + 0.5,
 // y + 0.5), as every renderer takes them. Pixels outside a non-empty mask
-// stay transparent black. Runs on up to `threads` threads (0: all cores).
+// stay transparent black. Runs on parallelFor (Parallel.h).
 ImageRGBA sheppLoganOracleImage(const View& view, const Scene& scene, double sizeMm, const TransferFunction& tf,
-                                const PixelMask& mask = {}, unsigned threads = 0);
+                                const PixelMask& mask = {});
 
 }  // namespace slitview

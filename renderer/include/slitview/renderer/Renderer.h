@@ -34,6 +34,7 @@
 #include <glm/glm.hpp>
 
 #include "slitview/renderer/Image.h"
+#include "slitview/renderer/ImagePlan.h"
 #include "slitview/renderer/TransferFunction.h"
 #include "slitview/renderer/View.h"
 #include "slitview/renderer/Volume.h"
@@ -77,11 +78,6 @@ struct Scene {
   glm::dmat4 volumeToWorld{1.0};
 };
 
-struct RenderStats {
-  double seconds = 0.0;
-  double samples = 0.0;        // volume samples taken (where the method samples)
-  double pixels = 0.0;         // pixels rendered
-};
 
 struct RenderResult {
   ImageRGBA image;
@@ -89,14 +85,6 @@ struct RenderResult {
   RenderStats stats;
 };
 
-// An optional mask of the pixels to render (strip-only rendering): pixels
-// outside keep transparent black. Empty = all pixels.
-struct PixelMask {
-  int width = 0, height = 0;
-  std::vector<unsigned char> inside;  // row 0 top
-  bool empty() const { return inside.empty(); }
-  bool contains(int x, int y) const { return empty() || inside[static_cast<std::size_t>(y) * width + x] != 0; }
-};
 
 class Renderer {
  public:
@@ -106,6 +94,12 @@ class Renderer {
   virtual void setTransferFunction(const TransferFunction& tf) = 0;
   virtual RenderResult render(const View& view, const Scene& scene, const RenderSettings& settings,
                               const PixelMask& mask = {}) = 0;
+  // Renders every image of the plan (ImagePlan.h). The base version renders
+  // each view once, masked to the columns the plan takes from it, and
+  // copies those columns into the images (depth too where the method
+  // returns it); methods that share work inside a plan override it. Throws
+  // SettingsError for an invalid plan.
+  virtual ImagePlanResult renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings);
 };
 
 // The CPU reference renderer (double precision). It integrates exactly per

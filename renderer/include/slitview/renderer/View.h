@@ -27,6 +27,26 @@ struct Ray {
   glm::dvec3 direction{0.0, 0.0, -1.0};
 };
 
+// Rays with poles (DESIGN.md, "Frames first, and the work views share"):
+// the ray through pixel position (px, py) passes the screen point
+// (x, y, 0), x = x0 + px dx, y = y0 - py dy, and is
+//   X(Z) = x + (centreX - x) Z / poleH,  Y(Z) = y + (centreY - y) Z / poleV,
+// starting at Z = min(poleH, poleV) and running towards -Z: direction
+// ((x - centreX) / poleH, (y - centreY) / poleV, -1) per mm of z. Pinholes
+// through the screen have poleH = poleV = the eye's z; hybrid views poleH =
+// D, poleV = V. Every view of one display shares the row planes: Y(Z) does
+// not depend on centreX.
+struct PoleRays {
+  double centreX = 0.0, centreY = 0.0;  // c, y_e
+  double poleH = 1.0, poleV = 1.0;      // P_h, P_v, mm, > 0
+  double x0 = 0.0, y0 = 0.0;            // screen point of pixel position (0, 0)
+  double dx = 1.0, dy = 1.0;            // mm per pixel across and down
+  double screenX(double px) const { return x0 + px * dx; }
+  double screenY(double py) const { return y0 - py * dy; }
+  // The ray through pixel position (px, py), as View::ray gives it.
+  Ray ray(double px, double py) const;
+};
+
 class View {
  public:
   virtual ~View() = default;
@@ -38,6 +58,10 @@ class View {
   // The point rays converge to, where there is one (for spherical shells,
   // splat sorting, view-direction choices); otherwise a representative one.
   virtual glm::dvec3 centreOfProjection() const = 0;
+  // The view's rays as PoleRays where they have that form (views through
+  // the screen rectangle of a display); nullopt otherwise (e.g. orbit
+  // cameras). Where present, ray() and poleRays()->ray() agree.
+  virtual std::optional<PoleRays> poleRays() const { return std::nullopt; }
 };
 
 // A pinhole view defined by a world -> clip matrix (any off-axis frustum).
