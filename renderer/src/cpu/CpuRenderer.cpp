@@ -25,6 +25,9 @@ using cpu::RayBatch;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kTableEntries = 8192;
+// Rows of pixels marched as one batch: the kernels refill lanes within a
+// batch, so a bigger batch leaves fewer lanes idle at its end.
+constexpr int kRowsPerBatch = 8;
 constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
 
 bool finiteMat(const glm::dmat4& m) {
@@ -48,6 +51,9 @@ struct Setup {
   double valueLo = 0.0, valueRange = 0.0;
   glm::dvec3 light{0.0, 0.0, 1.0};
   double gradientEpsilon = 0.0;
+  // Empty-space skipping: samples outside this box (volume frame) lie in
+  // skipped bricks, so rays start and end at its faces.
+  std::optional<cpu::CpuVolume::Box> occupied;
 };
 
 // One ray's interval and segments, kept for the finishing work.
@@ -59,7 +65,7 @@ struct RayRecord {
   int slot = 0;  // output pixel
 };
 
-// Rays of one row: set up, marched, finished into output pixels.
+// Rays of a few rows: set up, marched, finished into output pixels.
 class RowTracer {
  public:
   RowTracer(const Setup& s, const KernelParams& k) : s_(s), k_(k) {}
@@ -67,12 +73,16 @@ class RowTracer {
   // Adds a pixel's ray; rays that miss the (cropped, clipped) box leave
   // their pixel at transparent black and depth inf.
   void add(const Ray& w, int slot);
-  // Marches the added rays and writes them; returns the samples taken.
+  // Marches the added rays and writes them (pixel `slot` of rgba and
+  // depth); returns the samples taken.
   double run(glm::vec4* rgba, float* depth);
 
  private:
   bool clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) const;
   void resize(int count);
+  // The sample indices [first, end) of a ray (sample k at t = firstT + k dt)
+  // that can lie in the occupied box: all of [0, samples) without one.
+  std::pair<int, int> occupiedSamples(const RayRecord& r, double firstT, int samples) const;
   double sample(const RayRecord& r, double t) const { return s_.vol->sampleTrilinear(r.o + t * r.d); }
   double grey(double v) const {
     if (!(s_.valueRange > 0.0)) return 0.0;
@@ -135,8 +145,30 @@ void RowTracer::add(const Ray& w, int slot) {
   rays_.push_back(r);
 }
 
+std::pair<int, int> RowTracer::occupiedSamples(const RayRecord& r, double firstT, int samples) const {
+  if (!s_.occupied) return {0, samples};
+  double ta = -kInf, tb = kInf;
+  for (int a = 0; a < 3; ++a) {
+    const double lo = s_.occupied->lo[a], hi = s_.occupied->hi[a];
+    if (r.d[a] == 0.0) {
+      if (r.o[a] < lo || r.o[a] > hi) return {0, 0};
+      continue;
+    }
+    double t1 = (lo - r.o[a]) / r.d[a], t2 = (hi - r.o[a]) / r.d[a];
+    if (t1 > t2) std::swap(t1, t2);
+    ta = std::max(ta, t1);
+    tb = std::min(tb, t2);
+  }
+  if (!(ta <= tb)) return {0, 0};
+  // One sample of margin on each side for the float positions.
+  double kA = std::floor((ta - firstT) / r.dt) - 1.0, kB = std::ceil((tb - firstT) / r.dt) + 2.0;
+  int first = static_cast<int>(std::clamp(kA, 0.0, static_cast<double>(samples)));
+  int end = static_cast<int>(std::clamp(kB, 0.0, static_cast<double>(samples)));
+  return first < end ? std::pair{first, end} : std::pair{0, 0};
+}
+
 void RowTracer::resize(int count) {
-  constexpr int kArrays = 22;
+  constexpr int kArrays = 23;
   store_.assign(static_cast<std::size_t>(count) * kArrays, 0.0f);
   float* p = store_.data();
   auto next = [&] {
@@ -148,7 +180,7 @@ void RowTracer::resize(int count) {
   b.count = count;
   b.baseX = next(), b.baseY = next(), b.baseZ = next();
   b.stepX = next(), b.stepY = next(), b.stepZ = next();
-  b.samples = next(), b.stepMm = next(), b.startMm = next();
+  b.first = next(), b.samples = next(), b.stepMm = next(), b.startMm = next();
   b.viewX = next(), b.viewY = next(), b.viewZ = next();
   b.halfX = next(), b.halfY = next(), b.halfZ = next();
   b.r = next(), b.g = next(), b.b = next(), b.a = next();
@@ -170,7 +202,10 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
     glm::dvec3 step = r.dt * r.d * s_.invSpacing;
     b.baseX[i] = static_cast<float>(base.x), b.baseY[i] = static_cast<float>(base.y), b.baseZ[i] = static_cast<float>(base.z);
     b.stepX[i] = static_cast<float>(step.x), b.stepY[i] = static_cast<float>(step.y), b.stepZ[i] = static_cast<float>(step.z);
-    b.samples[i] = static_cast<float>(midpoints ? r.n : r.n + 1);
+    const int samples = midpoints ? r.n : r.n + 1;
+    auto [firstK, endK] = occupiedSamples(r, first, samples);
+    b.first[i] = static_cast<float>(firstK);
+    b.samples[i] = static_cast<float>(endK);
     b.stepMm[i] = static_cast<float>(r.dt * r.mmPerT);
     b.startMm[i] = static_cast<float>(r.t0 * r.mmPerT);
     glm::dvec3 h = s_.light + r.viewDir;
@@ -368,6 +403,9 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
     prepared_->buildBricks(settings.brickSize);
     k.bricks = k.mode == KernelMode::Composite ? prepared_->compositeBricks(*table_)
                                                : prepared_->isoBricks(k.isoValue);
+    s.occupied = prepared_->occupiedBoxMm(vol.spacingMm);
+  } else {
+    s.occupied.reset();
   }
   if (k.mode == KernelMode::Composite && settings.shading) {
     k.shading.enabled = true;
@@ -394,21 +432,23 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   RenderResult result;
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
-  std::vector<double> samples(static_cast<std::size_t>(h), 0.0), pixels(static_cast<std::size_t>(h), 0.0);
-  parallelFor(0, h, 1, [&](int y0, int y1) {
+  const int blocks = (h + kRowsPerBatch - 1) / kRowsPerBatch;
+  std::vector<double> samples(static_cast<std::size_t>(blocks), 0.0), pixels(static_cast<std::size_t>(blocks), 0.0);
+  parallelFor(0, blocks, 1, [&](int b0, int b1) {
     RowTracer tracer(setup_, kernel_);
-    for (int y = y0; y < y1; ++y) {
-      for (int x = 0; x < w; ++x) {
-        if (!mask.contains(x, y)) continue;
-        tracer.add(view.ray(x + 0.5, y + 0.5), x);
-        pixels[y] += 1.0;
-      }
-      samples[y] = tracer.run(&result.image.at(0, y), &result.depth->at(0, y));
+    for (int block = b0; block < b1; ++block) {
+      for (int y = block * kRowsPerBatch; y < std::min(h, (block + 1) * kRowsPerBatch); ++y)
+        for (int x = 0; x < w; ++x) {
+          if (!mask.contains(x, y)) continue;
+          tracer.add(view.ray(x + 0.5, y + 0.5), y * w + x);
+          pixels[block] += 1.0;
+        }
+      samples[block] = tracer.run(result.image.pixels.data(), result.depth->pixels.data());
     }
   });
-  for (int y = 0; y < h; ++y) {
-    result.stats.samples += samples[y];
-    result.stats.pixels += pixels[y];
+  for (int b = 0; b < blocks; ++b) {
+    result.stats.samples += samples[b];
+    result.stats.pixels += pixels[b];
   }
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
@@ -420,17 +460,26 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
   prepare(scene, settings);
   const int w = plan.width, h = plan.height;
   ImagePlanResult out;
-  out.images.assign(plan.images, ImageRGBA(w, h));
-  out.depth.assign(plan.images, ImageGray(w, h, std::numeric_limits<float>::infinity()));
-  const int rows = plan.images * h;
-  std::vector<double> samples(static_cast<std::size_t>(rows), 0.0);
-  parallelFor(0, rows, 1, [&](int r0, int r1) {
+  out.images.resize(plan.images);
+  out.depth.resize(plan.images);
+  // The images are allocated in parallel too: at 16 x 512 x 512 their
+  // zero fill is a visible share of a frame.
+  parallelFor(0, plan.images, 1, [&](int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
+      out.images[k] = ImageRGBA(w, h);
+      out.depth[k] = ImageGray(w, h, std::numeric_limits<float>::infinity());
+    }
+  });
+  const int blocksPerImage = (h + kRowsPerBatch - 1) / kRowsPerBatch;
+  std::vector<double> samples(static_cast<std::size_t>(plan.images) * blocksPerImage, 0.0);
+  parallelFor(0, plan.images * blocksPerImage, 1, [&](int b0, int b1) {
     RowTracer tracer(setup_, kernel_);
-    for (int row = r0; row < r1; ++row) {
-      const int image = row / h, y = row % h;
-      for (int x = 0; x < w; ++x)
-        if (int v = plan.viewAt(image, x); v >= 0) tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), x);
-      samples[row] = tracer.run(&out.images[image].at(0, y), &out.depth[image].at(0, y));
+    for (int block = b0; block < b1; ++block) {
+      const int image = block / blocksPerImage, yBegin = (block % blocksPerImage) * kRowsPerBatch;
+      for (int y = yBegin; y < std::min(h, yBegin + kRowsPerBatch); ++y)
+        for (int x = 0; x < w; ++x)
+          if (int v = plan.viewAt(image, x); v >= 0) tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x);
+      samples[block] = tracer.run(out.images[image].pixels.data(), out.depth[image].pixels.data());
     }
   });
   for (double s : samples) out.stats.samples += s;

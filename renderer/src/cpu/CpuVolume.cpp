@@ -111,6 +111,27 @@ double CpuVolume::skippableShare() const {
   return static_cast<double>(std::count(skip_.begin(), skip_.end(), 1)) / static_cast<double>(skip_.size());
 }
 
+CpuVolume::Box CpuVolume::occupiedBoxMm(const glm::dvec3& spacingMm) const {
+  glm::ivec3 lo(std::numeric_limits<int>::max()), hi(-1);
+  for (int bz = 0; bz < brickCount_.z; ++bz)
+    for (int by = 0; by < brickCount_.y; ++by)
+      for (int bx = 0; bx < brickCount_.x; ++bx)
+        if (!skip_[static_cast<std::size_t>(bx) + static_cast<std::size_t>(brickCount_.x) * (by + static_cast<std::size_t>(brickCount_.y) * bz)]) {
+          lo = glm::min(lo, glm::ivec3(bx, by, bz));
+          hi = glm::max(hi, glm::ivec3(bx, by, bz));
+        }
+  const double inf = std::numeric_limits<double>::infinity();
+  Box box{glm::dvec3(inf), glm::dvec3(-inf)};
+  if (hi.x < 0) return box;
+  for (int a = 0; a < 3; ++a) {
+    // Brick b holds clamped voxel coordinates [b s, (b + 1) s), i.e. mm
+    // [(b s + 0.5) spacing, ((b + 1) s + 0.5) spacing).
+    box.lo[a] = lo[a] == 0 ? -inf : (lo[a] * brickSize_ + 0.5) * spacingMm[a];
+    box.hi[a] = hi[a] == brickCount_[a] - 1 ? inf : ((hi[a] + 1) * brickSize_ + 0.5) * spacingMm[a];
+  }
+  return box;
+}
+
 CpuTable::CpuTable(const TransferFunction& tf, double lo, double hi, int entries) {
   if (!(hi > lo)) entries = 1;
   entries_.resize(static_cast<std::size_t>(entries) * 4);

@@ -48,6 +48,14 @@ class CpuVolume {
   KernelBricks compositeBricks(const CpuTable& table);
   KernelBricks isoBricks(float level);
   double skippableShare() const;  // share of bricks the last flags skip
+  // The box (volume frame, mm) outside which every sample lies in a brick
+  // the last flags skip; the outer bricks reach to infinity (clamping puts
+  // every sample outside the volume in them). Empty (lo > hi) when every
+  // brick is skipped.
+  struct Box {
+    glm::dvec3 lo{0.0}, hi{0.0};
+  };
+  Box occupiedBoxMm(const glm::dvec3& spacingMm) const;
 
  private:
   KernelBricks bricks() const;

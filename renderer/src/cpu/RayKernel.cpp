@@ -6,7 +6,9 @@
 // active lane: a lane whose next sample lies in a skippable brick first
 // jumps to its first sample beyond that brick, and a lane leaves the packet
 // when its samples run out or (composite) its opacity reaches the early
-// termination threshold. The packet ends when every lane has left.
+// termination threshold. Composite refills a lane with the batch's next ray
+// as soon as its ray ends; the other modes end a packet when every lane
+// has left.
 //
 // int16 volumes: one 32-bit gather at the byte offset of voxel (i, j, k)
 // returns voxels (i, j, k) and (i + 1, j, k) in its low and high halves
@@ -100,7 +102,7 @@ class Sampler {
 
 // The rays of one packet, loaded from the batch at `first`.
 struct Packet {
-  VF baseX, baseY, baseZ, stepX, stepY, stepZ, samples;
+  VF baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples;
   Packet(const RayBatch& b, int first, DF df)
       : baseX(hn::LoadU(df, b.baseX + first)),
         baseY(hn::LoadU(df, b.baseY + first)),
@@ -108,6 +110,7 @@ struct Packet {
         stepX(hn::LoadU(df, b.stepX + first)),
         stepY(hn::LoadU(df, b.stepY + first)),
         stepZ(hn::LoadU(df, b.stepZ + first)),
+        first(hn::LoadU(df, b.first + first)),
         samples(hn::LoadU(df, b.samples + first)) {}
 };
 
@@ -128,7 +131,7 @@ class Skipper {
   bool enabled() const { return b_.skip != nullptr; }
 
   // x, y, z: the lanes' sample positions at k.
-  VF skip(const Packet& p, VF k, VF x, VF y, VF z, MF active) const {
+  VF skip(VF k, VF x, VF y, VF z, VF stepX, VF stepY, VF stepZ, MF active) const {
     const VF zero = hn::Zero(df_);
     const VF bx = hn::Min(hn::Floor(hn::Mul(hn::Max(x, zero), inv_)), lastX_);
     const VF by = hn::Min(hn::Floor(hn::Mul(hn::Max(y, zero), inv_)), lastY_);
@@ -141,8 +144,8 @@ class Skipper {
     // Steps (in units of k) to where the ray leaves the brick along each
     // axis; the volume's outer bricks reach to infinity (clamping puts every
     // outside sample in them).
-    const VF steps = hn::Min(exitSteps(x, p.stepX, bx, lastX_),
-                             hn::Min(exitSteps(y, p.stepY, by, lastY_), exitSteps(z, p.stepZ, bz, lastZ_)));
+    const VF steps = hn::Min(exitSteps(x, stepX, bx, lastX_),
+                             hn::Min(exitSteps(y, stepY, by, lastY_), exitSteps(z, stepZ, bz, lastZ_)));
     // The first sample strictly beyond the exit, at least one step on.
     const VF next = hn::Add(k, hn::Max(hn::Floor(hn::Add(steps, hn::Set(df_, 1.0f))), hn::Set(df_, 1.0f)));
     return hn::IfThenElse(empty, next, k);
@@ -168,8 +171,8 @@ class Skipper {
 };
 
 // Renderer.h's shading of colour (r, g, b) at voxel coordinates (x, y, z).
-void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, const RayBatch& b, int first, VF& r,
-           VF& g, VF& bl) {
+void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, VF vx, VF vy, VF vz, VF hx, VF hy, VF hz,
+           VF& r, VF& g, VF& bl) {
   const DF df;
   const VF one = hn::Set(df, 1.0f);
   const VF dx = hn::Sub(sample(hn::Add(x, one), y, z), sample(hn::Sub(x, one), y, z));
@@ -184,13 +187,11 @@ void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, cons
   const MF shaded = hn::Gt(len, hn::Set(df, s.epsilon));
   const VF inv = hn::Div(hn::Neg(one), hn::IfThenElse(shaded, len, one));  // N = -grad / |grad|
   VF nx = hn::Mul(gx, inv), ny = hn::Mul(gy, inv), nz = hn::Mul(gz, inv);
-  const VF vx = hn::LoadU(df, b.viewX + first), vy = hn::LoadU(df, b.viewY + first), vz = hn::LoadU(df, b.viewZ + first);
   const VF facing = hn::MulAdd(nx, vx, hn::MulAdd(ny, vy, hn::Mul(nz, vz)));
   const VF flip = hn::IfThenElse(hn::Lt(facing, hn::Zero(df)), hn::Neg(one), one);  // two-sided
   nx = hn::Mul(nx, flip), ny = hn::Mul(ny, flip), nz = hn::Mul(nz, flip);
   const VF diffuse = hn::Max(hn::Zero(df), hn::MulAdd(nx, hn::Set(df, s.light[0]),
                                                       hn::MulAdd(ny, hn::Set(df, s.light[1]), hn::Mul(nz, hn::Set(df, s.light[2])))));
-  const VF hx = hn::LoadU(df, b.halfX + first), hy = hn::LoadU(df, b.halfY + first), hz = hn::LoadU(df, b.halfZ + first);
   VF spec = hn::Max(hn::Zero(df), hn::MulAdd(nx, hx, hn::MulAdd(ny, hy, hn::Mul(nz, hz))));
   for (int i = 0; i < 5; ++i) spec = hn::Mul(spec, spec);  // ^32
   const VF lit = hn::MulAdd(hn::Set(df, 0.75f), diffuse, hn::Set(df, 0.25f));
@@ -201,29 +202,81 @@ void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, cons
   r = apply(r), g = apply(g), bl = apply(bl);
 }
 
-// Front-to-back emission-absorption of one packet.
-void compositePacket(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const RayBatch& b,
-                     int first) {
+// Front-to-back emission-absorption of every ray of the batch. Lanes are
+// persistent: a lane whose ray ends writes it out and takes the batch's
+// next ray, so that a packet stays full while its rays differ in length
+// (skipping and early termination make them differ a lot). Each lane's
+// arithmetic depends on its own ray only, so results do not depend on which
+// lane or packet a ray lands in.
+void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const RayBatch& b) {
   const DF df;
   const DI di;
-  const Packet p(b, first, df);
-  const VF h = hn::LoadU(df, b.stepMm + first), start = hn::LoadU(df, b.startMm + first);
+  constexpr int kMax = kMaxLanes;
+  const int lanes = static_cast<int>(hn::Lanes(df));
   const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
   const VF stopAt = hn::Set(df, prm.earlyTermination);
   const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
   const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
   const VI tableLast = hn::Set(di, prm.table.last);
   const float* entries = prm.table.entries;
+  const bool shading = prm.shading.enabled;
+  const VF shadingExtra = hn::Set(df, 6.0f);  // gradient samples per shaded sample
+
+  // Per-lane ray state.
+  VF baseX = zero, baseY = zero, baseZ = zero, stepX = zero, stepY = zero, stepZ = zero, first = zero, samples = zero;
+  VF h = zero, start = zero, vx = zero, vy = zero, vz = zero, hx = zero, hy = zero, hz = zero;
   VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero;
-  const VF gradientSamples = hn::Set(df, prm.shading.enabled ? 7.0f : 1.0f);
-  MF active = hn::Lt(k, p.samples);
-  while (!hn::AllFalse(df, active)) {
-    VF x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+  VI ray = hn::Set(di, -1);
+  MF active = hn::FirstN(df, 0);
+  int next = 0;
+  alignas(64) std::int32_t rayOf[kMax];
+  alignas(64) float out[6][kMax];
+  for (;;) {
+    // Lanes without a ray, or whose ray just ended: write out and refill.
+    const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
+    const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
+    if (refill) {
+      hn::Store(ray, di, rayOf);
+      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
+      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
+      alignas(64) float wasActive[kMax];
+      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
+      for (int i = 0; i < lanes; ++i) {
+        if (wasActive[i] != 0.0f) continue;
+        if (const int j = rayOf[i]; j >= 0) {
+          b.r[j] = out[0][i], b.g[j] = out[1][i], b.b[j] = out[2][i];
+          b.a[j] = out[3][i], b.depth[j] = out[4][i], b.taken[j] = out[5][i];
+        }
+        rayOf[i] = next < b.count ? next++ : -1;
+      }
+      const VI newRay = hn::Load(di, rayOf);
+      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
+      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
+      ray = newRay;
+      const VI j = hn::Max(ray, hn::Zero(di));
+      auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, j), v); };
+      load(baseX, b.baseX), load(baseY, b.baseY), load(baseZ, b.baseZ);
+      load(stepX, b.stepX), load(stepY, b.stepY), load(stepZ, b.stepZ);
+      load(first, b.first), load(samples, b.samples), load(h, b.stepMm), load(start, b.startMm);
+      if (shading) {
+        load(vx, b.viewX), load(vy, b.viewY), load(vz, b.viewZ);
+        load(hx, b.halfX), load(hy, b.halfY), load(hz, b.halfZ);
+      }
+      r = hn::IfThenElseZero(hn::Not(fresh), r), g = hn::IfThenElseZero(hn::Not(fresh), g);
+      bl = hn::IfThenElseZero(hn::Not(fresh), bl), alpha = hn::IfThenElseZero(hn::Not(fresh), alpha);
+      taken = hn::IfThenElseZero(hn::Not(fresh), taken), k = hn::IfThenElse(fresh, first, k);
+      depth = hn::IfThenElse(fresh, inf, depth);
+      // Rays without samples (padding, or none at all) end at once.
+      active = hn::Or(active, hn::And(fresh, hn::Lt(k, samples)));
+      continue;
+    }
+
+    VF x = hn::MulAdd(k, stepX, baseX), y = hn::MulAdd(k, stepY, baseY), z = hn::MulAdd(k, stepZ, baseZ);
     if (skipper.enabled()) {
-      const VF moved = skipper.skip(p, k, x, y, z, active);
-      active = hn::And(active, hn::Lt(moved, p.samples));
+      const VF moved = skipper.skip(k, x, y, z, stepX, stepY, stepZ, active);
+      active = hn::And(active, hn::Lt(moved, samples));
       k = moved;
-      x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
+      x = hn::MulAdd(k, stepX, baseX), y = hn::MulAdd(k, stepY, baseY), z = hn::MulAdd(k, stepZ, baseZ);
     }
     const VF v = sample(x, y, z);
     const VI entry = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
@@ -235,9 +288,9 @@ void compositePacket(const KernelParams& prm, const Sampler& sample, const Skipp
       VF cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
       VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
       VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
-      if (prm.shading.enabled) {
-        shade(prm.shading, sample, x, y, z, b, first, cr, cg, cb);
-        taken = hn::Add(taken, hn::IfThenElseZero(emits, hn::Sub(gradientSamples, one)));
+      if (shading) {
+        shade(prm.shading, sample, x, y, z, vx, vy, vz, hx, hy, hz, cr, cg, cb);
+        taken = hn::Add(taken, hn::IfThenElseZero(emits, shadingExtra));
       }
       const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, h)))));
       const VF trans = hn::Sub(one, alpha);
@@ -253,14 +306,8 @@ void compositePacket(const KernelParams& prm, const Sampler& sample, const Skipp
       alpha = hn::Add(alpha, w);
     }
     k = hn::Add(k, one);
-    active = hn::And(active, hn::And(hn::Lt(k, p.samples), hn::Lt(alpha, stopAt)));
+    active = hn::And(active, hn::And(hn::Lt(k, samples), hn::Lt(alpha, stopAt)));
   }
-  hn::StoreU(r, df, b.r + first);
-  hn::StoreU(g, df, b.g + first);
-  hn::StoreU(bl, df, b.b + first);
-  hn::StoreU(alpha, df, b.a + first);
-  hn::StoreU(depth, df, b.depth + first);
-  hn::StoreU(taken, df, b.taken + first);
 }
 
 // Maximum / minimum (sign -1) intensity: the extreme sample and its index
@@ -296,7 +343,7 @@ void isoPacket(const KernelParams& prm, const Sampler& sample, const Skipper& sk
   const DF df;
   const Packet p(b, first, df);
   const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df), level = hn::Set(df, prm.isoValue);
-  VF hit = hn::Set(df, -1.0f), taken = zero, k = zero;
+  VF hit = hn::Set(df, -1.0f), taken = zero, k = p.first;
   MF active = hn::Lt(k, p.samples);
   while (!hn::AllFalse(df, active)) {
     VF x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
@@ -304,7 +351,7 @@ void isoPacket(const KernelParams& prm, const Sampler& sample, const Skipper& sk
     // does); the refinement brackets a hit with the sample position before
     // it, taken or not.
     if (skipper.enabled()) {
-      const VF moved = skipper.skip(p, k, x, y, z, active);
+      const VF moved = skipper.skip(k, x, y, z, p.stepX, p.stepY, p.stepZ, active);
       active = hn::And(active, hn::Lt(moved, p.samples));
       k = moved;
       x = hn::MulAdd(k, p.stepX, p.baseX), y = hn::MulAdd(k, p.stepY, p.baseY), z = hn::MulAdd(k, p.stepZ, p.baseZ);
@@ -325,10 +372,14 @@ void isoPacket(const KernelParams& prm, const Sampler& sample, const Skipper& sk
 void MarchRays(const KernelParams& prm, const RayBatch& b) {
   const Sampler sample(prm.volume);
   const Skipper skipper(prm.bricks);
+  if (prm.mode == KernelMode::Composite) {
+    compositeBatch(prm, sample, skipper, b);
+    return;
+  }
   const int lanes = static_cast<int>(hn::Lanes(DF()));
   for (int first = 0; first < b.count; first += lanes) {
     switch (prm.mode) {
-      case KernelMode::Composite: compositePacket(prm, sample, skipper, b, first); break;
+      case KernelMode::Composite: break;
       case KernelMode::Maximum:
       case KernelMode::Minimum:
       case KernelMode::Average: intensityPacket(prm, sample, b, first); break;

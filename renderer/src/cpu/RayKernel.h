@@ -69,13 +69,15 @@ struct KernelParams {
 };
 
 // Rays as structures of arrays, `count` a multiple of kMaxLanes (padding
-// rays have samples = 0). Sample k (0 <= k < samples) of a ray lies at
-// base + k * step (voxel coordinates).
+// rays have samples = 0). Sample k of a ray lies at base + k * step (voxel
+// coordinates); the kernels take samples first <= k < samples (the ones
+// before `first` are known to be skippable).
 struct RayBatch {
   int count = 0;
   float* baseX; float* baseY; float* baseZ;
   float* stepX; float* stepY; float* stepZ;
-  float* samples;     // sample count, as float
+  float* first;       // first sample index, as float
+  float* samples;     // end of the sample indices, as float
   float* stepMm;      // mm per step (composite: the segment length h)
   float* startMm;     // mm along the ray at sample 0's segment start (depth)
   float* viewX; float* viewY; float* viewZ;  // unit, world, towards the viewer (shading)
