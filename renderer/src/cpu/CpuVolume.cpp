@@ -106,11 +106,6 @@ KernelBricks CpuVolume::isoBricks(float level) {
   return bricks();
 }
 
-double CpuVolume::skippableShare() const {
-  if (skip_.empty()) return 0.0;
-  return static_cast<double>(std::count(skip_.begin(), skip_.end(), 1)) / static_cast<double>(skip_.size());
-}
-
 CpuVolume::Box CpuVolume::occupiedBoxMm(const glm::dvec3& spacingMm) const {
   glm::ivec3 lo(std::numeric_limits<int>::max()), hi(-1);
   for (int bz = 0; bz < brickCount_.z; ++bz)

@@ -37,7 +37,6 @@ class CpuVolume {
   // Copies the volume into the padded kernel layout.
   explicit CpuVolume(const Volume& volume);
   const KernelVolume& kernel() const { return kernel_; }
-  bool isInt16() const { return kernel_.voxels16 != nullptr; }
 
   // The min / max of every brick of `size`^3 voxels over the voxels its
   // trilinear samples read (rebuilt when the size changes).
@@ -47,7 +46,6 @@ class CpuVolume {
   // range reads a zero-extinction entry), or for iso (brick max < level).
   KernelBricks compositeBricks(const CpuTable& table);
   KernelBricks isoBricks(float level);
-  double skippableShare() const;  // share of bricks the last flags skip
   // The box (volume frame, mm) outside which every sample lies in a brick
   // the last flags skip; the outer bricks reach to infinity (clamping puts
   // every sample outside the volume in them). Empty (lo > hi) when every

@@ -1,8 +1,10 @@
 // The `cpu` rendering method: a float packet ray caster built for multiview
 // frames (issue 10 item 3), with the reference's optical model and modes
 // (Renderer.h). One ray per SIMD lane (Google Highway, dispatched at run
-// time), rows of pixels spread over slitview::parallelFor, empty-space
-// skipping on a min / max brick grid classified per transfer function,
+// time; composite refills a lane with the next ray as soon as its ray
+// ends), batches of 8 pixel rows spread over slitview::parallelFor,
+// empty-space skipping on a min / max brick grid classified per transfer
+// function (rays also start and end at the box of the bricks not skipped),
 // early ray termination, the volume kept as int16 where that is exact.
 //
 // It samples where the reference does (same segments for the same stepMm:
