@@ -16,11 +16,11 @@ echo "== the default volume (CT head)"
 echo "== GL contexts"
 "$sv" info --gl | tee "$out/gl.txt"
 
-echo "== one view through an orbit camera"
-"$sv" render default --method raycast --size 512x512 --out "$out/orbit"
+echo "== one view through an orbit camera (--method auto: raycast on a hardware GL, cpu on a software one)"
+"$sv" render default --size 512x512 --out "$out/orbit"
 
-echo "== the 48 views of the default display, its 4 shutter frames and the quilt (strip-only rendering)"
-"$sv" render default --display "$display" --model hybrid --strips --out "$out/display"
+echo "== the default display: its 4 shutter frames (each frame pixel rendered once), the 48 views and the quilt"
+"$sv" render default --display "$display" --model hybrid --output frames,views,quilt --out "$out/display"
 
 echo "== the ideal view from the eye at $eye mm"
 "$sv" render default --display "$display" --eye "$eye" --out "$out/ideal"

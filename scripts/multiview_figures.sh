@@ -10,9 +10,9 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 mkdir -p "$img"
 for model in slit hybrid eye; do
-  "$sv" render default --display desktop-48 --model "$model" --views 8 --rotate-y 35 --no-quilt --out "$tmp/$model"
+  "$sv" render default --display desktop-48 --model "$model" --views 8 --rotate-y 35 --output views --out "$tmp/$model"
 done
-"$sv" render default --display desktop-48 --model hybrid --strips --rotate-y 35 --out "$tmp/frames"
+"$sv" render default --display desktop-48 --model hybrid --rotate-y 35 --out "$tmp/frames"
 /usr/bin/python3 - "$tmp" "$img" <<'PY'
 import sys
 import matplotlib

@@ -177,7 +177,8 @@ TEST(Cli, RenderDisplayWritesViewsFramesQuiltAndRecord) {
   auto display = writeSmallDisplay(dir);
   auto out = dir / "out";
   auto r = runSlitview({"render", "phantom:shepp-logan:32", "--tf", "phantom-steps", "--display", display.string(),
-                        "--model", "hybrid", "--views", "8", "--strips", "--out", out.string()});
+                        "--model", "hybrid", "--views", "8", "--output", "frames,views,quilt", "--out",
+                        out.string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (int v = 0; v < 8; ++v) {
     char name[32];
@@ -199,8 +200,10 @@ TEST(Cli, RenderDisplayWritesViewsFramesQuiltAndRecord) {
   EXPECT_EQ(j["per_view"].size(), 8u);
   EXPECT_TRUE(j["per_view"][0]["matrix"].is_null());  // hybrid has no 4x4 matrix
   EXPECT_EQ(j["per_view"][0]["centre_of_projection_mm"].size(), 3u);
-  EXPECT_LT(j["pixel_share"].get<double>(), 1.0);
-  EXPECT_GT(j["pixels_rendered"].get<double>(), 0.0);
+  // 4 frames (each pixel once) and 8 full views: 12 screens for 8 views.
+  EXPECT_DOUBLE_EQ(j["pixel_share"].get<double>(), 12.0 / 8.0);
+  EXPECT_EQ(j["outputs"]["views"], true);
+  EXPECT_GT(j["frames_seconds"].get<double>(), 0.0);
   auto frame = slitview::readImage(out / "frames" / "frame_00.png");
   EXPECT_EQ(frame.width, 96);
   EXPECT_EQ(frame.height, 72);
@@ -210,13 +213,56 @@ TEST(Cli, RenderSlitModelRecordsAMatrixPerView) {
   auto dir = slitview::test::outputDir("cli_render_display_slit");
   auto display = writeSmallDisplay(dir);
   auto r = runSlitview({"render", "phantom:shepp-logan:24", "--tf", "phantom-steps", "--display", display.string(),
-                        "--model", "slit", "--method", "reference", "--no-quilt", "--out", (dir / "out").string()});
+                        "--model", "slit", "--method", "reference", "--out", (dir / "out").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   auto j = nlohmann::json::parse(std::ifstream(dir / "out" / "render.json"));
   EXPECT_EQ(j["views"], 16);  // one per slit by default
   EXPECT_EQ(j["per_view"][3]["matrix"].size(), 4u);
-  EXPECT_TRUE(j["quilt"].is_null());
-  EXPECT_DOUBLE_EQ(j["pixel_share"].get<double>(), 1.0);
+  EXPECT_TRUE(j["quilt"].is_null());  // frames only, by default
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "views"));
+  // 4 frames of 16 views: 4 screens rendered, 1/4 of the full views' pixels.
+  EXPECT_DOUBLE_EQ(j["pixel_share"].get<double>(), 4.0 / 16.0);
+}
+
+TEST(Cli, RenderRefusesOptionsThatWouldHaveNoEffect) {
+  auto dir = slitview::test::outputDir("cli_render_refuse");
+  auto display = writeSmallDisplay(dir);
+  struct Case {
+    std::vector<std::string> args;
+    const char* flag;
+  };
+  std::vector<Case> cases = {
+      {{"--model", "hybrid", "--views", "16", "--size", "160x120"}, "--model"},
+      {{"--output", "views"}, "--output"},
+      {{"--display", display.string(), "--size", "64x64"}, "--size"},
+      {{"--display", display.string(), "--strips"}, "--strips"},
+      {{"--display", display.string(), "--no-quilt"}, "--no-quilt"},
+      {{"--display", display.string(), "--output", "frames,mesh"}, "--output"},
+      {{"--display", display.string(), "--eye", "0,0,400", "--views", "4"}, "--views"},
+      {{"--display", display.string(), "--threads", "-1"}, "--threads"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"render", "phantom:shepp-logan:16", "--tf", "phantom-steps", "--method", "reference"};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    args.insert(args.end(), {"--out", (dir / "o").string()});
+    auto r = runSlitview(args);
+    EXPECT_EQ(r.exitCode, 2) << c.flag << ": " << r.err;
+    EXPECT_NE(r.err.find(c.flag), std::string::npos) << r.err;
+  }
+}
+
+TEST(Cli, RenderAutoChoosesAndRecordsTheMethod) {
+  auto dir = slitview::test::outputDir("cli_render_auto");
+  auto display = writeSmallDisplay(dir);
+  auto r = runSlitview({"render", "phantom:shepp-logan:16", "--tf", "phantom-steps", "--display", display.string(),
+                        "--out", (dir / "out").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto j = nlohmann::json::parse(std::ifstream(dir / "out" / "render.json"));
+  EXPECT_EQ(j["method"]["asked"], "auto");
+  // This machine's GL is llvmpipe (software): auto takes the cpu method.
+  std::string chosen = j["method"]["chosen"];
+  EXPECT_TRUE(chosen == "cpu" || chosen == "raycast") << chosen;
+  EXPECT_NE(r.err.find("method " + chosen), std::string::npos) << r.err;
 }
 
 TEST(Cli, RenderIdealViewFromAnEye) {

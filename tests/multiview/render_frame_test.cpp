@@ -117,7 +117,9 @@ TEST(RenderFrame, FramesRenderedDirectlyEqualFramesComposedFromFullViews) {
         // renders it once for all of them (eye model).
         double screens = double(c.g.regions) * c.g.screenWidthPx * c.g.screenHeightPx;
         EXPECT_LE(st.pixelsRendered, screens) << name;
-        if (model != ProjectionModel::Eye) EXPECT_DOUBLE_EQ(st.pixelsRendered, screens) << name;
+        if (model != ProjectionModel::Eye) {
+          EXPECT_DOUBLE_EQ(st.pixelsRendered, screens) << name;
+        }
       }
   }
 }

@@ -12,7 +12,7 @@
 //  - SeamOffsetOfRenderedBars...: the same figure with the bars made a
 //    volume and rendered into the views by slitview's reference renderer
 //    through multiview::renderFrame (strip-only, as `slitview render
-//    --display --strips` renders them);
+//    --display` renders them);
 //  - IdealJump...: the jump of perceived minus ideal, p |z| e_z / (D |e_z - z|)
 //    (g = 0), w |z| e_z / (D |e_z - z|) across a gap.
 #include <gtest/gtest.h>
@@ -153,7 +153,7 @@ BarVolume barVolume(double z, unsigned seed) {
 TEST(Tearing, SeamOffsetOfRenderedBarsIsPitchTimesDepthOverDistance) {
   // The known answer of SeamOffset... above, end to end: the bars rendered
   // into the N views by slitview's reference renderer (strip-only, as
-  // `slitview render --display --strips`), the frames composed by
+  // `slitview render --display`), the frames composed by
   // renderFrame, then measured. p |z| / (D - z) within half a pixel.
   DisplayGeometry g = desktop();
   auto renderer = createReferenceRenderer();
