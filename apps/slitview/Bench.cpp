@@ -119,17 +119,14 @@ FrameRun measureFrame(Renderer& renderer, const std::vector<const View*>& views,
   run.timing.viewMinS = std::numeric_limits<double>::infinity();
   for (int rep = 0; rep < std::max(1, maxReps); ++rep) {
     if (rep > 0 && used >= budgetS) break;
-    double frame = 0.0, samples = 0.0, pixels = 0.0;
-    for (std::size_t v = 0; v < views.size(); ++v) {
-      double t0 = now();
-      RenderResult r = renderer.render(*views[v], scene, settings);
-      double dt = now() - t0;
-      frame += dt;
-      samples += r.stats.samples;
-      pixels += r.stats.pixels;
-      run.timing.viewMinS = std::min(run.timing.viewMinS, dt);
-      if (rep == 0) run.images.push_back(std::move(r.image));
-    }
+    // The whole frame as one plan (Renderer::renderPlan), so methods that
+    // share work between the views of a frame are timed doing so.
+    double t0 = now();
+    ImagePlanResult r = renderer.renderPlan(fullViewsPlan(views), scene, settings);
+    double frame = now() - t0;
+    run.timing.viewMinS = std::min(run.timing.viewMinS, frame / std::max<std::size_t>(1, views.size()));
+    double samples = r.stats.samples, pixels = r.stats.pixels;
+    if (rep == 0) run.images = std::move(r.images);
     used += frame;
     run.timing.frameS.push_back(frame);
     run.timing.samples = samples;

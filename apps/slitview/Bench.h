@@ -95,14 +95,14 @@ struct Timing {
   int reps = 0;
   std::vector<double> frameS;  // per repetition
   double medianS = 0.0, minS = 0.0;
-  double viewMinS = 0.0;       // fastest single view over all repetitions
+  double viewMinS = 0.0;       // fastest frame over all repetitions / N (a frame is one plan)
   double samples = 0.0;        // per frame
   double pixels = 0.0;
 };
 
-// Renders every view once (images kept), after `warmup` untimed renders of
-// view 0; then more timed repetitions up to maxReps while the configuration
-// has used less than budgetS.
+// Renders every view once as one image plan (Renderer::renderPlan; images
+// kept), after `warmup` untimed renders of view 0; then more timed
+// repetitions up to maxReps while the configuration has used less than budgetS.
 struct FrameRun {
   std::vector<ImageRGBA> images;
   Timing timing;
@@ -172,6 +172,9 @@ void sweepAngle(SweepContext& c);
 void sweepTransferFunction(SweepContext& c);
 void sweepDistance(SweepContext& c);
 void sweepSlitGeometry(SweepContext& c);
+// The frames part (BenchFrames.cpp): 1, 16, 48 views and R frames per
+// method, threads, samples/s against the trilinear peak, memory per preset.
+void sweepFrames(SweepContext& c);
 
 // --- the peer (BenchPeer.cpp) ---------------------------------------------------
 struct PeerRequest {

@@ -152,6 +152,22 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
       r.opacityCorrection = false;
     });
   }
+  // cpu: its default (half-voxel step, ET 0.99), then steps from the
+  // reference's quarter voxel up with early termination off (its own
+  // convergence series), and empty-space skipping off.
+  add("cpu", "default", "default", 2 * base, [](RenderSettings&) {});
+  for (double f : q ? D{2, 4} : full ? D{1, 2, 4, 8, 16} : D{1, 2, 4, 8}) {
+    add("cpu", concat("step x", f, ", ET off"), "early_termination", 2.0, [&](RenderSettings& r) {
+      r.stepMm = f * base;
+      r.earlyTermination = 2.0;
+    });
+    out.back().series = "cpu, ET off";
+  }
+  if (full)
+    add("cpu", "step x4, ESS off", "empty_space_skipping", 0, [&](RenderSettings& r) {
+      r.stepMm = 4 * base;
+      r.emptySpaceSkipping = false;
+    });
   // slices2d: slice counts; opacity correction and slice interpolation off at 64.
   for (int n : q ? I{0, 16} : full ? I{256, 128, 64, 32} : I{128, 64})
     add("slices2d", n == 0 ? "default" : concat(n, " slices"), n == 0 ? "default" : "slices", n,
@@ -197,19 +213,20 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
   return out;
 }
 
-// The configurations re-timed on the peer's views: one per GL method (the
-// cheapest accurate one of the lists above), the headline added later.
+// The configurations re-timed on the peer's views: one per method (the
+// cheapest accurate one of the lists above; cpu at its default step with
+// early termination off), the headline added later.
 std::vector<Config> peerDefaults(const Plan& plan, const BenchScene& s) {
   std::vector<Config> out;
   for (const Config& c : mainConfigs(plan, s)) {
-    bool pick = plan.quick ? (c.method == "raycast" && c.name == "default") ||
-                                 (c.method == "slices2d" && c.name == "16 slices") ||
-                                 (c.method == "slices3d" && c.name == "16 planes") ||
-                                 (c.method == "splat" && c.name == "threshold 0.2")
-                           : (c.method == "raycast" && c.name == "default") ||
-                                 (c.method == "slices2d" && c.name == "128 slices") ||
-                                 (c.method == "slices3d" && c.name == "128 planes") ||
-                                 (c.method == "splat" && c.name == "threshold 0.05");
+    bool pick = (c.method == "cpu" && c.name == "step x2, ET off") ||
+                (c.method == "raycast" && c.name == "default") ||
+                (plan.quick ? (c.method == "slices2d" && c.name == "16 slices") ||
+                                  (c.method == "slices3d" && c.name == "16 planes") ||
+                                  (c.method == "splat" && c.name == "threshold 0.2")
+                            : (c.method == "slices2d" && c.name == "128 slices") ||
+                                  (c.method == "slices3d" && c.name == "128 planes") ||
+                                  (c.method == "splat" && c.name == "threshold 0.05"));
     bool dup = false;
     for (const Config& o : out) dup = dup || o.method == c.method;
     if (pick && !dup && c.method != "reference") out.push_back(c);
@@ -225,6 +242,7 @@ double samplingSpacingMm(const Config& c, const BenchScene& s, const View& centr
   const RenderSettings& r = c.settings;
   double base = defaultStepMm(*s.volume, s.scene);  // half voxel
   if (c.method == "reference" || c.method == "raycast") return r.stepMm > 0 ? r.stepMm : 0.5 * base;
+  if (c.method == "cpu") return r.stepMm > 0 ? r.stepMm : base;
   glm::dvec3 e = s.volume->extentMm();
   glm::dmat4 m = s.scene.volumeToWorld;
   glm::dvec3 centreW(m * glm::dvec4(0.5 * e, 1.0));
@@ -329,14 +347,14 @@ int runBench(const BenchArgs& a) {
   auto start = std::chrono::steady_clock::now();
   Plan plan = makePlan(a.quick);
   if (a.size > 0) plan.frameSize = plan.vtkFrameSize = a.size;
-  std::set<std::string> parts{"main", "angle", "tf", "distance", "slits", "vtk", "charts"};
+  std::set<std::string> parts{"main", "frames", "angle", "tf", "distance", "slits", "vtk", "charts"};
   if (!a.only.empty()) {
     std::set<std::string> chosen;
     std::stringstream ss(a.only);
     std::string item;
     while (std::getline(ss, item, ',')) {
       if (!parts.count(item))
-        throw SettingsError(concat("--only: unknown part '", item, "' (main, angle, tf, distance, slits, vtk, charts)"));
+        throw SettingsError(concat("--only: unknown part '", item, "' (main, frames, angle, tf, distance, slits, vtk, charts)"));
       chosen.insert(item);
     }
     parts = chosen;
@@ -450,7 +468,8 @@ int runBench(const BenchArgs& a) {
         return "";
       };
       for (const std::string scene : {"ct-head", "phantom"})
-        for (const std::string method : {"reference", "raycast", "raycast, ET off", "slices2d", "slices3d"}) {
+        for (const std::string method :
+             {"reference", "raycast", "raycast, ET off", "cpu, ET off", "slices2d", "slices3d"}) {
           std::vector<std::pair<double, double>> pts, ptsExact;
           std::vector<const Row*> used;
           // The reference's own step: a method sampling there (raycast's
@@ -495,14 +514,14 @@ int runBench(const BenchArgs& a) {
       auto faster = [](const Row* a, const Row& b) { return !a || b.timing.medianS < a->timing.medianS; };
       for (const Row& r : rows) {
         if (r.scene != scene || r.baseline) continue;
-        bool gl = r.method != "reference";
+        bool gl = gl::rendererNeedsGl(r.method);
         if (r.ref.maxAbs <= tol && faster(fastest, r)) fastest = &r;
         if (r.ref.rmse <= tol && faster(fastestRmse, r)) fastestRmse = &r;
         if (gl && r.ref.maxAbs <= tol && faster(fastestGl, r)) fastestGl = &r;
         if (gl && r.ref.rmse <= tol && faster(fastestGlRmse, r)) fastestGlRmse = &r;
       }
       nlohmann::json perMethod = nlohmann::json::object();
-      for (const std::string method : {"reference", "raycast", "slices2d", "slices3d", "splat"}) {
+      for (const std::string method : {"reference", "cpu", "raycast", "slices2d", "slices3d", "splat"}) {
         const Row* within = nullptr;
         const Row* accurate = nullptr;
         for (const Row& r : rows) {
@@ -535,6 +554,13 @@ int runBench(const BenchArgs& a) {
     writeRecord();
   }
 
+  if (parts.count("frames")) {
+    auto t0 = std::chrono::steady_clock::now();
+    say("frames: what a multiview frame costs");
+    sweepFrames(ctx);
+    record["timings_s"]["frames"] = since(t0);
+    writeRecord();
+  }
   if (parts.count("angle")) {
     auto t0 = std::chrono::steady_clock::now();
     say("stability: view angle");
@@ -626,7 +652,7 @@ void addBenchCommand(CLI::App& app, Action& action) {
   cmd->add_option("--out", a->out, "output folder")->capture_default_str();
   cmd->add_flag("--vtk", a->vtk, "run the VTK peer (the default when python3-vtk9 is installed)");
   cmd->add_flag("--no-vtk", a->noVtk, "leave the VTK peer out");
-  cmd->add_option("--only", a->only, "comma-separated parts: main, angle, tf, distance, slits, vtk, charts");
+  cmd->add_option("--only", a->only, "comma-separated parts: main, frames, angle, tf, distance, slits, vtk, charts");
   cmd->add_option("--size", a->size, "view size of the main frame and the peer (pixels, square)");
   cmd->add_option("--scripts-dir", a->scriptsDir, "where bench_charts.py and vtk_peer.py are (default: the source tree's scripts/)");
   cmd->add_option("--python", a->python, "the Python with matplotlib (and VTK)")->capture_default_str();
