@@ -265,10 +265,10 @@ void GlVolumeRenderer::drawWorldTriangles(const std::vector<WorldVertex>& vertic
 }
 
 GLuint GlVolumeRenderer::program(const std::string& name, const char* vertexSource, const char* fragmentBody,
-                                 const char* extensions) {
+                                 const char* preamble) {
   for (auto& [n, p] : programs_)
     if (n == name) return p;
-  std::string fs = std::string("#version 330 core\n") + extensions + kCommonGlsl + fragmentBody;
+  std::string fs = std::string("#version 330 core\n") + preamble + kCommonGlsl + fragmentBody;
   GLuint p = compileProgram(vertexSource, fs.c_str(), name.c_str());
   programs_.emplace_back(name, p);
   return p;

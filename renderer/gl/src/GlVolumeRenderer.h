@@ -80,10 +80,10 @@ class GlVolumeRenderer : public Renderer {
   void setCommonUniforms(GLuint program, const FrameSetup& frame) const;
   // Draw triangles (3 vertices each) in world coordinates through the view.
   void drawWorldTriangles(const std::vector<WorldVertex>& vertices, const FrameSetup& frame);
-  // Compile "#version 330 core" + extensions + kCommonGlsl + body, cached by
-  // name (extensions: #extension lines, which must precede the code).
+  // Compile "#version 330 core" + preamble + kCommonGlsl + body, cached by
+  // name (preamble: #extension and #define lines, which must precede the code).
   GLuint program(const std::string& name, const char* vertexSource, const char* fragmentBody,
-                 const char* extensions = "");
+                 const char* preamble = "");
 
   const Volume& volume() const { return *volume_; }
   const TransferFunction& transferFunction() const { return tf_; }

@@ -1,7 +1,8 @@
 // raycast: fragment-shader ray casting over a full-screen quad.
 //
 // Ray setup happens in the shader, from a small description per view (six
-// vec4 texels, one row per view of the uViews texture): the ray through
+// vec4 of doubles, as 12 float texels, one row per view of the uViews
+// texture): the ray through
 // pixel position q = (px, py, 1) (row 0 at the top) has origin Ro q and
 // direction Rd q, two 3x3 affine maps computed once per view on the CPU in
 // double, plus the ray parameter where the view's rays start (tMin) and
@@ -15,17 +16,33 @@
 //    a pinhole has origin the centre and direction M^-1 (nx, ny, 1, 1) xyz
 //    - centre w (affine in q), normalised; an orthographic matrix (rays not
 //    through one point) parallel rays from the near plane.
-//  - any other view (neither): the old per-pixel ray textures (origin RGB32F,
-//    direction RGB32F, GL rows), filled from View::ray on the CPU.
+//  - any other view (neither): per-pixel ray textures (origin and direction,
+//    RGB32F hi / lo pairs, GL rows), filled from View::ray on the CPU: the
+//    one per-pixel CPU path left, for views that give only ray().
 // A description is used only after it reproduced View::ray (start point and
 // unit direction, to 1e-9 relative) at the image corners and centre.
-// The shader moves each ray's origin to its point nearest the box centre
-// before cutting it, so the ray parameters stay of the box's size (not the
-// eye's distance), takes the ray into the volume frame with uWorldToVolume
-// and cuts it to the (cropped) volume box with the slab method and to the
-// clip planes (world), in float, sharing the ray parameter t between both
-// frames; steps are measured in world mm (|direction| mm per unit t), so
-// rays that are not unit length (hybrid projection) are stepped correctly.
+//
+// Per pixel the shader (setUpRay) evaluates the description, moves the
+// origin to the ray's point nearest the box centre (ray parameters then
+// stay of the box's size, not the eye's distance), takes the ray into the
+// volume frame with the world -> volume matrix and cuts it to the (cropped)
+// volume box with the slab method and to the clip planes (world), sharing
+// the ray parameter t between both frames; steps are measured in world mm
+// (|direction| mm per unit t), so rays that are not unit length (hybrid
+// projection) are stepped correctly. This setup runs in double where the
+// GL has ARB_gpu_shader_fp64 (GL 4.0; llvmpipe has it), from double inputs
+// sent as float pairs (hi + lo: the description, the matrix, the box, the
+// clip planes, the step), so that the segment count N = ceil(L / step)
+// follows the reference's rule on a length as exact as the reference's:
+// N jumps where L / step crosses an integer, and a float L picks the other
+// N on rays within float error of such a point, moving all their samples
+// by up to half a step (measured with float setup: up to 4.8/255 on the
+// phantom with phantom-steps, 11/255 on the CT head with early termination
+// 0.9). Without fp64 the setup runs in float and allows the slack of float
+// L (a length within a few ulps of the ray parameters below a whole number
+// of steps counts as that number, which keeps rays with an exactly
+// integral L / step, e.g. axis-aligned ones through the phantom, right).
+// The ray marching itself is float, from the entry point on.
 //
 // Image plans (renderPlan, ImagePlan.h): one pass per output image; the
 // shader takes each column's view from the plan's row of that image (an
@@ -35,14 +52,6 @@
 // (render is a one-view pass, uFixedView = 0): frames equal frames composed
 // from single-view renders exactly. A plan with a view that has no
 // description goes through Renderer::renderPlan (view by view).
-//
-// Segment count: N = ceil(L / step) of the ray's length L inside the box,
-// as the reference counts it in double. Float L differs from it by a few
-// ulps of the ray parameters; a length within that slack below a whole
-// number of steps counts as that number, so rays whose L / step is exactly
-// an integer (axis-aligned rays through the phantom's box) keep the
-// reference's N. Elsewhere a ray within float error of an integer may
-// take the other N, moving its samples by up to half a step.
 //
 // Integration follows the CPU reference exactly (ReferenceRenderer.cpp):
 //  - composite: the clipped interval of L mm is split into N equal
@@ -123,9 +132,10 @@ namespace slitview::gl {
 
 namespace {
 
-// The lookup-table size of the base (GlVolumeRenderer.cpp, kTfTableSize);
-// only used to widen the empty-brick test by two table cells.
-constexpr double kTfTableCells = 4095.0;
+// The cells of the base's lookup table (GlVolumeRenderer.cpp, kTfTableSize
+// entries): to widen the empty-brick test by two table cells, and to find
+// the cells where the transfer function is not linear.
+constexpr int kTfTableCells = 4095;
 // More steps than this along the longest ray through the box is refused
 // (a step that small would hang the GPU).
 constexpr double kMaxStepsPerRay = 1 << 20;
@@ -134,24 +144,27 @@ constexpr double kMaxStepsPerRay = 1 << 20;
 constexpr std::size_t kMaxTfPoints = 64;
 
 const char* const kFragmentBody = R"(
+// Compile-time choices: one program per combination (programFor()), as
+// code that a setting switches off costs nothing then (llvmpipe runs both
+// sides of a branch).
+const bool kRayTexture = RAY_TEXTURE != 0;  // the view's rays come from uRayOrigin / uRayDir
+const bool kUseBricks = USE_BRICKS != 0;
+const int kMode = MODE;                     // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
+const bool kShading = SHADING != 0;
+const bool kJitter = JITTER != 0;
+const bool kQuantize = QUANTIZE != 0;
 uniform sampler2D uRayOrigin;   // unit 3: views without a description: world mm, GL rows,
 uniform sampler2D uRayDir;      // unit 4: direction, world mm per unit t; texel 2x hi, 2x + 1 lo
-uniform bool uRayTexture;       // the view's rays come from uRayOrigin / uRayDir
 uniform sampler2D uViews;       // unit 7: row v: view v's ray description, texels 0-5 hi, 6-11 lo
 uniform isampler2D uColumnView; // unit 8: row 0, per column: the view index, -1 none
 uniform int uFixedView;         // >= 0: every column shows this view; -1: uColumnView
 uniform vec3 uBoxCentreWorld;   // the rays' origins move next to this point
 uniform sampler3D uBrickRange;  // unit 5: min, max data value per brick (apron included)
 uniform sampler3D uBrickEmpty;  // unit 6: 1 where the brick has opacity
-uniform bool uUseBricks;
 uniform vec3 uBrickMm;          // brick edge, volume mm
 uniform ivec3 uBrickCount;
-uniform int uMode;              // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
 uniform float uStep;            // world mm
 uniform float uEarlyTermination;
-uniform bool uShading;
-uniform bool uJitter;
-uniform bool uQuantize;
 uniform float uIsoValue;
 uniform float uIsoMargin;
 uniform vec3 uIsoColour;
@@ -161,18 +174,35 @@ layout(location = 1) out vec4 fragAux;  // samples, depth mm (-1: none)
 
 // The transfer function evaluated exactly, as TransferFunction::evaluate
 // does (keys resolved to data values, right-continuous at jumps), when it
-// has at most kMaxTfPoints keys; otherwise the base's lookup table.
+// has at most kMaxTfPoints keys; otherwise the base's lookup table. Exact
+// evaluation takes the base's table too where the function is linear
+// across the value's table cell (the table's interpolation between its
+// nodes is then exact) and searches the keys only inside the value
+// intervals where it is not (uTfExact: a few, each the same for every
+// pixel, so testing them costs no texture or gathered reads).
 const int kMaxTfPoints = 64;
 uniform int uTfCount;           // 0: use classify()
 uniform float uTfKeys[kMaxTfPoints];
 uniform vec4 uTfValues[kMaxTfPoints];
+uniform int uTfExactCount;
+uniform vec2 uTfExact[2 * kMaxTfPoints];  // data value intervals [x, y]
+
+// The key interval of the previous sample: values change little along a
+// ray, so the search walks from there (the same interval as a search from
+// the first key: keys[hi - 1] <= v < keys[hi]).
+int gTfHi = 1;
 
 vec4 classifyExact(float v) {
   if (uTfCount == 0) return classify(v);
+  bool linear = true;
+  for (int i = 0; i < uTfExactCount; ++i) linear = linear && (v < uTfExact[i].x || v > uTfExact[i].y);
+  if (linear) return classify(v);
   if (v < uTfKeys[0]) return uTfValues[0];
   if (v >= uTfKeys[uTfCount - 1]) return uTfValues[uTfCount - 1];
-  int hi = 1;
+  int hi = gTfHi;
+  while (hi > 1 && uTfKeys[hi - 1] > v) --hi;
   while (hi < uTfCount && uTfKeys[hi] <= v) ++hi;
+  gTfHi = hi;
   float a = uTfKeys[hi - 1], b = uTfKeys[hi];
   if (b <= a) return uTfValues[hi];
   return mix(uTfValues[hi - 1], uTfValues[hi], (v - a) / (b - a));
@@ -244,7 +274,7 @@ bool setUpRay(ivec2 px, out vec3 o, out vec3 d, out vec3 dW, out float tEnd, out
               out float depthBase) {
   REAL3 oW, dirW;
   REAL tMin = 0.0;  // where the view's ray starts (t = 0 of View::ray)
-  if (uRayTexture) {
+  if (kRayTexture) {
     ivec2 hi = ivec2(2 * px.x, px.y), lo = hi + ivec2(1, 0);
     oW = REAL3(texelFetch(uRayOrigin, hi, 0).xyz) + REAL3(texelFetch(uRayOrigin, lo, 0).xyz);
     dirW = REAL3(texelFetch(uRayDir, hi, 0).xyz) + REAL3(texelFetch(uRayDir, lo, 0).xyz);
@@ -321,7 +351,7 @@ void main() {
   // Depth of ray parameter t: depthBase + t depthScale.
   float depthScale = mmPerT;
 
-  if (uQuantize) {
+  if (kQuantize) {
     // The old ray setup: entry and exit through 8-bit texture coordinates,
     // stepped between the rounded points with their own count.
     vec3 qa = round(o / uVolumeExtent * 255.0) / 255.0 * uVolumeExtent;
@@ -338,17 +368,18 @@ void main() {
   float h = dt * mmPerT;
   vec3 towardsEye = -dW;
 
-  if (uMode == 0) {
-    float frac = uJitter ? hash12(uvec2(px)) : 0.5;
+  if (kMode == 0) {
+    float frac = kJitter ? hash12(uvec2(px)) : 0.5;
     vec3 colour = vec3(0.0);
     float alpha = 0.0;
     float depthMm = -1.0;
+    ivec3 occupied = ivec3(-1);  // the last brick found occupied: no need to look again
     int k = 0;
     while (k < n) {
       float tm = t0 + (float(k) + frac) * dt;
       vec3 p = o + tm * d;
-      if (uUseBricks) {
-        ivec3 b = brickOf(p);
+      ivec3 b = kUseBricks ? brickOf(p) : occupied;
+      if (b != occupied) {
         if (texelFetch(uBrickEmpty, b, 0).r < 0.5) {
           // First segment whose sample point lies beyond the brick.
           float tExit = brickExit(b, o, d);
@@ -356,13 +387,14 @@ void main() {
           k = max(k + 1, kn);
           continue;
         }
+        occupied = b;
       }
       float v = sampleAt(p);
       vec4 c = classifyExact(v);
       if (c.a > 0.0) {
         float a = correctOpacity(c.a, h);
         vec3 rgb = c.rgb;
-        if (uShading) {
+        if (kShading) {
           gSamples += 6.0;
           rgb = shade(rgb, gradientWorld(p), towardsEye);
         }
@@ -383,8 +415,8 @@ void main() {
     return;
   }
 
-  if (uMode == 1 || uMode == 2) {
-    float sgn = uMode == 1 ? 1.0 : -1.0;
+  if (kMode == 1 || kMode == 2) {
+    float sgn = kMode == 1 ? 1.0 : -1.0;
     float best = -3.0e38;
     int bestK = 0;
     for (int k = 0; k <= n; ++k) {
@@ -415,7 +447,7 @@ void main() {
     return;
   }
 
-  if (uMode == 3) {
+  if (kMode == 3) {
     float sum = 0.0;
     for (int k = 0; k < n; ++k) sum += sampleAt(o + (t0 + (float(k) + 0.5) * dt) * d);
     float gv = greyOf(sum / float(n));
@@ -429,12 +461,13 @@ void main() {
     hitT = t0;
   } else {
     float prevT = t0;
+    ivec3 occupied = ivec3(-1);  // the last brick found to reach the iso value
     int k = 1;
     while (k <= n) {
       float t = t0 + float(k) * dt;
       vec3 p = o + t * d;
-      if (uUseBricks) {
-        ivec3 b = brickOf(p);
+      ivec3 b = kUseBricks ? brickOf(p) : occupied;
+      if (b != occupied) {
         if (texelFetch(uBrickRange, b, 0).g + uIsoMargin < uIsoValue) {
           // Every sample inside this brick lies below the iso value.
           float tExit = brickExit(b, o, d);
@@ -443,6 +476,7 @@ void main() {
           k = kn;
           continue;
         }
+        occupied = b;
       }
       if (sampleAt(p) >= uIsoValue) {
         float lo = prevT, hi = t;
@@ -664,7 +698,7 @@ class RaycastRenderer final : public GlVolumeRenderer {
   double valueMargin() const {
     const Volume& v = volume();
     double span = std::max(static_cast<double>(v.maxValue) - v.minValue, 1.0);
-    return 2.0 * span / kTfTableCells;
+    return 2.0 * span / static_cast<double>(kTfTableCells);
   }
 
   // The step the rays take: the reference's, a quarter of the smallest
@@ -700,8 +734,17 @@ class RaycastRenderer final : public GlVolumeRenderer {
       if (s.mode == RenderMode::Composite && emptyBrickSize_ != s.brickSize) classifyBricks();
     }
 
-    GLuint prog = program("raycast", FullscreenQuad::kVertexShader, kFragmentBody,
-                          "#extension GL_ARB_gpu_shader_fp64 : enable\n");
+    // The program for this combination of choices (see kFragmentBody).
+    bool composite = s.mode == RenderMode::Composite;
+    int choices[] = {glslModeIndex(s.mode), composite && s.shading, composite && s.jitter, s.quantizeRaySetup8bit,
+                     useBricks, rayTexture};
+    std::string preamble = "#extension GL_ARB_gpu_shader_fp64 : enable\n", name = "raycast";
+    const char* macros[] = {"MODE", "SHADING", "JITTER", "QUANTIZE", "USE_BRICKS", "RAY_TEXTURE"};
+    for (int i = 0; i < 6; ++i) {
+      preamble += concat("#define ", macros[i], " ", choices[i], "\n");
+      name += concat("-", choices[i]);
+    }
+    GLuint prog = program(name, FullscreenQuad::kVertexShader, kFragmentBody, preamble.c_str());
     glUseProgram(prog);
     setCommonUniforms(prog, f);
     auto loc = [&](const char* n) { return glGetUniformLocation(prog, n); };
@@ -718,14 +761,11 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glUniform1i(loc("uBrickEmpty"), 6);
     glUniform1i(loc("uViews"), 7);
     glUniform1i(loc("uColumnView"), 8);
-    glUniform1i(loc("uRayTexture"), rayTexture ? 1 : 0);
     glm::vec3 boxCentre(glm::dvec3(f.volumeToWorld * glm::dvec4(0.5 * (f.boxMinVol + f.boxMaxVol), 1.0)));
     glUniform3fv(loc("uBoxCentreWorld"), 1, &boxCentre[0]);
-    glUniform1i(loc("uUseBricks"), useBricks ? 1 : 0);
     glm::vec3 brickMm(glm::dvec3(brickSize_) * vol.spacingMm);
     glUniform3fv(loc("uBrickMm"), 1, &brickMm[0]);
     glUniform3i(loc("uBrickCount"), brickCount_.x, brickCount_.y, brickCount_.z);
-    glUniform1i(loc("uMode"), glslModeIndex(s.mode));
     glUniform1f(loc("uStep"), static_cast<float>(step));
     // The lo parts of the double inputs of the ray setup.
     glm::mat4 w2vLo(f.worldToVolume - glm::dmat4(glm::mat4(f.worldToVolume)));
@@ -738,9 +778,6 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glUniform4fv(loc("uClipPlanesLo"), 6, &planesLo[0][0]);
     glUniform1f(loc("uStepLo"), static_cast<float>(step - static_cast<float>(step)));
     glUniform1f(loc("uEarlyTermination"), static_cast<float>(s.earlyTermination));
-    glUniform1i(loc("uShading"), s.shading ? 1 : 0);
-    glUniform1i(loc("uJitter"), s.jitter ? 1 : 0);
-    glUniform1i(loc("uQuantize"), s.quantizeRaySetup8bit ? 1 : 0);
     glUniform1f(loc("uIsoValue"), static_cast<float>(s.isoValue));
     glUniform1f(loc("uIsoMargin"), static_cast<float>(valueMargin()));
     TransferFunction tf = transferFunction().resolved(vol.minValue, vol.maxValue);
@@ -753,6 +790,9 @@ class RaycastRenderer final : public GlVolumeRenderer {
         keys[i] = static_cast<float>(tf.keyValue(i));
         values[i] = glm::vec4(tf.points[i].rgba);
       }
+      std::vector<glm::vec2> exact = nonlinearCells(keys);
+      glUniform1i(loc("uTfExactCount"), static_cast<GLint>(exact.size()));
+      if (!exact.empty()) glUniform2fv(loc("uTfExact"), static_cast<GLsizei>(exact.size()), &exact[0][0]);
       glUniform1i(loc("uTfCount"), static_cast<GLint>(keys.size()));
       glUniform1fv(loc("uTfKeys"), static_cast<GLsizei>(keys.size()), keys.data());
       glUniform4fv(loc("uTfValues"), static_cast<GLsizei>(values.size()), &values[0][0]);
@@ -822,6 +862,44 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, 0, 0);
     glUseProgram(0);
     checkGlError("raycast draw");
+  }
+
+  // The data value intervals (uTfExact) of the cells of the base's table
+  // (over the volume's range, as uTfRange) where the function is not
+  // linear: a cell with a key strictly inside (a key on a node is a node of
+  // both neighbours), and both cells next to a jump (two keys at one value)
+  // within 1% of a cell of their node; widened by 1% of a cell, adjacent
+  // ones merged.
+  std::vector<glm::vec2> nonlinearCells(const std::vector<float>& keys) const {
+    const Volume& v = volume();
+    double lo = v.minValue, hi = v.maxValue > v.minValue ? v.maxValue : v.minValue + 1.0;
+    double cell = (hi - lo) / kTfTableCells;
+    std::vector<double> starts;  // cell indices
+    auto mark = [&](double x) {
+      if (x >= 0.0 && x < kTfTableCells) starts.push_back(x);
+    };
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      double c = (keys[i] - lo) / cell;
+      bool jump = (i > 0 && keys[i - 1] == keys[i]) || (i + 1 < keys.size() && keys[i + 1] == keys[i]);
+      if (jump) {
+        mark(std::floor(c - 0.01));
+        mark(std::floor(c + 0.01));
+      } else if (std::abs(c - std::round(c)) > 1e-3) {
+        mark(std::floor(c));
+      }
+    }
+    std::sort(starts.begin(), starts.end());
+    std::vector<glm::vec2> out;
+    double end = -2.0;
+    for (double x : starts) {
+      if (x <= end + 1.0 && !out.empty()) {
+        out.back().y = static_cast<float>(lo + (x + 1.01) * cell);
+      } else {
+        out.emplace_back(static_cast<float>(lo + (x - 0.01) * cell), static_cast<float>(lo + (x + 1.01) * cell));
+      }
+      end = x;
+    }
+    return out;
   }
 
   // The views' ray descriptions, one row each.
