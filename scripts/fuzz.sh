@@ -33,7 +33,7 @@ rm -rf "$seeds"
 "$out/fuzz_make_seeds" "$seeds"
 # Real files the project reads. Large ones are cut to -max_len by libFuzzer.
 mkdir -p "$seeds/dicom" "$seeds/nrrd"
-pydicom="$(python3 -c 'import pydicom, os; print(os.path.join(os.path.dirname(pydicom.__file__), "data", "test_files"))' 2>/dev/null || true)"
+pydicom=/usr/lib/python3/dist-packages/pydicom/data/test_files  # python3-pydicom
 if [ -d "$pydicom" ]; then
   find "$pydicom" -maxdepth 1 -name '*.dcm' -size -200k -exec cp {} "$seeds/dicom/" \;
 fi

@@ -629,7 +629,7 @@ class StructureScan {
 bool looksLikeDicom(const fs::path& p, bool& hasPreamble) {
   const std::vector<unsigned char> prefix = detail::readFilePrefix(p, 132);  // regular files only
   unsigned char b[132] = {};
-  std::memcpy(b, prefix.data(), prefix.size());
+  if (!prefix.empty()) std::memcpy(b, prefix.data(), prefix.size());
   const std::size_t n = prefix.size();
   hasPreamble = n == 132 && std::memcmp(b + 128, "DICM", 4) == 0;
   if (hasPreamble) return true;

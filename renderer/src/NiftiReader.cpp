@@ -159,6 +159,7 @@ Volume readNifti(const fs::path& file) {
     if (voxOffset > detail::maxDecodedBytes())
       throw InputError(concat(what, ": NIfTI vox_offset ", voxOffset, " is beyond the memory limit"));
     bytes = detail::inflateBytes(raw.data(), raw.size(), what + " (gzip)", voxOffset + need, true);
+    hv.p = bytes.data();  // the header view follows the bytes it reads
   }
   if (voxOffset > bytes.size() || bytes.size() - voxOffset < need)
     throw InputError(concat(what, ": NIfTI dim ", dims.x, "x", dims.y, "x", dims.z, " of ", voxelTypeName(nt.type),
