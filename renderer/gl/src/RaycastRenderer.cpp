@@ -66,11 +66,15 @@
 //  - iso: samples at the segment ends; the first one at or above the iso
 //    value brackets the hit, refined by bisection; a ray that enters at or
 //    above the iso value hits at the entry. Colour tf.evaluate(iso), shaded.
-// Classification (post-classification) evaluates the transfer function's
-// keys exactly in the shader, as TransferFunction::evaluate does, when it
-// has at most 64 keys (every preset); the base's 4096-entry table
-// (classify()) otherwise. The table smears a jump of a piecewise-constant
-// function (phantom-steps) over one cell, which alone cost up to 4/255.
+// Classification (post-classification) evaluates the transfer function
+// exactly, as TransferFunction::evaluate does, when it has at most 64 keys
+// (every preset): through the base's 4096-entry table (classify()) where
+// the function is linear across the value's table cell, so that the
+// table's interpolation is exact, and from the keys in the few cells where
+// it is not (a key inside, a jump at an end); the table alone otherwise.
+// The table smears a jump of a piecewise-constant function (phantom-steps)
+// over one cell, which alone cost up to 4/255; searching the keys for every
+// sample cost 15% of the CPU time on llvmpipe.
 //
 // Default step (settings.stepMm == 0): a quarter of the smallest voxel
 // spacing in the world frame, i.e. half of defaultStepMm(), the step the
@@ -144,9 +148,9 @@ constexpr double kMaxStepsPerRay = 1 << 20;
 constexpr std::size_t kMaxTfPoints = 64;
 
 const char* const kFragmentBody = R"(
-// Compile-time choices: one program per combination (programFor()), as
-// code that a setting switches off costs nothing then (llvmpipe runs both
-// sides of a branch).
+// Compile-time choices: one program per combination (beginDraw), so that
+// code a setting switches off costs nothing (on llvmpipe the same shader
+// with these as uniforms took 1.7x the CPU time for the same image).
 const bool kRayTexture = RAY_TEXTURE != 0;  // the view's rays come from uRayOrigin / uRayDir
 const bool kUseBricks = USE_BRICKS != 0;
 const int kMode = MODE;                     // 0 composite, 1 mip, 2 minip, 3 average, 4 iso
