@@ -9,9 +9,9 @@
 // cpu with 1 and 2 threads; cpu's samples per second against the
 // machine's trilinear peak (bench_renderer_cpu's TrilinearPeak, run beside
 // it); and, per display preset, the wall time and peak memory (maximum
-// resident set) of `slitview render default --display P` as a separate
-// process, frames only, and for large-96 with every output.
-#include <sys/resource.h>
+// resident memory, VmHWM, as its render.json records it) of `slitview
+// render default --display P` as a separate process, frames only, and for
+// desktop-48 with every output.
 #include <sys/wait.h>
 #include <spawn.h>
 #include <unistd.h>
@@ -80,12 +80,13 @@ std::vector<std::unique_ptr<View>> spreadViews(const multiview::DisplayGeometry&
 struct ProcessRun {
   int exitCode = -1;
   double seconds = 0.0;
-  double peakMiB = 0.0;  // maximum resident set size of the child
+  double peakMiB = 0.0;  // the child's peak resident memory (render.json's peak_memory_mib)
   std::string command;
 };
 
 // Runs argv as a child process with stdout and stderr to logFile; its wall
-// time and maximum resident set (wait4's rusage).
+// time and exit code. (wait4's ru_maxrss would not do for the memory: a
+// spawned child starts with its parent's high-water mark.)
 ProcessRun runProcess(const std::vector<std::string>& argv, const fs::path& logFile) {
   ProcessRun pr;
   for (const auto& a : argv) pr.command += (pr.command.empty() ? "" : " ") + a;
@@ -102,11 +103,9 @@ ProcessRun runProcess(const std::vector<std::string>& argv, const fs::path& logF
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw InputError(concat(argv[0], ": cannot start (", std::strerror(rc), ")"));
   int status = 0;
-  struct rusage ru {};
-  wait4(pid, &status, 0, &ru);
+  waitpid(pid, &status, 0);
   pr.seconds = now() - t0;
   pr.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  pr.peakMiB = static_cast<double>(ru.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
   return pr;
 }
 
@@ -177,6 +176,15 @@ void sweepFrames(SweepContext& c) {
     row("one view", 1, 1, one);
     Measured v16 = timePlan(r, fullViewsPlan(pointers(owners16, 16)), s.scene, settings, reps);
     row("16 views", 16, 16, v16);
+    // The same 16 views one plan each: what the 16-view plan shares.
+    Measured each;
+    for (const auto& v : owners16) {
+      Measured x = timePlan(r, fullViewsPlan({v.get()}), s.scene, settings, 1);
+      each.seconds += x.seconds;
+      each.samples += x.samples;
+      each.pixels += x.pixels;
+    }
+    row("16 views one at a time", 16, 16, each);
     if (!plan.quick) {
       Measured v48 = timePlan(r, fullViewsPlan(pointers(owners48, owners48.size())), s.scene, settings, 1);
       row(concat(allViews, " views"), allViews, allViews, v48);
@@ -225,7 +233,9 @@ void sweepFrames(SweepContext& c) {
   Csv mem(c.out / "frames_memory.csv", {"display", "outputs", "exit_code", "seconds", "peak_mib"});
   std::vector<std::pair<std::string, std::string>> runs;
   for (const auto& p : multiview::presetNames()) runs.push_back({p, "frames"});
-  if (!plan.quick) runs.push_back({"large-96", "frames,views,quilt"});
+  // Every output on the default display (large-96's 96 full 1920x1080
+  // views take minutes; docs/benchmarks.md gives that run's figures).
+  if (!plan.quick) runs.push_back({"desktop-48", "frames,views,quilt"});
   if (plan.quick) runs = {{"desktop-16-single", "frames"}};
   fs::create_directories(c.out / "frames_runs");
   for (const auto& [preset, outputs] : runs) {
@@ -233,6 +243,11 @@ void sweepFrames(SweepContext& c) {
     ProcessRun pr = runProcess({selfExe().string(), "render", "default", "--method", "cpu", "--display", preset,
                                 "--output", outputs, "--out", dir.string()},
                                c.out / "frames_runs" / concat(preset, "_", outputs == "frames" ? "frames" : "all", ".log"));
+    try {
+      pr.peakMiB = nlohmann::json::parse(std::ifstream(dir / "render.json")).at("peak_memory_mib").get<double>();
+    } catch (const std::exception&) {
+      pr.peakMiB = std::nan("");
+    }
     mem << preset << outputs << pr.exitCode << pr.seconds << pr.peakMiB;
     mem.endRow();
     presets.push_back({{"display", preset}, {"outputs", outputs}, {"exit_code", pr.exitCode}, {"seconds", pr.seconds},

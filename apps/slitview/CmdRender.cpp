@@ -160,9 +160,13 @@ int runDisplayRender(const RenderCmdArgs& a) {
   if (outputs.quilt) quilt = multiview::emptyQuilt8(layout, g.screenWidthPx, g.screenHeightPx);
   std::vector<std::string> written;
   multiview::DisplayRenderCallbacks cb;
-  cb.frame = [&](int k, const ImageRGBA& img) {
+  bool depthWritten = false;
+  cb.frame = [&](int k, const ImageRGBA& img, const ImageGray* depth) {
     writeImage(out / "frames" / indexed("frame", k, ".png"), overBackground(img, background));
     if (a.exr) writeImage(out / "frames" / indexed("frame", k, ".exr"), img);
+    // The depth of each frame pixel, for the simulator's expected seam offsets.
+    if (depth) writeImage(out / "frames" / indexed("depth", k, ".exr"), *depth);
+    depthWritten = depthWritten || depth;
   };
   cb.view = [&](int v, const ImageRGBA& img) {
     ImageRGBA opaque = overBackground(img, background);
@@ -199,6 +203,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["outputs"] = {{"frames", outputs.frames}, {"views", outputs.views}, {"quilt", outputs.quilt}};
   j["per_view"] = perView;
   j["frames"] = outputs.frames ? g.regions : 0;
+  j["frame_depth"] = depthWritten ? nlohmann::json("frames/depth_NN.exr") : nlohmann::json(nullptr);
   j["quilt"] = quiltPath.empty() ? nlohmann::json(nullptr) : nlohmann::json(quiltPath);
   j["seconds"] = st.seconds;
   j["frames_seconds"] = st.framesSeconds;
@@ -209,6 +214,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["pixels_full"] = pixelsFull;
   j["pixel_share"] = st.pixelsRendered / pixelsFull;
   j["image_bytes"] = st.peakImageBytes;
+  j["peak_memory_mib"] = peakMemoryMiB();
   std::ofstream(out / "render.json") << j.dump(2) << "\n";
   std::printf("%s %s, %d %s views on %s, %s: %.2f s (frames %.2f s, views %.2f s), %.1f%% of the full views' pixels -> %s\n",
               methodName.c_str(), a.render.mode.c_str(), views, a.model.c_str(), g.name.c_str(),

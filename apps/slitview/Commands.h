@@ -29,6 +29,7 @@ void addRenderCommand(CLI::App& app, Action& action);
 void addSimulateCommand(CLI::App& app, Action& action);      // CmdSimulate.cpp
 void addCheckTearingCommand(CLI::App& app, Action& action);  // CmdCheckTearing.cpp
 void addBenchCommand(CLI::App& app, Action& action);         // CmdBench.cpp
+void addViewCommand(CLI::App& app, Action& action);          // CmdView.cpp (apps/viewer)
 
 // VOLUME and the raw-file options, shared by every command that loads a volume.
 struct VolumeArgs {
@@ -58,6 +59,11 @@ Scene displayScene(const Volume& volume, const std::string& orient, const multiv
 std::pair<int, int> parseSize(const std::string& text, const std::string& option);
 // Parse "X,Y,Z" numbers; throws SettingsError naming the option.
 std::vector<double> parseNumbers(const std::string& text, std::size_t count, const std::string& option);
+
+// This process's peak resident memory so far in MiB (VmHWM of
+// /proc/self/status: the memory of this program image, not inherited from
+// the parent that started it); NaN where the system does not say.
+double peakMemoryMiB();
 
 // Progress on a terminal (stderr is a tty): "label  12/48"; silent otherwise.
 class Progress {

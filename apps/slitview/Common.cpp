@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 #include "Commands.h"
@@ -92,6 +94,14 @@ void Progress::step(int done) {
 
 Progress::~Progress() {
   if (tty_) std::fprintf(stderr, "\r%s done%*s\n", label_.c_str(), 10, "");
+}
+
+double peakMemoryMiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::strtod(line.c_str() + 6, nullptr) / 1024.0;  // kB
+  return std::nan("");
 }
 
 }  // namespace slitview::app

@@ -92,7 +92,7 @@ DisplayRenderStats renderDisplay(Renderer& renderer, const DisplayGeometry& g, c
     stats.samples += r.stats.samples;
     stats.pixelsRendered += r.stats.pixels;
     for (int k = 0; k < plan.images; ++k) {
-      if (callbacks.frame) callbacks.frame(k, r.images[k]);
+      if (callbacks.frame) callbacks.frame(k, r.images[k], r.depth.empty() ? nullptr : &r.depth[k]);
       if (callbacks.progress) callbacks.progress(++done, total);
     }
   }

@@ -107,7 +107,7 @@ TEST(RenderFrame, FramesRenderedDirectlyEqualFramesComposedFromFullViews) {
         std::vector<ImageRGBA> direct(c.g.regions);
         DisplayRenderCallbacks cb;
         int made = 0;
-        cb.frame = [&](int k, const ImageRGBA& img) { direct.at(k) = img; ++made; };
+        cb.frame = [&](int k, const ImageRGBA& img, const ImageGray*) { direct.at(k) = img; ++made; };
         DisplayRenderStats st = renderDisplay(*renderer, c.g, f.scene, s, model, views, DisplayOutputs{},
                                               defaultDepthRange(c.g), cb);
         EXPECT_EQ(made, c.g.regions) << name;
@@ -135,7 +135,7 @@ TEST(RenderFrame, ViewsAndQuiltOutputsAreTheFullViews) {
   std::vector<ImageRGBA> views(8);
   std::vector<int> order;
   DisplayRenderCallbacks cb;
-  cb.frame = [&](int, const ImageRGBA&) { ADD_FAILURE() << "frames were not asked for"; };
+  cb.frame = [&](int, const ImageRGBA&, const ImageGray*) { ADD_FAILURE() << "frames were not asked for"; };
   cb.view = [&](int v, const ImageRGBA& img) { views.at(v) = img; order.push_back(v); };
   DisplayOutputs out{false, true, false};
   renderDisplay(*renderer, g, f.scene, s, ProjectionModel::Hybrid, 8, out, defaultDepthRange(g), cb);

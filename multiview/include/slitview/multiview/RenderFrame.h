@@ -50,7 +50,10 @@ struct DisplayOutputs {
 DisplayOutputs parseDisplayOutputs(const std::string& list, const std::string& flag = "--output");
 
 struct DisplayRenderCallbacks {
-  std::function<void(int frame, const ImageRGBA& image)> frame;  // each shutter frame, as made
+  // Each shutter frame as made, with its depth image (mm along each pixel's
+  // ray to where opacity first reaches 0.5; Renderer.h) where the method
+  // returns one, else null.
+  std::function<void(int frame, const ImageRGBA& image, const ImageGray* depth)> frame;
   std::function<void(int view, const ImageRGBA& image)> view;    // each full view, as made (views or quilt)
   std::function<void(int done, int total)> progress;             // images done of all asked for
 };
