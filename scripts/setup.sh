@@ -15,6 +15,7 @@ packages=(
   libopenimageio-dev libgdcm-dev zlib1g-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libhwy-dev libtbb-dev
+  libimgui-dev
   # fuzzing and sanitizers (scripts/fuzz.sh, scripts/sanitize.sh): clang, its libFuzzer and sanitizer runtimes
   clang libclang-rt-14-dev
   # data and tools

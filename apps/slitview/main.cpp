@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   app::addSimulateCommand(app, action);
   app::addCheckTearingCommand(app, action);
   app::addBenchCommand(app, action);
+  app::addViewCommand(app, action);
 
   try {
     app.parse(argc, argv);

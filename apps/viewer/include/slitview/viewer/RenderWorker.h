@@ -1,0 +1,133 @@
+// Rendering off the interface thread, with progressive refinement.
+//
+// A RenderLane is one worker thread with its own renderer (a CPU method:
+// cpu or reference; GL methods are refused by ViewerState). The interface
+// submits snapshots of the state; the lane always works on the newest one
+// (older jobs are dropped, a render in flight is finished first: renderers
+// cannot be interrupted) and renders each of its outputs first coarse
+// (1 / coarsePixelFactor of the pixels per axis and coarseStepFactor times
+// the step) and then fine (exactly the settings asked for, so a refined
+// image equals `slitview render` with the same settings), skipping what is
+// already rendered for the same key.
+//
+// Two lanes run side by side (both share the cores through oneTBB):
+//  - Frames: the R shutter frames of the display (multiview::renderDisplay,
+//    as `slitview render --display` renders them) and, when the frames pane
+//    shows one, a single full view.
+//  - Scene: the scene pane, from the orbit camera (as `slitview render`
+//    without --display) or the ideal view from the eye (as `render --eye`).
+// So a camera drag gets coarse scene images while the frames refine.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "slitview/multiview/DisplayGeometry.h"
+#include "slitview/renderer/Image.h"
+#include "slitview/renderer/Renderer.h"
+#include "slitview/renderer/Volume.h"
+#include "slitview/viewer/ViewerState.h"
+
+namespace slitview::viewer {
+
+using Clock = std::chrono::steady_clock;
+
+// What the viewer borrows from the slitview command (apps/slitview), so the
+// viewer places volumes exactly as `slitview render` does.
+struct Services {
+  std::function<Volume(const std::string& spec)> loadVolume;
+  // sceneForVolume: the orbit render's scene.
+  std::function<Scene(const Volume&, const std::string& orient)> orbitScene;
+  // displayScene: the volume fitted into the display with the depth budget.
+  std::function<Scene(const Volume&, const std::string& orient, const multiview::DisplayGeometry&,
+                      const multiview::DepthRange&, double rotateYDeg, double rotateXDeg)>
+      displayScene;
+};
+
+struct RenderJob {
+  std::shared_ptr<const Volume> volume;
+  ViewerState state;
+  Clock::time_point submitted = Clock::now();
+};
+
+// One rendered output (a set of frames, a scene image or a single view).
+struct RenderOutput {
+  std::string key;       // the state key it was rendered for
+  int level = 1;         // 0 coarse, 1 fine
+  multiview::DisplayGeometry geometry;  // frames: the geometry at this level's pixel size
+  std::vector<ImageRGBA> images;        // frames: R of them; scene / view: one
+  double seconds = 0.0;  // render time
+  double samples = 0.0;
+  double pixels = 0.0;
+  double latencyMs = 0.0;  // from the job's submission to this output
+  Clock::time_point made;  // when it was published
+  std::uint64_t serial = 0;  // increases with every output of the lane
+};
+
+// The orbit view of the scene pane, as `slitview render` sets it up
+// (distance 0: the bounding sphere fitted into the field of view).
+MatrixView orbitView(const Volume& volume, const OrbitCamera& camera, int width, int height);
+// The geometry with 1 / factor of the pixels per axis (at least 1).
+multiview::DisplayGeometry coarseGeometry(const multiview::DisplayGeometry& g, int factor);
+
+class RenderLane {
+ public:
+  enum class Kind { Frames, Scene };
+  RenderLane(Kind kind, Services services);
+  ~RenderLane();
+  RenderLane(const RenderLane&) = delete;
+  RenderLane& operator=(const RenderLane&) = delete;
+
+  // Replaces the pending job (the newest wins).
+  void submit(RenderJob job);
+  // The newest outputs (null until there is one): frames lane: frames(),
+  // view(); scene lane: scene().
+  std::shared_ptr<const RenderOutput> frames() const;
+  std::shared_ptr<const RenderOutput> view() const;
+  std::shared_ptr<const RenderOutput> scene() const;
+  // True when nothing is pending and every output of the last job is fine.
+  bool refined() const;
+  bool busy() const;  // a render in flight
+  // The last error ("" when the last job rendered).
+  std::string error() const;
+  // Outputs made so far (for the stats log), taken and cleared.
+  std::vector<std::shared_ptr<const RenderOutput>> takeLog();
+
+ private:
+  void run();
+  bool newerPending() const;  // caller holds mutex_
+  void renderFramesJob(const RenderJob& job);
+  void renderSceneJob(const RenderJob& job);
+  void publish(std::shared_ptr<RenderOutput>& slot, RenderOutput out, const RenderJob& job);
+  void prepare(const RenderJob& job);
+
+  Kind kind_;
+  Services services_;
+  std::unique_ptr<Renderer> renderer_;
+  std::string rendererMethod_;
+  std::shared_ptr<const Volume> volume_;
+  std::string tfJson_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::optional<RenderJob> pending_;
+  bool stop_ = false;
+  bool working_ = false;
+  bool allFine_ = true;
+  std::string error_;
+  std::shared_ptr<RenderOutput> frames_, view_, scene_;
+  std::vector<std::shared_ptr<const RenderOutput>> log_;
+  std::uint64_t serial_ = 0;
+  // Fine keys already rendered (skip them).
+  std::string fineFrames_, fineView_, fineScene_;
+  std::thread thread_;
+};
+
+}  // namespace slitview::viewer
