@@ -37,6 +37,8 @@ struct CheckArgs {
   std::string report;
   std::string out;
   sim::TearingOptions tearing;
+  double minCoverage = 0.5;
+  double pupilMm = 0.0;
 };
 
 std::string num(double v, const char* f = "%.3f") {
@@ -57,11 +59,15 @@ int runCheck(const CheckArgs& a) {
   checkEyeSetOptions(a.ipdMm, a.sweep);
   if (a.sweep > 0 && a.ipdMm > 0.0) throw SettingsError("check-tearing: give --ipd or --sweep, not both");
   checkTearingOptions(a.tearing);
+  checkPupilOption(a.pupilMm);
+  if (!(a.minCoverage >= 0.0 && a.minCoverage <= 1.0))
+    throw SettingsError("--min-coverage: expected a share of the visible seams in [0, 1]");
 
   SimulatorInput loaded = loadSimulatorInput(a.input, a.eye);
   const sim::LoadedInput& in = loaded.in;
   const multiview::DisplayGeometry& g = in.geometry;
   const glm::dvec3 centre = loaded.centre;
+  const sim::FrameDepth* depth = in.depth.known() ? &in.depth : nullptr;
   std::vector<std::pair<std::string, glm::dvec3>> eyes;
   if (a.sweep > 0) {
     auto pos = sim::sweepPositions(g, centre, a.sweep, a.sweepZones);
@@ -83,13 +89,25 @@ int runCheck(const CheckArgs& a) {
   json eyesJson = json::array();
   double worstOffset = -1.0, worstIdeal = -1.0, worstRmse = -1.0;
   std::string lines;
-  int seamsMeasured = 0;
+  int seamsMeasured = 0, seamsVisible = 0, seamsTotal = 0;
+  double worstCoverage = 2.0, worstExpected = -1.0;
   for (const auto& [name, e] : eyes) {
     bool compare = !ideal.empty() && name == "eye";
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing);
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing, depth, a.pupilMm);
     const auto& t = r.tearing;
-    seamsMeasured += t.offsetPx.count;
+    seamsMeasured += t.seamsMeasured;
+    seamsVisible += t.seamsVisible;
+    seamsTotal += static_cast<int>(t.seams.size());
     std::string where = name + " (" + num(e.x, "%.1f") + ", " + num(e.y, "%.1f") + ", " + num(e.z, "%.1f") + ") mm";
+    // The gate on coverage: a bound is only as good as the seams it saw.
+    if (t.seamsVisible > 0) {
+      worstCoverage = std::min(worstCoverage, t.coverage());
+      if (t.coverage() < a.minCoverage)
+        failures.push_back("coverage " + std::to_string(t.seamsMeasured) + "/" + std::to_string(t.seamsVisible) +
+                           " visible seams measured (" + num(100.0 * t.coverage(), "%.0f") + "%) < " +
+                           num(100.0 * a.minCoverage, "%.0f") + "% (--min-coverage) at " + where);
+    }
+    if (t.expectedErrorPx.count) worstExpected = std::max(worstExpected, t.expectedErrorPx.worst);
     if (t.offsetPx.count) {
       worstOffset = std::max(worstOffset, t.offsetPx.worst);
       if (t.offsetPx.worst > a.maxJumpPx)
@@ -109,8 +127,10 @@ int runCheck(const CheckArgs& a) {
     }
     lines += "  " + where + ": seam offset " +
              (t.offsetPx.count ? "worst " + num(t.offsetPx.worst, "%.2f") + " px, mean " + num(t.offsetPx.mean, "%.2f") + " px"
-                               : std::string("not measured (no seam with structure)")) +
-             " over " + std::to_string(t.offsetPx.count) + "/" + std::to_string(t.seams.size()) + " seams";
+                               : std::string("none measured")) +
+             "; " + sim::coverageText(t);
+    if (t.expectedErrorPx.count)
+      lines += "; |measured - expected| worst " + num(t.expectedErrorPx.worst, "%.2f") + " px";
     if (t.ideal)
       lines += "; against ideal: RMSE " + num(t.ideal->rmse, "%.4f") +
                (t.idealJumpPx.count ? ", jump worst " + num(t.idealJumpPx.worst, "%.2f") + " px" : std::string());
@@ -125,6 +145,9 @@ int runCheck(const CheckArgs& a) {
   j["command"] = "check-tearing";
   j["pass"] = pass;
   j["bounds"] = {{"max_jump_px", a.maxJumpPx},
+                 {"min_coverage", a.minCoverage},
+                 {"min_coverage_bounds", "seams measured / seams with content, at every eye position (flat seams, "
+                                         "with no structure on either side, are not counted)"},
                  {"max_rmse", hasRmse ? json(a.maxRmse) : json(nullptr)},
                  {"max_ideal_jump_px", hasIdealJump ? json(a.maxIdealJumpPx) : json(nullptr)},
                  {"max_jump_px_bounds", "seam_offset worst_px (between adjacent views), every eye position"},
@@ -133,7 +156,11 @@ int runCheck(const CheckArgs& a) {
   j["worst"] = {{"seam_offset_px", worstOffset >= 0 ? json(worstOffset) : json(nullptr)},
                 {"seam_offset_mm", worstOffset >= 0 ? json(worstOffset * g.mmPerPixelX()) : json(nullptr)},
                 {"ideal_jump_px", worstIdeal >= 0 ? json(worstIdeal) : json(nullptr)},
-                {"ideal_rmse", worstRmse >= 0 ? json(worstRmse) : json(nullptr)}};
+                {"ideal_rmse", worstRmse >= 0 ? json(worstRmse) : json(nullptr)},
+                {"coverage", worstCoverage <= 1.0 ? json(worstCoverage) : json(nullptr)},
+                {"offset_minus_expected_px", worstExpected >= 0 ? json(worstExpected) : json(nullptr)}};
+  j["seams"] = {{"total", seamsTotal}, {"visible", seamsVisible}, {"measured", seamsMeasured}};
+  j["nothing_to_measure"] = seamsVisible == 0;
   j["failures"] = failures;
   j["display"] = json::parse(multiview::displayGeometryJson(g));
   j["input"] = simulatorInputJson(in);
@@ -153,11 +180,17 @@ int runCheck(const CheckArgs& a) {
   }
   std::printf("check-tearing %s, %zu frames %dx%d (%s), %zu eye position%s\n", g.name.c_str(), in.frames.size(),
               g.screenWidthPx, g.screenHeightPx, in.kind.c_str(), eyes.size(), eyes.size() == 1 ? "" : "s");
+  std::printf("  display from %s\n", in.displaySource.c_str());
+  if (depth) std::printf("  scene depth from %s\n", in.depth.source.c_str());
   std::printf("  clean region at z = %.0f mm: %s\n", centre.z, sim::cleanRegionText(g, centre.z).c_str());
   std::printf("%s", lines.c_str());
-  if (seamsMeasured == 0) std::printf("  note: no seam had structure to measure; the seam-offset bound holds trivially\n");
+  if (seamsVisible == 0)
+    std::printf("  nothing to measure: %s; no seam offset was checked\n",
+                seamsTotal ? "no seam has structure on either side (flat content)" : "no seams (one visible slit or none)");
   if (pass) {
-    std::printf("PASS: seam offset <= %s px", num(a.maxJumpPx).c_str());
+    if (seamsVisible == 0) std::printf("PASS (nothing to measure)");
+    else std::printf("PASS: coverage >= %s%%, seam offset <= %s px", num(100.0 * a.minCoverage, "%.0f").c_str(),
+                     num(a.maxJumpPx).c_str());
     if (hasRmse) std::printf(", RMSE <= %s", num(a.maxRmse, "%.5f").c_str());
     if (hasIdealJump) std::printf(", jump against ideal <= %s px", num(a.maxIdealJumpPx).c_str());
     std::printf("\n");
@@ -181,9 +214,15 @@ void addCheckTearingCommand(CLI::App& app, Action& action) {
   cmd->add_option("--ipd", a->ipdMm, "check two eyes at --eye -/+ ipd/2 in x")->group(e);
   cmd->add_option("--sweep", a->sweep, "check N eye positions across --sweep-zones zone periods, centred on --eye")->group(e);
   cmd->add_option("--sweep-zones", a->sweepZones, "zone periods the sweep spans")->capture_default_str()->group(e);
+  addPupilOption(*cmd, a->pupilMm);
   const char* b = "Bounds";
   cmd->add_option("--max-jump-px", a->maxJumpPx, "bound on the worst seam offset between adjacent views, screen px")
       ->required()
+      ->group(b);
+  cmd->add_option("--min-coverage", a->minCoverage,
+                  "fail when fewer than this share of the visible seams (those with content) could be measured, at any "
+                  "eye position")
+      ->capture_default_str()
       ->group(b);
   cmd->add_option("--max-rmse", a->maxRmse, "bound on the RMSE against the ideal view (needs --ideal)")->group(b);
   cmd->add_option("--max-ideal-jump-px", a->maxIdealJumpPx,

@@ -46,8 +46,16 @@ void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec) {
                        for (const auto& n : multiview::presetNames()) s += (s.empty() ? "" : ", ") + n;
                        return s;
                      }() +
-                     ") or a JSON file")
-      ->capture_default_str();
+                     ") or a JSON file (default: the display in render.json beside the input, else " +
+                     multiview::defaultPresetName() + "; one that disagrees with render.json is refused)");
+  cmd.add_option("--depth", spec.depth,
+                 "folder holding the frames' depth images depth_NN.exr (depth along the ray, mm, as slitview render "
+                 "writes them into frames/), for the expected seam offsets (default: the frames' folder when it holds "
+                 "them; none: never)")
+      ->group(g);
+  cmd.add_option("--depth-mm", spec.depthMm,
+                 "a known scene depth z, display mm (< 0 behind the screen), for the expected seam offsets")
+      ->group(g);
 }
 
 void addTearingOptions(CLI::App& cmd, sim::TearingOptions& o) {
@@ -76,6 +84,9 @@ json simulatorInputJson(const sim::LoadedInput& in) {
   j["files"] = in.files;
   j["frames"] = in.frames.size();
   j["size_px"] = {in.geometry.screenWidthPx, in.geometry.screenHeightPx};
+  j["display_source"] = in.displaySource;
+  j["render_json"] = in.sidecar.empty() ? json(nullptr) : json(in.sidecar);
+  j["depth_source"] = in.depth.known() ? json(in.depth.source) : json(nullptr);
   if (in.kind != "frames") {
     j["model"] = in.model;
     j["views"] = in.views;
@@ -102,8 +113,23 @@ void checkEyeSetOptions(double ipdMm, int sweep) {
   if (ipdMm != 0.0 && !(ipdMm > 0.0)) throw SettingsError("--ipd: the interpupillary distance must be positive");
 }
 
+void addPupilOption(CLI::App& cmd, double& pupilMm) {
+  cmd.add_option("--pupil", pupilMm,
+                 "pupil diameter, mm (0: a point eye): blurs each visible interval's edges over pupil D / (e_z - D) "
+                 "on the screen in the perceived views; the seam offsets (from the frames) do not change")
+      ->capture_default_str()
+      ->group("Eyes");
+}
+
+void checkPupilOption(double pupilMm) {
+  if (!(pupilMm >= 0.0) || !std::isfinite(pupilMm) || pupilMm > 50.0)
+    throw SettingsError("--pupil: expected a diameter in mm from 0 (a point eye) to 50");
+}
+
 SimulatorInput loadSimulatorInput(const sim::InputSpec& spec, const std::string& eye) {
   SimulatorInput r{sim::loadInput(spec)};
+  std::fprintf(stderr, "slitview: display %s from %s\n", r.in.geometry.name.c_str(), r.in.displaySource.c_str());
+  if (r.in.depth.known()) std::fprintf(stderr, "slitview: scene depth from %s\n", r.in.depth.source.c_str());
   printWarnings(r.in.warnings);
   r.centre = parseEyeOption(eye, r.in.geometry);
   sim::checkEye(r.in.geometry, r.centre);
@@ -127,6 +153,7 @@ struct SimulateArgs {
   int topWidth = 900;
   std::string out;
   sim::TearingOptions tearing;
+  double pupilMm = 0.0;
 };
 
 int runSimulate(const SimulateArgs& a) {
@@ -136,11 +163,13 @@ int runSimulate(const SimulateArgs& a) {
   checkEyeSetOptions(a.ipdMm, a.sweep);
   if (a.sweepFps < 1 || a.sweepFps > 100) throw SettingsError("--sweep-fps: expected 1 to 100");
   checkTearingOptions(a.tearing);
+  checkPupilOption(a.pupilMm);
 
   SimulatorInput loaded = loadSimulatorInput(a.input, a.eye);
   const sim::LoadedInput& in = loaded.in;
   const multiview::DisplayGeometry& g = in.geometry;
   const glm::dvec3 centre = loaded.centre;
+  const sim::FrameDepth* depth = in.depth.known() ? &in.depth : nullptr;
 
   std::vector<std::pair<std::string, glm::dvec3>> eyes;
   if (a.ipdMm > 0.0) {
@@ -189,7 +218,7 @@ int runSimulate(const SimulateArgs& a) {
   json eyesJson = json::array();
   for (const auto& [name, e] : eyes) {
     bool compare = !ideal.empty() && name == "eye";
-    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing);
+    sim::EyeResult r = sim::simulateEye(g, in.frames, e, name, compare ? &ideal : nullptr, a.tearing, depth, a.pupilMm);
     std::string suffix = name == "eye" ? "" : "_" + name;
     json ej = sim::eyeJson(g, r);
     if (wantOrtho || name != "eye") {
@@ -238,7 +267,7 @@ int runSimulate(const SimulateArgs& a) {
     for (std::size_t k = 0; k < sweep.size(); ++k) {
       char name[32];
       std::snprintf(name, sizeof name, "sweep_%03zu", k);
-      sim::EyeResult r = sim::simulateEye(g, in.frames, sweep[k], name, nullptr, a.tearing);
+      sim::EyeResult r = sim::simulateEye(g, in.frames, sweep[k], name, nullptr, a.tearing, depth, a.pupilMm);
       write(std::string("sweep/") + name + ".png", r.perceived);
       json e = sim::eyeJson(g, r);
       e.erase("visible_intervals");
@@ -277,8 +306,8 @@ int runSimulate(const SimulateArgs& a) {
     f << j.dump(2) << "\n";
     if (!f) throw InputError(concat((out / "simulate.json").string(), ": cannot write the report"));
   }
-  std::printf("%s, %zu frames %dx%d (%s)\n%s-> %s\n", g.name.c_str(), in.frames.size(), g.screenWidthPx,
-              g.screenHeightPx, in.kind.c_str(), summary.c_str(), out.c_str());
+  std::printf("%s, %zu frames %dx%d (%s); display from %s\n%s-> %s\n", g.name.c_str(), in.frames.size(),
+              g.screenWidthPx, g.screenHeightPx, in.kind.c_str(), in.displaySource.c_str(), summary.c_str(), out.c_str());
   return kOk;
 }
 
@@ -299,6 +328,7 @@ void addSimulateCommand(CLI::App& app, Action& action) {
   cmd->add_option("--sweep", a->sweep, "an eye sweep of N positions in x across --sweep-zones zone periods, centred on --eye")
       ->group(e);
   cmd->add_option("--sweep-zones", a->sweepZones, "zone periods the sweep spans")->capture_default_str()->group(e);
+  addPupilOption(*cmd, a->pupilMm);
   cmd->add_option("--sweep-fps", a->sweepFps, "frames per second of sweep.gif")->capture_default_str()->group(e);
   const char* o = "Output";
   cmd->add_option("--view", a->view, "ortho, perspective, top or all")->capture_default_str()->group(o);

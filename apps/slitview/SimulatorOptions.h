@@ -23,6 +23,9 @@ glm::dvec3 parseEyeOption(const std::string& text, const multiview::DisplayGeome
 void printWarnings(const std::vector<std::string>& warnings);
 void addTearingOptions(CLI::App& cmd, simulator::TearingOptions& o);
 void checkTearingOptions(const simulator::TearingOptions& o);
+// --pupil MM (0 = a point eye); SettingsError outside [0, 50].
+void addPupilOption(CLI::App& cmd, double& pupilMm);
+void checkPupilOption(double pupilMm);
 // --ipd (0 or positive) and --sweep (0 or positive); SettingsError otherwise.
 void checkEyeSetOptions(double ipdMm, int sweep);
 

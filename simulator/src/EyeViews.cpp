@@ -40,10 +40,31 @@ int slitOnRay(const DisplayGeometry& g, const glm::dvec3& eye, double screenXmm)
   return static_cast<int>(i);
 }
 
-OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye) {
+double pupilBlurMm(const DisplayGeometry& g, const glm::dvec3& eye, double pupilMm) {
+  return pupilMm * g.shutterDistanceMm / (eye.z - g.shutterDistanceMm);
+}
+
+namespace {
+
+// Integral of the disc's chord-share CDF F(s) = 1/2 + (s sqrt(1 - s^2) + asin s) / pi
+// from -inf: 0 below -1, s above 1.
+double pupilG(double s) {
+  if (s <= -1.0) return 0.0;
+  if (s >= 1.0) return s;
+  double q = std::sqrt(1.0 - s * s);
+  return 0.5 * s + (s * std::asin(s) + q - q * q * q / 3.0) / M_PI;
+}
+
+}  // namespace
+
+OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye, double pupilMm) {
   checkEye(g, eye);
+  if (!(pupilMm >= 0.0) || !std::isfinite(pupilMm))
+    throw SettingsError(concat("--pupil: the pupil diameter ", pupilMm, " mm must be 0 (a point) or positive"));
   OrthoMap m;
   m.eye = eye;
+  m.pupilMm = pupilMm;
+  const double rho = 0.5 * pupilBlurMm(g, eye, pupilMm);  // blur radius on the screen, mm
   m.width = g.screenWidthPx;
   m.height = g.screenHeightPx;
   m.phases = g.regions;
@@ -64,6 +85,19 @@ OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye) {
     vs.screenMm = *v;
     vs.unclippedMm = {project(g.slitLeft(i)), project(g.slitRight(i))};
     m.visible.push_back(vs);
+    if (rho > 1e-9) {
+      // Blurred edges: the share of the pupil seeing each column through slit i.
+      double ulo = vs.unclippedMm.lo, uhi = vs.unclippedMm.hi;
+      int c0 = std::max(0, static_cast<int>(std::floor(g.pixelX(ulo - rho))));
+      int c1 = std::min(m.width, static_cast<int>(std::ceil(g.pixelX(uhi + rho))));
+      for (int c = c0; c < c1; ++c) {
+        double x0 = g.screenX(c), x1 = g.screenX(c + 1.0);
+        double w = rho * (pupilG((x1 - ulo) / rho) - pupilG((x0 - ulo) / rho) - pupilG((x1 - uhi) / rho) +
+                          pupilG((x0 - uhi) / rho)) / (x1 - x0);
+        if (w > 1e-6) entries.push_back({c, {vs.frame, i, static_cast<float>(std::min(w, 1.0))}});
+      }
+      continue;
+    }
     double lo = std::clamp(g.pixelX(v->lo), 0.0, static_cast<double>(m.width));
     double hi = std::clamp(g.pixelX(v->hi), 0.0, static_cast<double>(m.width));
     int c0 = static_cast<int>(std::floor(lo));
@@ -74,7 +108,9 @@ OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye) {
     }
   }
   // Slits are left to right and their intervals do not overlap, so the
-  // entries are already ordered by column.
+  // entries are already ordered by column (blurred edges overlap: sort).
+  if (rho > 1e-9)
+    std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.column < b.column; });
   m.first.assign(static_cast<std::size_t>(m.width) + 1, 0);
   for (const Entry& e : entries) ++m.first[static_cast<std::size_t>(e.column) + 1];
   for (int x = 0; x < m.width; ++x) m.first[x + 1] += m.first[x];

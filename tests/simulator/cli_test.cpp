@@ -235,7 +235,8 @@ TEST(SimulatorCli, CheckTearingExitCodes) {
   // A sweep and two eyes are checked at every position: within the clean
   // zone (half a zone period, +-50 mm) the bound holds; a whole period
   // reaches the zone boundaries, where seams in the mixed band jump by
-  // (R - 1) p |z| / (D - z) = 4.2 px.
+  // (R - 1) p |z| / (D - z) = 4.2 px between intervals and by
+  // R p |z| / (D - z) = 5.6 px inside them (the worst).
   r = runSlitview({"check-tearing", frames, "--display", geometry, "--sweep", "4", "--sweep-zones", "0.5",
                    "--max-jump-px", "3", "--report", report.string()});
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
@@ -243,7 +244,7 @@ TEST(SimulatorCli, CheckTearingExitCodes) {
   r = runSlitview({"check-tearing", frames, "--display", geometry, "--sweep", "5", "--max-jump-px", "3", "--report",
                    report.string()});
   EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
-  EXPECT_NEAR(readJson(report)["worst"]["seam_offset_px"].get<double>(), 3 * 8.3333 * 20 / 120, 0.5);
+  EXPECT_NEAR(readJson(report)["worst"]["seam_offset_px"].get<double>(), 4 * 8.3333 * 20 / 120, 0.5);
   r = runSlitview({"check-tearing", frames, "--display", geometry, "--ipd", "63", "--max-jump-px", "3", "--report",
                    report.string()});
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
@@ -327,11 +328,14 @@ TEST(SimulatorCli, OneSlitPerPhaseReportsAnUnboundedCleanRegion) {
   EXPECT_FALSE(j["clean_region_at_eye_distance"]["bounded"].get<bool>());
   EXPECT_TRUE(j["clean_region_at_eye_distance"]["lo_mm"].is_null());
   EXPECT_TRUE(j["eyes"][0]["zone"]["in_clean_region"].get<bool>());
-  // A flat picture has no seam structure: nothing measured, the check holds.
+  // A flat picture has no seam structure: nothing to measure, and the check says so.
   r = runSlitview({"check-tearing", (dir / "frames").string(), "--display", (dir / "single.json").string(),
                    "--max-jump-px", "0", "--out", (dir / "check").string()});
   EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
-  EXPECT_TRUE(contains(r.out, "no seam had structure")) << r.out;
+  EXPECT_TRUE(contains(r.out, "nothing to measure")) << r.out;
+  EXPECT_FALSE(contains(r.out, "trivially")) << r.out;
+  j = readJson(dir / "check" / "tearing.json");
+  EXPECT_TRUE(j["nothing_to_measure"].get<bool>());
 }
 
 TEST(SimulatorCli, HelpListsTheCommands) {
@@ -343,4 +347,178 @@ TEST(SimulatorCli, HelpListsTheCommands) {
   r = runSlitview({"check-tearing", "--help"});
   EXPECT_EQ(r.exitCode, 0);
   for (const char* opt : {"--max-jump-px", "--max-rmse", "--report", "--out", "--ideal"}) EXPECT_TRUE(contains(r.out, opt)) << opt;
+}
+
+TEST(SimulatorCli, TheDisplayTravelsWithTheFrames) {
+  // render.json beside the frames (in the frames' folder's parent, as
+  // `slitview render --out DIR` writes DIR/render.json and DIR/frames/)
+  // gives the display; a --display that disagrees is refused (exit 2) with
+  // both named; without either the default preset is used and the report
+  // says where the geometry came from.
+  Fixture f = makeFixture("simulator_cli_render_json", -20.0);
+  DisplayGeometry g = small();
+  json side;
+  side["display"] = json::parse(displayGeometryJson(g));
+  side["model"] = "slit";
+  side["views"] = g.slits;
+  std::ofstream(f.dir / "render.json") << side.dump(2);
+  fs::path report = f.dir / "report.json";
+  auto r = runSlitview({"check-tearing", f.frames.string(), "--eye", "0,0,600", "--max-jump-px", "3", "--report",
+                        report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  json j = readJson(report);
+  EXPECT_EQ(j["display"]["screen_width_px"], 400);
+  EXPECT_TRUE(contains(j["input"]["display_source"].get<std::string>(), "render.json")) << j["input"];
+  EXPECT_TRUE(contains(r.out, "render.json")) << r.out;
+  // The render output folder itself works too, and simulate reads it the same way.
+  r = runSlitview({"simulate", f.dir.string(), "--view", "ortho", "--out", (f.dir / "sim").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_TRUE(contains(readJson(f.dir / "sim" / "simulate.json")["input"]["display_source"].get<std::string>(), "render.json"));
+  // An explicit display that agrees is accepted.
+  r = runSlitview({"check-tearing", f.frames.string(), "--display", f.geometry.string(), "--max-jump-px", "3",
+                   "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  // One that disagrees is refused, both named.
+  for (const auto& cmd : {std::vector<std::string>{"check-tearing", f.frames.string(), "--display", "desktop-48",
+                                                   "--max-jump-px", "3", "--report", report.string()},
+                          std::vector<std::string>{"simulate", f.frames.string(), "--display", "desktop-48", "--out",
+                                                   (f.dir / "sim2").string()}}) {
+    r = runSlitview(cmd);
+    EXPECT_EQ(r.exitCode, 2) << r.out << r.err;
+    EXPECT_TRUE(contains(r.err, "desktop-48") && contains(r.err, "small") && contains(r.err, "render.json")) << r.err;
+    EXPECT_TRUE(contains(r.err, "screen_width_px 800 vs 400")) << r.err;
+  }
+  // The quilt's folder's render.json counts for a quilt.
+  r = runSlitview({"simulate", "--quilt", f.quilt.string(), "--display", "desktop-48", "--out", (f.dir / "sim3").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  // Without render.json and --display: the default, said so.
+  fs::remove(f.dir / "render.json");
+  fs::path bare = f.dir / "bare";
+  fs::create_directories(bare);
+  for (int k = 0; k < 4; ++k) {
+    ImageRGBA im = readImage(f.frames / ("frame_0" + std::to_string(k) + ".png"));
+    ImageRGBA big(800, 600, glm::vec4(0, 0, 0, 1));
+    for (int y = 0; y < 40; ++y)
+      for (int x = 0; x < 400; ++x) big.at(2 * x, y) = big.at(2 * x + 1, y) = im.at(x, y);
+    writeImage(bare / ("frame_0" + std::to_string(k) + ".png"), big);
+  }
+  r = runSlitview({"check-tearing", bare.string(), "--max-jump-px", "10", "--report", report.string()});
+  EXPECT_NE(r.exitCode, 2) << r.err;
+  EXPECT_TRUE(contains(readJson(report)["input"]["display_source"].get<std::string>(), "default")) << r.out;
+}
+
+TEST(SimulatorCli, TheGateFailsWhenTooFewSeamsAreMeasured) {
+  Fixture f = makeFixture("simulator_cli_gate", -20.0);
+  std::string geometry = f.geometry.string();
+  fs::path report = f.dir / "report.json";
+  // Frames of independent noise: every seam has content, none can be
+  // measured: coverage 0 < 50%, exit 1, whatever the offset bound.
+  fs::path noise = f.dir / "noise";
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int k = 0; k < 4; ++k) {
+    ImageRGBA im(400, 40);
+    for (auto& p : im.pixels) {
+      float v = u(rng);
+      p = glm::vec4(v, v, v, 1);
+    }
+    writeImage(noise / ("frame_0" + std::to_string(k) + ".png"), im);
+  }
+  auto r = runSlitview({"check-tearing", noise.string(), "--display", geometry, "--max-jump-px", "100", "--report",
+                        report.string()});
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+  EXPECT_TRUE(contains(r.out, "FAIL: coverage 0/")) << r.out;
+  json j = readJson(report);
+  EXPECT_FALSE(j["pass"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["worst"]["coverage"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["bounds"]["min_coverage"].get<double>(), 0.5);
+  // --min-coverage 0 accepts it (and says none was measured).
+  r = runSlitview({"check-tearing", noise.string(), "--display", geometry, "--max-jump-px", "100", "--min-coverage",
+                   "0", "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_TRUE(contains(r.out, "none measured")) << r.out;
+  // Flat frames: nothing to measure, said, exit 0.
+  fs::path flat = f.dir / "flat";
+  for (int k = 0; k < 4; ++k) writeImage(flat / ("frame_0" + std::to_string(k) + ".png"), ImageRGBA(400, 40, glm::vec4(0.3f, 0.3f, 0.3f, 1)));
+  r = runSlitview({"check-tearing", flat.string(), "--display", geometry, "--max-jump-px", "1", "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_TRUE(contains(r.out, "nothing to measure")) << r.out;
+  // The bar frames: every seam measured; --min-coverage out of range is a usage error.
+  r = runSlitview({"check-tearing", f.frames.string(), "--display", geometry, "--max-jump-px", "3", "--min-coverage",
+                   "0.9", "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_GE(readJson(report)["worst"]["coverage"].get<double>(), 0.9);
+  EXPECT_EQ(runSlitview({"check-tearing", f.frames.string(), "--display", geometry, "--max-jump-px", "3",
+                         "--min-coverage", "1.5", "--report", report.string()})
+                .exitCode,
+            2);
+}
+
+TEST(SimulatorCli, ExpectedOffsetsFromDepthImagesAndFromDepthMm) {
+  // depth_NN.exr beside the frames (depth along each pixel's ray, as
+  // `slitview render` writes it): the report gives each seam's depth and
+  // expected offset next to the measured one. The fixture's bars are at
+  // z = -20 in slit views: a pinhole at (s_i, 0, D), so the ray through
+  // screen point (x, y) has length (D - z) sqrt(1 + ((x - s_i)/D)^2 + (y/D)^2)
+  // to depth z.
+  Fixture f = makeFixture("simulator_cli_depth", -20.0);
+  DisplayGeometry g = small();
+  json side;
+  side["display"] = json::parse(displayGeometryJson(g));
+  side["model"] = "slit";
+  side["views"] = g.slits;
+  std::ofstream(f.dir / "render.json") << side.dump(2);
+  auto plan = framePlan(g, ProjectionModel::Slit, g.slits);
+  const double z = -20.0, D = g.shutterDistanceMm;
+  for (int k = 0; k < g.regions; ++k) {
+    ImageGray d(g.screenWidthPx, g.screenHeightPx);
+    for (int y = 0; y < d.height; ++y)
+      for (int x = 0; x < d.width; ++x) {
+        double s = g.slitCentre(plan.slitAt(k, x));
+        double px = g.screenX(x + 0.5), py = g.screenY(y + 0.5);
+        d.at(x, y) = static_cast<float>((D - z) * std::sqrt(1 + std::pow((px - s) / D, 2) + std::pow(py / D, 2)));
+      }
+    writeImage(f.frames / ("depth_0" + std::to_string(k) + ".exr"), d);
+  }
+  fs::path report = f.dir / "report.json";
+  auto r = runSlitview({"check-tearing", f.frames.string(), "--eye", "100,0,600", "--max-jump-px", "10", "--report",
+                        report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  json j = readJson(report);
+  EXPECT_TRUE(contains(j["input"]["depth_source"].get<std::string>(), "depth_NN.exr")) << j["input"];
+  const auto& t = j["eyes"][0]["tearing"];
+  int inside = 0;
+  for (const auto& s : t["seams"]) {
+    ASSERT_TRUE(s.contains("depth_mm")) << s;
+    EXPECT_NEAR(s["depth_mm"].get<double>(), z, 1e-3);
+    if (s["measured"].get<bool>()) EXPECT_NEAR(s["offset_px"].get<double>(), s["expected_offset_px"].get<double>(), 0.5) << s;
+    inside += s["kind"] == "inside_interval" && s["measured"].get<bool>();
+  }
+  EXPECT_GT(inside, 0);
+  EXPECT_LT(j["worst"]["offset_minus_expected_px"].get<double>(), 0.5);
+  // --depth-mm: the same expectations from a constant.
+  r = runSlitview({"check-tearing", f.frames.string(), "--depth", "none", "--depth-mm", "-20", "--max-jump-px", "10",
+                   "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+  j = readJson(report);
+  EXPECT_EQ(j["input"]["depth_source"], "--depth-mm -20");
+  EXPECT_LT(j["worst"]["offset_minus_expected_px"].get<double>(), 0.5);
+  // Depth images that are not R of them: bad input.
+  fs::remove(f.frames / "depth_03.exr");
+  r = runSlitview({"check-tearing", f.frames.string(), "--max-jump-px", "10", "--report", report.string()});
+  EXPECT_EQ(r.exitCode, 3) << r.out << r.err;
+}
+
+TEST(SimulatorCli, PupilOption) {
+  Fixture f = makeFixture("simulator_cli_pupil", -20.0);
+  auto r = runSlitview({"simulate", f.frames.string(), "--display", f.geometry.string(), "--pupil", "4", "--view",
+                        "ortho", "--out", (f.dir / "out").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  json j = readJson(f.dir / "out" / "simulate.json");
+  EXPECT_DOUBLE_EQ(j["eyes"][0]["pupil_mm"].get<double>(), 4.0);
+  EXPECT_NEAR(j["eyes"][0]["pupil_edge_blur_mm"].get<double>(), 4.0 * 100 / 500, 1e-12);
+  EXPECT_EQ(runSlitview({"simulate", f.frames.string(), "--display", f.geometry.string(), "--pupil", "-1", "--out",
+                         (f.dir / "out").string()})
+                .exitCode,
+            2);
 }

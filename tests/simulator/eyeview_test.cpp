@@ -405,3 +405,53 @@ TEST(EyeView, TopViewStereoAndSweep) {
   EXPECT_EQ(sheet.width, 4 + 3 * 104);
   EXPECT_EQ(sheet.height, 4 + 2 * 79);
 }
+
+TEST(EyeViews, APupilSpreadsEachIntervalEdgeOverItsBlurWidth) {
+  // A pupil of diameter d at distance e_z sees each slit edge spread over
+  // d D / (e_z - D) on the screen: a pupil point u off the eye centre sees
+  // edge a at x(a) - u D / (e_z - D). Behind a gap the black band's edges
+  // ramp over that width; the share at each column is the disc's share
+  // beyond a chord, averaged over the column (checked against a fine sum).
+  DisplayGeometry g = preset("desktop-48-gaps");
+  g.screenHeightPx = 4;
+  std::vector<ImageRGBA> white(g.regions, ImageRGBA(g.screenWidthPx, g.screenHeightPx, glm::vec4(1, 1, 1, 1)));
+  const double D = g.shutterDistanceMm;
+  for (double d : {3.0, 6.0}) {
+    for (glm::dvec3 eye : {glm::dvec3(0, 0, 600), glm::dvec3(30, 0, 400)}) {
+      const double blur = d * D / (eye.z - D);
+      EXPECT_NEAR(pupilBlurMm(g, eye, d), blur, 1e-12);
+      OrthoMap point = orthoMap(g, eye), pupil = orthoMap(g, eye, d);
+      ImageRGBA a = orthoView(white, point), b = orthoView(white, pupil);
+      // The share of the pupil that sees x through slit i, by a fine sum over the pupil disc.
+      auto share = [&](double x) {
+        double s = 0.0, wsum = 0.0;
+        const int K = 400;
+        for (int k = 0; k < K; ++k) {
+          double u = -0.5 * d + d * (k + 0.5) / K;
+          double w = std::sqrt(std::max(0.0, 0.25 * d * d - u * u));  // chord length at u
+          glm::dvec3 e = eye + glm::dvec3(u, 0, 0);
+          s += w * (slitOnRay(g, e, x) >= 0 ? 1.0 : 0.0);
+          wsum += w;
+        }
+        return s / wsum;
+      };
+      int ramp = 0;
+      for (int x = 40; x < g.screenWidthPx - 40; ++x) {
+        double expect = 0.0;
+        for (int q = 0; q < 8; ++q) expect += share(g.screenX(x + (q + 0.5) / 8.0)) / 8.0;
+        ASSERT_NEAR(b.at(x, 1).r, expect, 0.02) << "column " << x << " pupil " << d << " eye x " << eye.x;
+        ramp += b.at(x, 1).r > 0.01f && b.at(x, 1).r < 0.99f;
+      }
+      // Light is conserved: the blur moves it, it neither adds nor removes it.
+      double la = 0, lb = 0;
+      for (int x = 40; x < g.screenWidthPx - 40; ++x) la += a.at(x, 1).r, lb += b.at(x, 1).r;
+      EXPECT_NEAR(lb, la, 2.0);
+      // About blur / pixel columns per edge are partly lit (two edges per gap band).
+      int edges = 2 * static_cast<int>(point.visible.size());
+      EXPECT_GT(ramp, edges * (0.6 * blur / g.mmPerPixelX() - 1)) << d;
+    }
+  }
+  // A point eye is the default; a negative pupil is refused.
+  EXPECT_EQ(orthoMap(g, {0, 0, 600}, 0.0).sources.size(), orthoMap(g, {0, 0, 600}).sources.size());
+  EXPECT_THROW(orthoMap(g, {0, 0, 600}, -1.0), SettingsError);
+}

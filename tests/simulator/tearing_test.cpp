@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "TestSupport.h"
@@ -27,6 +28,7 @@
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
 #include "slitview/simulator/EyeViews.h"
+#include "slitview/simulator/Inputs.h"
 #include "slitview/simulator/Report.h"
 #include "slitview/simulator/Tearing.h"
 
@@ -355,4 +357,201 @@ TEST(Tearing, StatsAndJsonNameEachFigure) {
   EXPECT_TRUE(j1["tearing"]["seam_offset"]["worst_px"].is_null());
   EXPECT_EQ(j1["tearing"]["seams_total"], 0);
   EXPECT_NO_THROW(nlohmann::json::parse(j1.dump()));
+}
+
+// --- seam kinds, coverage and the closed forms (issue 13) -----------------------
+
+namespace {
+
+// Bars at depth z in the views of the model, the frames, and the depth known
+// as a constant: every measured seam against (b - a) p (-z) / (D - z).
+struct KindCount {
+  int visible = 0, measured = 0;
+};
+
+void expectSeamsMatchTheClosedForm(const DisplayGeometry& g, ProjectionModel model, double z, const glm::dvec3& eye,
+                                   std::map<SeamKind, KindCount>& counts, double& worstError) {
+  auto frames = barFrames(g, model, z, 13);
+  FrameDepth depth;
+  depth.constantZMm = z;
+  depth.source = "test";
+  auto map = orthoMap(g, eye);
+  auto t = measureTearing(g, frames, map, nullptr, nullptr, {}, &depth);
+  const double unitPx = g.pitch() * (-z) / (g.shutterDistanceMm - z) / g.mmPerPixelX();
+  int visible = 0, measured = 0;
+  for (const auto& s : t.seams) {
+    SCOPED_TRACE(seamKindName(s.kind) + " seam at " + std::to_string(s.positionMm()) + " mm, views " +
+                 std::to_string(s.leftSourceSlit) + " | " + std::to_string(s.rightSourceSlit));
+    EXPECT_FALSE(s.flat);
+    ASSERT_TRUE(s.expectedKnown);
+    EXPECT_NEAR(s.expectedOffsetPx, s.viewsApart() * unitPx, 1e-9);
+    if (s.kind == SeamKind::InsideInterval) {
+      EXPECT_EQ(std::abs(s.viewsApart()), g.regions);
+      EXPECT_TRUE(s.mixedBand);
+    }
+    ++visible;
+    counts[s.kind].visible++;
+    if (!s.measured) {
+      // Only seams near the screen edge (where the outermost strips end) may
+      // go unmeasured, and then with a reason.
+      EXPECT_TRUE(nearScreenEdge(g, s, std::abs(s.viewsApart() * unitPx) * g.mmPerPixelX())) << s.note;
+      EXPECT_FALSE(s.reason.empty());
+      continue;
+    }
+    ++measured;
+    counts[s.kind].measured++;
+    EXPECT_NEAR(s.offsetPx, s.expectedOffsetPx, 0.5) << "correlation " << s.correlation << ", steps " << s.steps;
+    worstError = std::max(worstError, std::abs(s.offsetPx - s.expectedOffsetPx));
+  }
+  EXPECT_EQ(t.seamsVisible, visible);
+  EXPECT_EQ(t.seamsMeasured, measured);
+  EXPECT_GE(t.coverage(), 0.85);
+  EXPECT_EQ(t.expectedErrorPx.count, measured);
+}
+
+}  // namespace
+
+TEST(Tearing, EverySeamKindMatchesTheClosedFormAtKnownDepths) {
+  // Bars in front of and behind the screen, eyes in the clean zone and in
+  // the mixed band (zone boundaries at x = +-100 mm at 600 mm; the mixed
+  // band is w V / D = 50 mm wide there), with and without gaps: between
+  // intervals (views 1 apart in the clean zone, R - 1 in the mixed band),
+  // across gaps, and inside intervals (views R apart, R p |z| / (D - z)),
+  // each within half a pixel of the closed form.
+  std::map<SeamKind, KindCount> counts;
+  std::map<SeamKind, double> worst;
+  double worstError = 0.0;
+  for (double gap : {0.0, 1.0}) {
+    DisplayGeometry g = desktop(gap);
+    for (ProjectionModel model : {ProjectionModel::Slit, ProjectionModel::Hybrid}) {
+      for (double z : {-40.0, -15.0, 12.0, 30.0}) {
+        for (glm::dvec3 eye : {glm::dvec3(0, 0, 600), glm::dvec3(-60, 0, 600), glm::dvec3(100, 0, 600),
+                               glm::dvec3(-92, 0, 600), glm::dvec3(85, 0, 600), glm::dvec3(110, 0, 520)}) {
+          SCOPED_TRACE(projectionModelName(model) + " gap " + std::to_string(gap) + " z " + std::to_string(z) +
+                       " eye x " + std::to_string(eye.x) + " z " + std::to_string(eye.z));
+          expectSeamsMatchTheClosedForm(g, model, z, eye, counts, worstError);
+          if (HasFailure()) return;
+        }
+      }
+    }
+  }
+  for (SeamKind k : {SeamKind::BetweenIntervals, SeamKind::AcrossGap, SeamKind::InsideInterval}) {
+    SCOPED_TRACE(seamKindName(k));
+    EXPECT_GT(counts[k].measured, 20);
+    EXPECT_GE(counts[k].measured, 0.9 * counts[k].visible);
+    std::printf("[ figures  ] %s: %d of %d seams measured\n", seamKindName(k).c_str(), counts[k].measured, counts[k].visible);
+  }
+  std::printf("[ figures  ] worst |measured - closed form| %.3f px\n", worstError);
+}
+
+TEST(Tearing, InsideIntervalSeamsAppearOnlyInTheMixedBand) {
+  DisplayGeometry g = desktop();
+  auto frames = barFrames(g, ProjectionModel::Hybrid, 20.0, 3);
+  auto clean = measureTearing(g, frames, orthoMap(g, {0, 0, 600}));
+  for (const auto& s : clean.seams) {
+    EXPECT_EQ(s.kind, SeamKind::BetweenIntervals);
+    EXPECT_EQ(s.viewsApart(), 1);
+    EXPECT_FALSE(s.mixedBand);
+  }
+  auto mixed = measureTearing(g, frames, orthoMap(g, {100, 0, 600}));
+  int inside = 0;
+  for (const auto& s : mixed.seams) inside += s.kind == SeamKind::InsideInterval;
+  EXPECT_GT(inside, 5);
+  // Seams are left to right and the widths of the sides are positive.
+  for (std::size_t k = 0; k + 1 < mixed.seams.size(); ++k) EXPECT_LT(mixed.seams[k].positionMm(), mixed.seams[k + 1].positionMm());
+  for (const auto& s : mixed.seams) EXPECT_GT(std::min(s.leftWidthMm, s.rightWidthMm), 0.0);
+}
+
+TEST(Tearing, FlatFramesLeaveNothingToMeasure) {
+  DisplayGeometry g = desktop();
+  std::vector<ImageRGBA> frames(g.regions, ImageRGBA(g.screenWidthPx, g.screenHeightPx, glm::vec4(0.4f, 0.4f, 0.4f, 1)));
+  for (glm::dvec3 eye : {glm::dvec3(0, 0, 600), glm::dvec3(100, 0, 600)}) {
+    auto t = measureTearing(g, frames, orthoMap(g, eye));
+    ASSERT_GT(t.seams.size(), 30u);
+    EXPECT_EQ(t.seamsFlat, static_cast<int>(t.seams.size()));
+    EXPECT_EQ(t.seamsVisible, 0);
+    EXPECT_EQ(t.seamsMeasured, 0);
+    EXPECT_DOUBLE_EQ(t.coverage(), 1.0);
+    for (const auto& s : t.seams) EXPECT_EQ(s.reason, "flat");
+    auto j = tearingJson(t);
+    EXPECT_TRUE(j["nothing_to_measure"].get<bool>());
+  }
+}
+
+TEST(Tearing, UnrelatedFramesAreVisibleButNotMeasured) {
+  // Independent noise in each frame: every seam has content, no two views
+  // agree: weak correlation everywhere, coverage 0 (the gate must fail).
+  DisplayGeometry g = desktop();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<ImageRGBA> frames;
+  for (int k = 0; k < g.regions; ++k) {
+    ImageRGBA im(g.screenWidthPx, g.screenHeightPx);
+    for (auto& p : im.pixels) {
+      float v = u(rng);
+      p = glm::vec4(v, v, v, 1);
+    }
+    frames.push_back(im);
+  }
+  auto t = measureTearing(g, frames, orthoMap(g, {0, 0, 600}));
+  EXPECT_EQ(t.seamsFlat, 0);
+  EXPECT_EQ(t.seamsVisible, static_cast<int>(t.seams.size()));
+  EXPECT_EQ(t.seamsMeasured, 0);
+  EXPECT_DOUBLE_EQ(t.coverage(), 0.0);
+  for (const auto& s : t.seams) EXPECT_FALSE(s.reason.empty()) << s.note;
+}
+
+TEST(Tearing, RenderedDepthImagesGiveTheSlabDepth) {
+  // The reference renderer's depth (mm along each frame pixel's ray to
+  // opacity 0.5) converted to z (frameDepthFromRayDepth): on the bars of a
+  // 1 mm slab at depth z it is z to within the slab's half thickness, and
+  // the expected offsets it gives match the measured ones.
+  DisplayGeometry g = desktop();
+  auto renderer = createReferenceRenderer();
+  renderer->setTransferFunction(TransferFunction::fromJsonText(
+      R"({"name": "bars", "reference_step_mm": 0.25, "points": [
+          {"value": 0.0, "rgba": [0, 0, 0, 0]}, {"value": 1.0, "rgba": [1, 1, 1, 0.9]}]})",
+      "bar transfer function"));
+  for (ProjectionModel model : {ProjectionModel::Hybrid, ProjectionModel::Slit}) {
+    for (double z : {-30.0, 15.0}) {
+      SCOPED_TRACE(projectionModelName(model) + " z " + std::to_string(z));
+      BarVolume bars = barVolume(z, 7);
+      renderer->setVolume(bars.volume);
+      std::vector<ImageRGBA> frames(g.regions);
+      std::vector<ImageGray> rayDepth(g.regions);
+      DisplayRenderCallbacks cb;
+      bool gotDepth = true;
+      cb.frame = [&](int k, const ImageRGBA& im, const ImageGray* d) {
+        frames[k] = overBackground(im, glm::vec3(0.0f));
+        if (d) rayDepth[k] = *d;
+        else gotDepth = false;
+      };
+      renderDisplay(*renderer, g, bars.scene, RenderSettings{}, model, g.slits, DisplayOutputs{}, DepthRange{60.0, 100.0}, cb);
+      if (!gotDepth) GTEST_SKIP() << "the reference renderer returned no depth image";
+      auto zs = frameDepthFromRayDepth(g, model, g.slits, rayDepth);
+      ASSERT_EQ(static_cast<int>(zs.size()), g.regions);
+      int finite = 0;
+      for (int k = 0; k < g.regions; ++k)
+        for (float v : zs[k].pixels)
+          if (std::isfinite(v)) {
+            ++finite;
+            ASSERT_NEAR(v, z, 0.75);
+          }
+      EXPECT_GT(finite, 1000);
+      FrameDepth depth;
+      depth.z = zs;
+      depth.source = "rendered";
+      for (glm::dvec3 eye : {glm::dvec3(0, 0, 600), glm::dvec3(100, 0, 600)}) {
+        auto t = measureTearing(g, frames, orthoMap(g, eye), nullptr, nullptr, {}, &depth);
+        int checked = 0;
+        for (const auto& s : t.seams) {
+          if (!s.measured || !s.expectedKnown) continue;
+          EXPECT_NEAR(s.depthMm, z, 0.75);
+          EXPECT_NEAR(s.offsetPx, s.expectedOffsetPx, 0.5) << seamKindName(s.kind) << " at " << s.positionMm();
+          ++checked;
+        }
+        EXPECT_GT(checked, 25);
+      }
+    }
+  }
 }

@@ -54,6 +54,7 @@ struct ColumnSource {
 
 struct OrthoMap {
   glm::dvec3 eye{0.0};
+  double pupilMm = 0.0;  // 0: a point eye
   int width = 0;   // Wpx
   int height = 0;  // Hpx (rows map to themselves)
   int phases = 0;  // R: frames expected
@@ -76,7 +77,20 @@ int slitOnRay(const DisplayGeometry& g, const glm::dvec3& eye, double screenXmm)
 
 // The column mapping for one eye. O(Wpx + n). An eye from which no slit shows
 // any of the screen gives a blank map (a black view), not an error.
-OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye);
+//
+// pupilMm > 0: a round pupil of that diameter instead of a point. A pupil
+// point offset u from the eye centre in x sees slit edge a at
+// x(a) - u D / (e_z - D), so each interval edge is spread over
+// d D / (e_z - D) on the screen (pupilBlurMm): the share of the pupil that
+// sees screen point x through slit i falls from 1 to 0 across it, as the
+// share of a disc beyond a chord (F(s) = 1/2 + (s sqrt(1 - s^2) + asin s) / pi,
+// s the offset in blur radii). Each column takes that share averaged over
+// its width (closed form). Rows are unaffected (the slits run the full height).
+OrthoMap orthoMap(const DisplayGeometry& g, const glm::dvec3& eye, double pupilMm = 0.0);
+
+// The width over which a pupil of diameter pupilMm spreads each slit edge on
+// the screen for an eye at distance e_z: pupilMm D / (e_z - D).
+double pupilBlurMm(const DisplayGeometry& g, const glm::dvec3& eye, double pupilMm);
 
 // The perceived screen, frames[k] being shutter frame k (R of them, each
 // map.width x map.height). Colour is taken as premultiplied over black, the

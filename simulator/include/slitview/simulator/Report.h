@@ -24,9 +24,12 @@ struct EyeResult {
   TearingReport tearing;
 };
 
-// Map, ortho view, zone and tearing for one eye; ideal may be null.
+// Map, ortho view, zone and tearing for one eye; ideal and depth may be
+// null; pupilMm > 0 blurs the interval edges of the perceived view
+// (orthoMap), not the tearing figures (they come from the frames).
 EyeResult simulateEye(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const glm::dvec3& eye,
-                      const std::string& name, const ImageRGBA* ideal = nullptr, const TearingOptions& options = {});
+                      const std::string& name, const ImageRGBA* ideal = nullptr, const TearingOptions& options = {},
+                      const FrameDepth* depth = nullptr, double pupilMm = 0.0);
 
 // A number, or null when not finite.
 nlohmann::json finiteOrNull(double v);
@@ -46,6 +49,8 @@ nlohmann::json tearingSettingsJson(const DisplayGeometry& g, const TearingOption
 // The eye: position, zone, visible slits, tearing; perceived-image file when given.
 nlohmann::json eyeJson(const DisplayGeometry& g, const EyeResult& r);
 
+// "39 seams, 17 with content (22 flat), 17 measured: coverage 100%".
+std::string coverageText(const TearingReport& t);
 // A few lines for the terminal.
 std::string eyeSummary(const DisplayGeometry& g, const EyeResult& r);
 

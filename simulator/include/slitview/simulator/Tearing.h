@@ -22,20 +22,32 @@
 //    difference of the two displacements at the edges. Expected
 //    p |z| e_z / (D |e_z - z|) (g = 0), w |z| e_z / (D |e_z - z|) across a gap.
 //
+// Seams come in three kinds (SeamKind): between the intervals of adjacent
+// slits, the same across a gap, and inside one interval where its frame
+// switches strips (the mixed band). Each side shows the view of a source
+// slit; views one slit apart are aligned directly, views k > 1 apart (which
+// share no columns in the frames: inside an interval they abut) through the
+// k - 1 views between them, each pair where their strips overlap nearest
+// the seam, the offsets summed. With the scene depth known (FrameDepth: a
+// constant, or the renderer's depth images converted to z) each seam also
+// gets its expected offset (b - a) p (-z) / (D - z).
+//
 // Also per seam: the intensity jump, the mean luminance change from the left
 // side to the right once the offset is taken out (0 when views differ by a
 // shift only). The worst and mean of |value| over the seams measured. A seam
-// is not measured when either side has no structure (luminance standard
-// deviation under minContrast), the correlation peak is under
-// minCorrelation, or the frames hold fewer than minColumns columns of one
-// side (a seam a few pixels from the screen edge, where the outermost
-// strip ends); it is then left out of the worst and mean, with a note.
+// with no structure on either side is flat: nothing to see, not counted as
+// visible. A visible seam is not measured (with a reason and a note) when one
+// side has no structure, the correlation peak is under minCorrelation, the
+// peak is at the search limit, or the frames hold fewer than minColumns
+// columns of one side (a seam a few pixels from the screen edge, where the
+// outermost strip ends). Coverage = measured / visible.
 #pragma once
 
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "slitview/renderer/Image.h"
 #include "slitview/simulator/EyeViews.h"
 
 namespace slitview::simulator {
@@ -59,23 +71,63 @@ struct TearingOptions {
   double idealThreshold = 2.0 / 255.0;  // share of pixels over this difference
 };
 
+// The three kinds of seam an eye sees (DESIGN.md, "Analytic consequences"):
+//  - BetweenIntervals: where the visible intervals of adjacent slits i and
+//    i + 1 meet (g = 0). In the clean zone the sides show views 1 apart.
+//  - AcrossGap: the same with g > 0: a dark band g e_z / (e_z - D) wide
+//    separates the sides.
+//  - InsideInterval: inside one slit's visible interval, where its frame
+//    switches from one strip to the next (only in the mixed band): the
+//    sides show views R apart, the jump R p |z| / (D - z).
+// Whatever the kind, the sides show the views of source slits a and b, and
+// content at depth z is offset by (b - a) p (-z) / (D - z) mm.
+enum class SeamKind { BetweenIntervals, AcrossGap, InsideInterval };
+std::string seamKindName(SeamKind k);  // "between_intervals", "across_gap", "inside_interval"
+
+// Scene depth for the expected offsets: a constant z (--depth-mm), or per
+// shutter-frame pixel z in display mm (NaN where the ray met nothing),
+// converted from the renderer's depth along the ray (Inputs.h,
+// frameDepthFromRayDepth).
+struct FrameDepth {
+  std::optional<double> constantZMm;
+  std::vector<ImageGray> z;  // R images of z, mm (screen pixel size)
+  std::string source;        // where it came from, for the report
+  bool known() const { return constantZMm.has_value() || !z.empty(); }
+};
+
 struct SeamMeasure {
-  int leftSlit = 0, rightSlit = 0;    // i, i + 1
+  SeamKind kind = SeamKind::BetweenIntervals;
+  int leftSlit = 0, rightSlit = 0;    // i, i + 1 (InsideInterval: both the slit)
   int leftFrame = 0, rightFrame = 0;  // i mod R, (i + 1) mod R
-  double leftEdgeMm = 0.0;            // x(b_i): where the left side ends
-  double rightEdgeMm = 0.0;           // x(a_{i+1}): where the right side starts (equal when g = 0)
-  int leftSourceSlit = -1;            // the slit whose strip the left frame holds at the seam (its view is seen)
+  double leftEdgeMm = 0.0;            // where the left side ends
+  double rightEdgeMm = 0.0;           // where the right side starts (equal unless across a gap)
+  double leftWidthMm = 0.0;           // visible width of the left side (to its own previous seam or interval end)
+  double rightWidthMm = 0.0;
+  int leftSourceSlit = -1;            // the slit whose strip (view) the left side shows
   int rightSourceSlit = -1;
+  bool mixedBand = false;             // a side shows a strip other than its own slit's
   double positionMm() const { return 0.5 * (leftEdgeMm + rightEdgeMm); }
   double gapMm() const { return rightEdgeMm - leftEdgeMm; }
+  int viewsApart() const { return rightSourceSlit - leftSourceSlit; }
 
-  // Seam offset between adjacent views.
+  // Seam offset between the two sides' views.
+  bool flat = false;           // no structure on either side: nothing to see, not a visible seam
   bool measured = false;
-  double offsetPx = 0.0;       // signed: content at x on the left side's frame is at x + offset on the right side's
-  double correlation = 0.0;    // peak normalised cross-correlation
+  double offsetPx = 0.0;       // signed: content at x on the left side's view is at x + offset on the right side's
+  double correlation = 0.0;    // peak normalised cross-correlation (the weakest step of a chain)
+  int steps = 0;               // 1: the two views aligned directly; k > 1: through k - 1 views between them
   bool atSearchLimit = false;  // the peak is at +-maxShiftPx (true offset may be larger)
-  double intensityJump = 0.0;  // right minus left mean luminance, aligned
-  std::string note;            // why a seam was not measured ("" when it was)
+  double intensityJump = 0.0;  // right minus left mean luminance, aligned (direct measures only)
+  std::string reason;          // unmeasured: "flat", "one_side_flat", "weak_correlation", "screen_edge",
+                               // "search_limit", "no_common_columns" ("" when measured)
+  std::string note;            // why a seam was not measured, in words ("" when it was)
+
+  // Expected from the scene depth (when known): z at the seam (median over
+  // the rows and the columns near it), and (b - a) p (-z) / (D - z) in px.
+  bool expectedKnown = false;
+  double depthMm = 0.0;        // z, display mm (< 0 behind the screen)
+  double depthLoMm = 0.0, depthHiMm = 0.0;  // 10th and 90th percentiles of z there
+  double expectedOffsetPx = 0.0;
 
   // Jump against the ideal view (only with an ideal image).
   bool idealMeasured = false;
@@ -95,7 +147,14 @@ struct JumpStats {
 };
 
 struct TearingReport {
-  std::vector<SeamMeasure> seams;
+  std::vector<SeamMeasure> seams;  // every seam the eye's geometry has, left to right
+  int seamsFlat = 0;       // no structure on either side (not visible seams)
+  int seamsVisible = 0;    // the others
+  int seamsMeasured = 0;
+  // measured / visible; 1 when nothing is visible (flat content: nothing to measure)
+  double coverage() const { return seamsVisible ? static_cast<double>(seamsMeasured) / seamsVisible : 1.0; }
+  std::string depthSource;  // "" when the scene depth is unknown
+  JumpStats expectedErrorPx;  // |measured - expected| over the seams measured with a known depth
   JumpStats offsetPx;      // seam offset between adjacent views, screen px
   JumpStats intensity;     // intensity jump, luminance in [0, 1]
   JumpStats idealJumpPx;   // jump against the ideal view, screen px
@@ -108,7 +167,7 @@ struct TearingReport {
 // when already computed (else computed here when needed).
 TearingReport measureTearing(const DisplayGeometry& g, const std::vector<ImageRGBA>& frames, const OrthoMap& map,
                              const ImageRGBA* ideal = nullptr, const ImageRGBA* perceived = nullptr,
-                             const TearingOptions& options = {});
+                             const TearingOptions& options = {}, const FrameDepth* depth = nullptr);
 
 // The options with the automatic (0) entries filled in for the geometry.
 TearingOptions resolvedOptions(const DisplayGeometry& g, const TearingOptions& options);
