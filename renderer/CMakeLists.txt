@@ -1,7 +1,7 @@
 # renderer core: volumes, readers, transfer functions, images, cameras,
 # the CPU reference renderer and the cpu method (src/cpu). No GL in its headers or sources.
 file(GLOB SLITVIEW_RENDERER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/reference/*.cpp)
 add_library(slitview_renderer STATIC ${SLITVIEW_RENDERER_SOURCES})
 add_library(slitview::renderer ALIAS slitview_renderer)
 target_include_directories(slitview_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

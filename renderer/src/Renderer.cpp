@@ -52,6 +52,8 @@ void RenderSettings::validate() const {
   if (!(std::isfinite(splatRadiusVoxels) && splatRadiusVoxels > 0.0))
     throw SettingsError(concat("splat-radius: ", splatRadiusVoxels, " voxels must be positive"));
   if (!std::isfinite(isoValue)) throw SettingsError("iso-value: must be finite");
+  if (!(std::isfinite(referenceTolerance) && referenceTolerance > 0.0))
+    throw SettingsError(concat("reference-tolerance: ", referenceTolerance, " must be a finite number > 0"));
   if (!finite3(lightDirection)) throw SettingsError("light-direction: must be finite");
   if ((shading || mode == RenderMode::Isosurface) && glm::length(lightDirection) == 0.0)
     throw SettingsError("light-direction: must not be the zero vector when shading");
@@ -103,6 +105,8 @@ ImagePlanResult Renderer::renderPlan(const ImagePlan& plan, const Scene& scene, 
     RenderResult r = render(*plan.views[v], scene, settings, mask);
     out.stats.samples += r.stats.samples;
     out.stats.pixels += r.stats.pixels;
+    if (r.stats.errorEstimate)
+      out.stats.errorEstimate = std::max(out.stats.errorEstimate.value_or(0.0), *r.stats.errorEstimate);
     if (r.depth && !anyDepth) {
       anyDepth = true;
       out.depth.assign(plan.images, ImageGray(plan.width, plan.height, std::numeric_limits<float>::infinity()));

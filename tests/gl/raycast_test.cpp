@@ -112,7 +112,9 @@ Renderer& raycastFor(const std::shared_ptr<const Volume>& vol, const TransferFun
 
 RenderResult reference(const std::shared_ptr<const Volume>& vol, const TransferFunction& tf, const View& view,
                        const Scene& scene, const RenderSettings& s, const PixelMask& mask = {}) {
-  return test::referenceRender(vol, tf, view, scene, s, mask);
+  RenderSettings fixed = s;
+  fixed.referenceFixedStep = true;  // step for step: the reference's fixed-step integrator at raycast's step
+  return test::referenceRender(vol, tf, view, scene, fixed, mask);
 }
 
 struct Comparison {

@@ -245,6 +245,7 @@ TEST(RenderFrame, GlMethodsAgreeWithTheReferenceOnDisplayViews) {
   reference->setTransferFunction(f.tf);
   RenderSettings s;
   s.earlyTermination = 2.0;  // slices2d ignores early termination; compare like with like
+  s.referenceFixedStep = true;  // the reference at its fixed quarter-voxel step, as these bounds were measured
   const int views = 8;  // two slits per view: fewer renders, same code paths
   auto expected = renderFrame(*reference, g, f.scene, s, ProjectionModel::Hybrid, views, true, defaultDepthRange(g));
   struct Bound {

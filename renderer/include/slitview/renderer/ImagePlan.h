@@ -30,6 +30,10 @@ struct RenderStats {
   double seconds = 0.0;
   double samples = 0.0;        // volume samples taken (where the method samples)
   double pixels = 0.0;         // pixels rendered
+  // The largest per-pixel error estimate (absolute, any premultiplied
+  // channel), where the method estimates its error (the converged
+  // reference: Renderer.h); nullopt elsewhere.
+  std::optional<double> errorEstimate;
 };
 
 // An optional mask of the pixels to render (strip-only rendering): pixels

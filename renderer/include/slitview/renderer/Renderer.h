@@ -55,6 +55,14 @@ struct RenderSettings {
   bool opacityCorrection = true;      // alpha' = 1 - (1 - alpha)^(step / reference)
   double earlyTermination = 0.99;     // stop when accumulated alpha reaches this; >= 1 disables
   bool emptySpaceSkipping = true;     // raycast: min/max bricks against the transfer function
+  // cpu: views with poles (display views) step in depth layers shared by
+  // every ray of a screen row, whose samples are resampled once per row and
+  // layer (DESIGN.md, "Frames first, and the work views share"); false:
+  // every ray steps on its own, as for views without poles. Off by default:
+  // at the same step it takes fewer samples per ray (steps in z are longer
+  // along oblique rays) at about the same cost per sample, and its error
+  // against per-ray steps exceeds 2/255 on steep transfer functions.
+  bool shareRowPlanes = false;
   int brickSize = 8;                  // voxels per brick edge
   bool jitter = false;                // raycast: jittered ray start
   bool quantizeRaySetup8bit = false;  // raycast: the old 8-bit entry/exit coordinates
@@ -70,6 +78,15 @@ struct RenderSettings {
   glm::dvec3 lightDirection{0.3, 0.5, 1.0};  // world frame, towards the light
   std::vector<glm::dvec4> clipPlanes; // world frame: keep points with dot(n, p) + d >= 0; at most 6
   std::optional<std::pair<glm::dvec3, glm::dvec3>> cropBoxMm;  // volume frame min, max
+  // reference: the converged integrator's tolerance, an absolute error in
+  // every premultiplied channel of every pixel (composite; the other modes
+  // are exact to rounding). Must be finite and > 0.
+  double referenceTolerance = 1e-4;
+  // reference: use the fixed-step midpoint integrator instead (a quality
+  // setting: stepMm, 0 = a quarter of the smallest voxel spacing, and
+  // earlyTermination apply, as in the methods it is compared with step for
+  // step). Off by default: the reference is the converged one.
+  bool referenceFixedStep = false;
   // Throws SettingsError naming the setting when a value cannot be honoured.
   void validate() const;
 };
@@ -83,6 +100,10 @@ struct RenderResult {
   ImageRGBA image;
   std::optional<ImageGray> depth;   // mm along the ray to where opacity first reaches 0.5 (inf: never)
   RenderStats stats;
+  // Per pixel, the method's estimate of (a bound on) its absolute error in any
+  // premultiplied channel, where the method estimates it (the converged
+  // reference); stats.errorEstimate is its maximum.
+  std::optional<ImageGray> errorEstimate;
 };
 
 
@@ -102,11 +123,30 @@ class Renderer {
   virtual ImagePlanResult renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings);
 };
 
-// The CPU reference renderer (double precision). It integrates exactly per
-// step segment (midpoint value, a = 1 - exp(-tau h); second order in the
-// step), always opacity-corrected; with stepMm = 0 it uses half of
-// defaultStepMm (a quarter of the smallest voxel spacing). It always
-// returns a depth image.
+// The CPU reference renderer (double precision). It always returns a depth
+// image. Two integrators:
+//  - converged (default): each ray is cut at the voxel cells' faces (planes
+//    through voxel centres, where the trilinear interpolant's cubic pieces
+//    change; clamp-to-edge half cells at the border) and at the crossings
+//    of the transfer function's keys, and each piece is integrated with
+//    adaptive Gauss-Kronrod (G3/K7) on optical depth and emission, in
+//    double, to settings.referenceTolerance (default 1e-4 per premultiplied
+//    channel). Cells of zero opacity are skipped exactly. It never stops at
+//    an opacity threshold: settings.earlyTermination and settings.stepMm are
+//    ignored. It stops before the ray's exit only where the transmittance
+//    falls below tolerance / 100, which is counted in the estimate.
+//    Composite fills RenderResult::errorEstimate per pixel and
+//    stats.errorEstimate (the maximum): the accumulated Kronrod-Gauss
+//    differences weighted by transmittance, the dropped tail, and the float
+//    image's rounding (2^-24); an upper bound on the error in practice.
+//    mip / minip: the exact extremum of the cubic per piece; average: the
+//    exact integral; iso: the exact first root (estimate: rounding only).
+//  - fixed step (settings.referenceFixedStep): the midpoint rule per step
+//    segment (midpoint value, a = 1 - exp(-tau h); second order in the
+//    step), always opacity-corrected, honouring earlyTermination; with
+//    stepMm = 0 it uses half of defaultStepMm (a quarter of the smallest
+//    voxel spacing). No error estimate.
+// Shading is the model above in both.
 std::unique_ptr<Renderer> createReferenceRenderer();
 
 // The step renderers use when settings.stepMm is 0, given the scene.

@@ -1,0 +1,158 @@
+// What the reference renderer's integrators share (ReferenceRenderer.cpp):
+// the per-render setup, the per-pixel result, the ray's cut to the volume
+// box and clip planes, gradients and the shading model of Renderer.h.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "slitview/renderer/Renderer.h"
+#include "slitview/renderer/TransferFunction.h"
+#include "slitview/renderer/View.h"
+#include "slitview/renderer/Volume.h"
+
+namespace slitview::reference {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
+
+// Everything a pixel needs, fixed for one render.
+struct Setup {
+  const Volume* vol = nullptr;
+  TransferFunction tf;  // resolved (keys in data values)
+  RenderSettings settings;
+  glm::dmat4 worldToVolume{1.0};
+  glm::dmat3 normalToWorld{1.0};  // inverse transpose of the linear part of volumeToWorld
+  glm::dvec3 boxLo{0.0}, boxHi{0.0};
+  bool boxEmpty = false;
+  double stepMm = 1.0;  // fixed-step integrator only
+  double valueLo = 0.0, valueRange = 0.0;  // volume min and max - min
+  glm::dvec3 light{0.0, 0.0, 1.0};
+  double gradientEpsilon = 0.0;  // gradients below this count as zero (no shading)
+};
+
+struct PixelResult {
+  glm::dvec4 rgba{0.0};
+  double depthMm = kInf;
+  double samples = 0.0;
+  double errorEstimate = 0.0;  // converged integrator: bound on |error| of any channel (double result)
+};
+
+// One ray in the volume frame: p(t) = o + t d, t in [t0, t1] after the cut.
+struct RaySpan {
+  glm::dvec3 o{0.0}, d{0.0};
+  double t0 = 0.0, t1 = 0.0;
+  double mmPerT = 1.0;
+  glm::dvec3 viewDir{0.0, 0.0, 1.0};  // world, unit, towards the eye
+};
+
+// Takes the world ray to the volume frame and cuts it to t >= 0, the box
+// (volume frame) and the clip planes (world). False when nothing is left.
+inline bool cutRay(const Setup& s, const Ray& w, RaySpan& r) {
+  r.o = glm::dvec3(s.worldToVolume * glm::dvec4(w.origin, 1.0));
+  r.d = glm::dvec3(s.worldToVolume * glm::dvec4(w.direction, 0.0));
+  r.mmPerT = glm::length(w.direction);
+  if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s.boxEmpty) return false;
+  r.viewDir = -w.direction / r.mmPerT;
+  double t0 = 0.0, t1 = kInf;
+  for (int a = 0; a < 3; ++a) {
+    if (r.d[a] == 0.0) {
+      if (r.o[a] < s.boxLo[a] || r.o[a] > s.boxHi[a]) return false;
+      continue;
+    }
+    double ta = (s.boxLo[a] - r.o[a]) / r.d[a], tb = (s.boxHi[a] - r.o[a]) / r.d[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  for (const glm::dvec4& p : s.settings.clipPlanes) {
+    glm::dvec3 nrm(p);
+    double at0 = glm::dot(nrm, w.origin) + p.w;  // plane function at t = 0
+    double slope = glm::dot(nrm, w.direction);
+    if (slope == 0.0) {
+      if (at0 < 0.0) return false;
+      continue;
+    }
+    double tc = -at0 / slope;
+    if (slope > 0.0)
+      t0 = std::max(t0, tc);
+    else
+      t1 = std::min(t1, tc);
+  }
+  r.t0 = t0;
+  r.t1 = t1;
+  return t0 < t1 && std::isfinite(t1);
+}
+
+inline double grey(const Setup& s, double v) {
+  if (!(s.valueRange > 0.0)) return 0.0;
+  return std::clamp((v - s.valueLo) / s.valueRange, 0.0, 1.0);
+}
+
+// Central-difference gradient of the trilinear field, volume frame, per mm.
+inline glm::dvec3 gradient(const Volume& v, const glm::dvec3& p) {
+  glm::dvec3 g;
+  for (int a = 0; a < 3; ++a) {
+    glm::dvec3 e(0.0);
+    double h = v.spacingMm[a];
+    e[a] = h;
+    g[a] = (v.sampleTrilinear(p + e) - v.sampleTrilinear(p - e)) / (2.0 * h);
+  }
+  return g;
+}
+
+// The shading model shared by composite (settings.shading) and iso: see
+// Renderer.h, given the gradient in the volume frame. shadeUnclamped is the
+// colour before the final clamp to [0, 1] (it is never negative);
+// shadeWithGradient clamps it. Unshaded where the gradient is 0.
+inline glm::dvec3 shadeUnclamped(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& gVolume,
+                                 const glm::dvec3& viewDir) {
+  glm::dvec3 gw = s.normalToWorld * gVolume;
+  double gl = glm::length(gw);
+  if (!(gl > s.gradientEpsilon)) return rgb;
+  glm::dvec3 n = -gw / gl;
+  if (glm::dot(n, viewDir) < 0.0) n = -n;  // two-sided
+  double diffuse = std::max(0.0, glm::dot(n, s.light));
+  glm::dvec3 h = s.light + viewDir;
+  double hl = glm::length(h);
+  double spec = hl > 0.0 ? std::pow(std::max(0.0, glm::dot(n, h / hl)), kShininess) : 0.0;
+  return rgb * (kAmbient + kDiffuse * diffuse) + glm::dvec3(kSpecular * spec);
+}
+
+inline glm::dvec3 shadeWithGradient(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& gVolume,
+                                    const glm::dvec3& viewDir) {
+  return glm::clamp(shadeUnclamped(s, rgb, gVolume, viewDir), 0.0, 1.0);
+}
+
+inline glm::dvec3 shade(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& pVolume, const glm::dvec3& viewDir) {
+  return shadeWithGradient(s, rgb, gradient(*s.vol, pVolume), viewDir);
+}
+
+// The fixed-step midpoint integrator (settings.referenceFixedStep; FixedStep.cpp).
+PixelResult fixedStepPixel(const Setup& s, const Ray& worldRay);
+
+// Per-volume, per-transfer-function tables of the converged integrator
+// (Converged.cpp), built once and kept by the renderer between renders.
+struct ConvergedTables;
+std::shared_ptr<const ConvergedTables> buildConvergedTables(const Volume& vol, const TransferFunction& resolvedTf);
+
+// The converged integrator: one ray, to settings.referenceTolerance.
+class ConvergedIntegrator {
+ public:
+  ConvergedIntegrator(const Setup& s, const ConvergedTables& tables);
+  ~ConvergedIntegrator();
+  ConvergedIntegrator(const ConvergedIntegrator&) = delete;
+  ConvergedIntegrator& operator=(const ConvergedIntegrator&) = delete;
+  PixelResult pixel(const Ray& worldRay);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace slitview::reference
