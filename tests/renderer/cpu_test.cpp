@@ -69,7 +69,9 @@ bool sameImages(const ImageRGBA& a, const ImageRGBA& b) {
 RenderResult compare(const std::string& name, const std::shared_ptr<const Volume>& vol, const TransferFunction& tf,
                      const View& view, const Scene& scene, const RenderSettings& s, double bound = kIssueBound) {
   auto cpu = cpuFor(vol, tf)->render(view, scene, s, {});
-  auto ref = test::referenceRender(vol, tf, view, scene, s);
+  RenderSettings fixed = s;
+  fixed.referenceFixedStep = true;  // the reference's fixed-step integrator: the same samples
+  auto ref = test::referenceRender(vol, tf, view, scene, fixed);
   ImageDiff d = compareImages(cpu.image, ref.image);
   // Depth: where both reach opacity 0.5 (or hit), within one step.
   int both = 0, close = 0;
@@ -158,8 +160,11 @@ TEST(Cpu, DefaultSettingsMatchReferenceAtTheSameStep) {
   auto cpu = cpuFor(vol, tf)->render(view, ctScene(), s, {});
   RenderSettings half = s;
   half.stepMm = defaultStepMm(*vol, ctScene());
+  half.referenceFixedStep = true;
+  RenderSettings quarter = s;
+  quarter.referenceFixedStep = true;
   ImageDiff d = compareImages(cpu.image, test::referenceRender(vol, tf, view, ctScene(), half).image);
-  ImageDiff dq = compareImages(cpu.image, test::referenceRender(vol, tf, view, ctScene(), s).image);
+  ImageDiff dq = compareImages(cpu.image, test::referenceRender(vol, tf, view, ctScene(), quarter).image);
   std::printf("[cpu] default settings against the reference at the same step: max abs %.3f/255 rmse %.4f/255; "
               "at its quarter-voxel default: max abs %.2f/255 rmse %.3f/255\n",
               d.maxAbs * 255, d.rmse * 255, dq.maxAbs * 255, dq.rmse * 255);
