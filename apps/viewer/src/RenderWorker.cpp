@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include "slitview/gl/Methods.h"
 #include "slitview/multiview/Projection.h"
 #include "slitview/multiview/RenderFrame.h"
@@ -27,6 +31,12 @@ MatrixView orbitView(const Volume& volume, const OrbitCamera& c, int width, int 
   return MatrixView(orbitMatrix(target, c.azimuthDeg, c.elevationDeg, distance, c.fovDeg,
                                 static_cast<double>(width) / height, nearMm, farMm),
                     width, height);
+}
+
+void lowerThreadPriority() {
+#ifdef __linux__
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 5);
+#endif
 }
 
 multiview::DisplayGeometry coarseGeometry(const multiview::DisplayGeometry& g, int factor) {
@@ -229,6 +239,7 @@ void RenderLane::renderSceneJob(const RenderJob& job) {
 }
 
 void RenderLane::run() {
+  lowerThreadPriority();
   for (;;) {
     RenderJob job;
     {

@@ -163,6 +163,7 @@ std::vector<std::shared_ptr<const EyeOutput>> SimWorker::takeLog() {
 }
 
 void SimWorker::run() {
+  lowerThreadPriority();
   OpaqueCache cache;
   Clock::time_point lastTop{};
   for (;;) {

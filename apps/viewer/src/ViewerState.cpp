@@ -401,6 +401,11 @@ void ViewerState::setDisplay(const multiview::DisplayGeometry& g, const std::str
   if (!(eye.z > g.shutterDistanceMm)) eye.z = g.viewingDistanceMm;
 }
 
+void ViewerState::markTfEdited() {
+  const std::string mark = " (edited)";
+  if (tfSource.size() < mark.size() || tfSource.compare(tfSource.size() - mark.size(), mark.size(), mark) != 0) tfSource += mark;
+}
+
 void ViewerState::setTfKey(double value, const glm::dvec4& rgba) {
   if (!std::isfinite(value)) throw SettingsError("tf key: the value must be finite");
   for (int i = 0; i < 4; ++i)
@@ -419,6 +424,7 @@ void ViewerState::setTfKey(double value, const glm::dvec4& rgba) {
   }
   t.validate("tf key");
   tf = t;
+  markTfEdited();
 }
 
 void ViewerState::moveTfKey(std::size_t index, double value, double alpha) {
@@ -433,6 +439,7 @@ void ViewerState::moveTfKey(std::size_t index, double value, double alpha) {
   t.points[index].rgba.a = std::clamp(alpha, 0.0, 1.0);
   t.validate("tf move");
   tf = t;
+  markTfEdited();
 }
 
 void ViewerState::deleteTfKey(double value, double tolerance) {
@@ -447,6 +454,7 @@ void ViewerState::deleteTfKey(double value, double tolerance) {
     throw SettingsError(concat("tf delete: no key within ", tolerance, " of ", value));
   t.points.erase(t.points.begin() + static_cast<std::ptrdiff_t>(best));
   tf = t;
+  markTfEdited();
 }
 
 void ViewerState::setTf(const TransferFunction& t, const std::string& source) {

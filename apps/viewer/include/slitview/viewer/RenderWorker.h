@@ -74,6 +74,11 @@ struct RenderOutput {
 // The orbit view of the scene pane, as `slitview render` sets it up
 // (distance 0: the bounding sphere fitted into the field of view).
 MatrixView orbitView(const Volume& volume, const OrbitCamera& camera, int width, int height);
+// Lowers the calling thread's scheduling priority (nice +5, Linux), so the
+// interface thread wins the cores from the workers (and from the oneTBB
+// threads a worker starts, which inherit it).
+void lowerThreadPriority();
+
 // The geometry with 1 / factor of the pixels per axis (at least 1).
 multiview::DisplayGeometry coarseGeometry(const multiview::DisplayGeometry& g, int factor);
 

@@ -136,6 +136,7 @@ struct ViewerState {
   void moveTfKey(std::size_t index, double value, double alpha);
   void deleteTfKey(double value, double tolerance);
   void setTf(const TransferFunction& tf, const std::string& source);
+  void markTfEdited();  // tfSource gets " (edited)"
 };
 
 }  // namespace slitview::viewer
