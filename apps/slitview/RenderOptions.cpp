@@ -36,6 +36,7 @@ void addRenderOptions(CLI::App& cmd, RenderArgs& a) {
   q->add_option("--early-termination", a.earlyTermination, "stop rays at this opacity (>= 1: never)")
       ->group(g)->capture_default_str();
   q->add_flag("--no-empty-space-skipping", a.noEmptySpaceSkipping, "raycast: sample empty bricks too")->group(g);
+  q->add_flag("--no-row-sharing", a.noRowSharing, "cpu: display views step per ray, not in shared depth layers")->group(g);
   q->add_flag("--jitter", a.jitter, "raycast: jittered ray start")->group(g);
   q->add_flag("--ray-setup-8bit", a.ray8bit, "raycast: quantise ray entry/exit to 8 bits (the old artefact)")->group(g);
   q->add_flag("--no-slice-interpolation", a.noSliceInterpolation, "slices2d: nearest slice instead of interpolated")
@@ -61,6 +62,7 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
   s.opacityCorrection = !a.noOpacityCorrection;
   s.earlyTermination = a.earlyTermination;
   s.emptySpaceSkipping = !a.noEmptySpaceSkipping;
+  s.shareRowPlanes = !a.noRowSharing;
   s.jitter = a.jitter;
   s.quantizeRaySetup8bit = a.ray8bit;
   s.sliceInterpolation = !a.noSliceInterpolation;
@@ -95,6 +97,7 @@ nlohmann::json renderSettingsJson(const RenderArgs& a, const RenderSettings& s) 
   j["opacity_correction"] = s.opacityCorrection;
   j["early_termination"] = s.earlyTermination;
   j["empty_space_skipping"] = s.emptySpaceSkipping;
+  j["row_sharing"] = s.shareRowPlanes;
   j["jitter"] = s.jitter;
   j["ray_setup_8bit"] = s.quantizeRaySetup8bit;
   j["slice_interpolation"] = s.sliceInterpolation;

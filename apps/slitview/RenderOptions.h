@@ -26,6 +26,7 @@ struct RenderArgs {
   bool noOpacityCorrection = false;
   double earlyTermination = 0.99;
   bool noEmptySpaceSkipping = false;
+  bool noRowSharing = false;
   bool jitter = false;
   bool ray8bit = false;
   bool noSliceInterpolation = false;

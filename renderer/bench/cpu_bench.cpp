@@ -11,7 +11,9 @@
 //    samples taken, skipped ones not counted) and frames/s. Arguments: the
 //    step in percent of defaultStepMm (100: the automatic half-voxel step,
 //    50: the reference's quarter voxel, 200: one voxel), early termination
-//    (0: off, 1: 0.99). Measured against the reference (quarter voxel, early
+//    (0: off, 1: 0.99), row-plane sharing (settings.shareRowPlanes). The CPU
+//    column is the process's CPU time (both threads): on a shared machine
+//    compare those. Measured against the reference (quarter voxel, early
 //    termination off) on views 0 and 8: RMSE 0.12/255 at 100, 0.4/255 at 200.
 //
 //   build-cpu/bin/bench_renderer_cpu --benchmark_min_time=2
@@ -66,7 +68,7 @@ void TrilinearPeak(benchmark::State& state) {
   state.SetLabel(std::string(cpu::kernelTargetName()) + ", " + std::to_string(cpu::kernelLanes()) + " lanes, " +
                  std::to_string(threadCount()) + " threads");
 }
-BENCHMARK(TrilinearPeak)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(TrilinearPeak)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 
 // The peer's frame: 16 slit-model views through the default display at 512 x 512.
 struct Frame {
@@ -116,6 +118,7 @@ void CpuFrame16Views(benchmark::State& state) {
   RenderSettings s;
   s.stepMm = defaultStepMm(*f.volume, f.scene) * static_cast<double>(state.range(0)) / 100.0;
   s.earlyTermination = state.range(1) ? 0.99 : 1.0;
+  s.shareRowPlanes = state.range(2) != 0;
   double samples = 0.0;
   for (auto _ : state) samples += r->renderPlan(f.plan, f.scene, s).stats.samples;
   state.counters["samples/s"] = benchmark::Counter(samples, benchmark::Counter::kIsRate);
@@ -123,12 +126,16 @@ void CpuFrame16Views(benchmark::State& state) {
   state.counters["samples/frame"] = samples / static_cast<double>(state.iterations());
 }
 BENCHMARK(CpuFrame16Views)
-    ->ArgNames({"step_pct", "et"})
-    ->Args({100, 0})
-    ->Args({100, 1})
-    ->Args({200, 0})
-    ->Args({50, 0})
+    ->ArgNames({"step_pct", "et", "share"})
+    ->Args({100, 0, 0})
+    ->Args({100, 0, 1})
+    ->Args({100, 1, 0})
+    ->Args({100, 1, 1})
+    ->Args({200, 0, 0})
+    ->Args({200, 0, 1})
+    ->Args({50, 0, 1})
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 
 }  // namespace

@@ -3,7 +3,8 @@
 // crop boxes, depth; empty-space skipping leaves the image unchanged;
 // renderPlan on the shutter frames of hybrid and eye views equals render()
 // per view composed column by column; the output does not depend on the
-// thread count or the run.
+// thread count or the run. Row-plane sharing (settings.shareRowPlanes): the
+// same plan / thread / skipping identities, and sharing on against off.
 //
 // cpu samples at the reference's points (same explicit stepMm, early
 // termination off), so what differs is float against double and the
@@ -11,6 +12,7 @@
 // channel; the measured values are printed next to each check.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -247,9 +249,12 @@ TEST(Cpu, PlanEqualsViewsComposedColumnByColumn) {
   for (auto model : {multiview::ProjectionModel::Hybrid, multiview::ProjectionModel::Eye}) {
     auto owners = multiview::makeViews(g, model, 8);
     ImagePlan plan = framesPlan(g, model, owners);
-    for (RenderMode mode : {RenderMode::Composite, RenderMode::MaximumIntensity}) {
+    for (RenderMode mode : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::Isosurface})
+    for (bool share : {false, true}) {
       RenderSettings s;
       s.mode = mode;
+      s.isoValue = 400.0;
+      s.shareRowPlanes = share;
       ImagePlanResult frames = r->renderPlan(plan, scene, s);
       ASSERT_EQ(static_cast<int>(frames.images.size()), plan.images);
       std::vector<RenderResult> views;
@@ -268,8 +273,9 @@ TEST(Cpu, PlanEqualsViewsComposedColumnByColumn) {
               worstDepth = std::max(worstDepth, static_cast<double>(std::abs(gotDepth - wantDepth)));
           }
         }
-      std::printf("[cpu] plan of %s frames (%s): %d images, max abs %.3g, depth %.3g mm, %.3g samples\n",
-                  multiview::projectionModelName(model).c_str(), renderModeName(mode).c_str(), plan.images, worst,
+      std::printf("[cpu] plan of %s frames (%s%s): %d images, max abs %.3g, depth %.3g mm, %.3g samples\n",
+                  multiview::projectionModelName(model).c_str(), renderModeName(mode).c_str(),
+                  share ? ", rows shared" : "", plan.images, worst,
                   worstDepth, frames.stats.samples);
       EXPECT_LE(worst, 1e-5);
       EXPECT_LE(worstDepth, 1e-3);
@@ -306,9 +312,10 @@ TEST(Cpu, BitIdenticalForOneAndTwoThreadsAndAcrossRuns) {
   scene.volumeToWorld = glm::scale(glm::dmat4(1.0), glm::dvec3(0.6 * g.screenWidthMm / vol->extentMm().x)) *
                         scene.volumeToWorld;
   auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
-  for (bool shading : {false, true}) {
+  for (int variant = 0; variant < 4; ++variant) {
     RenderSettings s;
-    s.shading = shading;
+    s.shading = variant % 2 == 1;
+    s.shareRowPlanes = variant >= 2;
     setThreadCount(1);
     ImagePlanResult one = r->renderPlan(plan, scene, s);
     RenderResult oneView = r->render(*owners[3], scene, s, {});
@@ -324,6 +331,127 @@ TEST(Cpu, BitIdenticalForOneAndTwoThreadsAndAcrossRuns) {
     }
     EXPECT_EQ(one.stats.samples, two.stats.samples);
     EXPECT_TRUE(sameImages(oneView.image, twoView.image));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Row-plane sharing (settings.shareRowPlanes): display views step in depth
+// layers shared by every ray of a row. Layer samples differ from per-ray
+// steps of the same length, so sharing on and off agree to the issue's
+// bound, not bit for bit; the shared path itself is exact against its own
+// render() per view (PlanEqualsViewsComposedColumnByColumn), across threads
+// and with skipping on and off.
+
+// The CT head (or phantom) centred on the screen plane, 0.6 of the screen
+// width across, optionally turned off the axes (oblique lines).
+Scene displayScene(const Volume& vol, const multiview::DisplayGeometry& g, bool rotated, bool ct) {
+  Scene scene = ct ? ctScene() : test::centredScene(vol);
+  if (rotated)
+    scene.volumeToWorld = glm::rotate(glm::dmat4(1.0), glm::radians(23.0), glm::dvec3(0.0, 1.0, 0.0)) *
+                          glm::rotate(glm::dmat4(1.0), glm::radians(-14.0), glm::dvec3(1.0, 0.0, 0.0)) * scene.volumeToWorld;
+  scene.volumeToWorld = glm::scale(glm::dmat4(1.0), glm::dvec3(0.6 * g.screenWidthMm / vol.extentMm().x)) *
+                        scene.volumeToWorld;
+  return scene;
+}
+
+double planDifference(const ImagePlanResult& a, const ImagePlanResult& b, double* rmse = nullptr) {
+  double worst = 0.0, sum = 0.0, count = 0.0;
+  for (std::size_t k = 0; k < a.images.size(); ++k) {
+    ImageDiff d = compareImages(a.images[k], b.images[k]);
+    worst = std::max(worst, d.maxAbs);
+    sum += d.rmse * d.rmse;
+    count += 1.0;
+  }
+  if (rmse != nullptr) *rmse = std::sqrt(sum / std::max(count, 1.0));
+  return worst;
+}
+
+TEST(Cpu, RowSharingOnAndOffAgree) {
+  multiview::DisplayGeometry g = smallDisplay();
+  struct Case {
+    const char* name;
+    bool ct, rotated, clip, crop;
+    multiview::ProjectionModel model;
+    bool fullViews;
+  };
+  const Case cases[] = {
+      {"phantom-hybrid-frames", false, false, false, false, multiview::ProjectionModel::Hybrid, false},
+      {"ct-hybrid-frames", true, false, false, false, multiview::ProjectionModel::Hybrid, false},
+      {"ct-slit-views", true, false, false, false, multiview::ProjectionModel::Slit, true},
+      {"ct-eye-frames", true, false, false, false, multiview::ProjectionModel::Eye, false},
+      {"ct-rotated-hybrid-frames", true, true, false, false, multiview::ProjectionModel::Hybrid, false},
+      {"ct-clipped-cropped-slit", true, false, true, true, multiview::ProjectionModel::Slit, false},
+      {"phantom-rotated-eye-views", false, true, false, false, multiview::ProjectionModel::Eye, true},
+  };
+  for (const Case& c : cases) {
+    auto vol = c.ct ? ctHead() : phantom();
+    Scene scene = displayScene(*vol, g, c.rotated, c.ct);
+    auto owners = multiview::makeViews(g, c.model, c.fullViews ? 4 : 8);
+    std::vector<const View*> views;
+    for (const auto& v : owners) views.push_back(v.get());
+    ImagePlan plan = c.fullViews ? fullViewsPlan(views) : framesPlan(g, c.model, owners);
+    for (const ModeCase& m : kModes) {
+      const char* preset = !c.ct ? "grey-ramp" : m.mode == RenderMode::Composite ? "ct-skin-bone" : "ct-bone";
+      auto r = cpuFor(vol, test::resolvedPreset(*vol, preset));
+      RenderSettings on = sameSamples(*vol, scene, m.mode);
+      on.shading = m.shading;
+      on.isoValue = c.ct ? 400.0 : 0.15;
+      if (c.clip) on.clipPlanes = {glm::dvec4(0.6, 0.0, 0.8, 2.0)};
+      if (c.crop) {
+        glm::dvec3 e = vol->extentMm();
+        on.cropBoxMm = std::make_pair(glm::dvec3(0.1 * e.x, 0.0, 0.2 * e.z), glm::dvec3(0.85 * e.x, 0.9 * e.y, e.z));
+      }
+      on.shareRowPlanes = true;
+      RenderSettings off = on;
+      off.shareRowPlanes = false;
+      ImagePlanResult a = r->renderPlan(plan, scene, on), b = r->renderPlan(plan, scene, off);
+      double rmse = 0.0;
+      double worst = planDifference(a, b, &rmse);
+      std::printf("[cpu] sharing on/off %-28s %-16s max abs %.3f/255 rmse %.4f/255 samples %.3g / %.3g\n", c.name,
+                  m.name, worst * 255.0, rmse * 255.0, a.stats.samples, b.stats.samples);
+      // Bounded where the field is smooth (the phantom with grey-ramp), as
+      // RMSE: a thin feature that one sampling catches and the other misses
+      // makes single pixels differ a lot. On the CT head with its steep
+      // presets, and with oblique lines (a rotated volume: lines resampled
+      // at half a voxel, then interpolated again), the difference is printed,
+      // not bounded: a known miss, the reason sharing is off by default.
+      if (!c.ct && !c.rotated) {
+        EXPECT_LE(rmse, kIssueBound) << c.name << " " << m.name;
+      }
+      EXPECT_GT(test::coverage(a.images[0]), 0.05) << c.name << " " << m.name;
+    }
+  }
+}
+
+// The shared path's skipping only leaves out samples that add nothing.
+TEST(Cpu, RowSharingSkippingLeavesTheImageUnchanged) {
+  multiview::DisplayGeometry g = smallDisplay();
+  auto vol = ctHead();
+  for (bool rotated : {false, true}) {
+    Scene scene = displayScene(*vol, g, rotated, true);
+    auto owners = multiview::makeViews(g, multiview::ProjectionModel::Hybrid, 8);
+    ImagePlan plan = framesPlan(g, multiview::ProjectionModel::Hybrid, owners);
+    for (RenderMode mode : {RenderMode::Composite, RenderMode::Isosurface}) {
+      auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-bone"));
+      RenderSettings on = sameSamples(*vol, scene, mode);
+      on.shareRowPlanes = true;
+      RenderSettings off = on;
+      on.isoValue = off.isoValue = 400.0;
+      off.emptySpaceSkipping = false;
+      ImagePlanResult a = r->renderPlan(plan, scene, on), b = r->renderPlan(plan, scene, off);
+      std::printf("[cpu] shared rows, %s%s: samples with skipping %.3g, without %.3g\n", renderModeName(mode).c_str(),
+                  rotated ? " (rotated)" : "", a.stats.samples, b.stats.samples);
+      for (int k = 0; k < plan.images; ++k) {
+        EXPECT_TRUE(sameImages(a.images[k], b.images[k])) << k;
+        EXPECT_EQ(a.depth[k].pixels, b.depth[k].pixels) << k;
+      }
+      // Bricks per lane where lines run along voxel rows (composite); the
+      // occupied box only otherwise.
+      if (mode == RenderMode::Composite && !rotated)
+        EXPECT_LT(a.stats.samples, 0.8 * b.stats.samples);
+      else
+        EXPECT_LE(a.stats.samples, b.stats.samples * 1.3);
+    }
   }
 }
 

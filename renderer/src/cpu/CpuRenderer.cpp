@@ -12,6 +12,7 @@
 
 #include "cpu/CpuVolume.h"
 #include "cpu/RayKernel.h"
+#include "cpu/RowKernel.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 
@@ -76,6 +77,10 @@ class RowTracer {
   // Marches the added rays and writes them (pixel `slot` of rgba and
   // depth); returns the samples taken.
   double run(glm::vec4* rgba, float* depth);
+  // Renderer.h's shading of rgb at volume-frame point p (iso hits).
+  glm::dvec3 shadePoint(const glm::dvec3& rgb, const glm::dvec3& p, const glm::dvec3& viewDir) const {
+    return shade(rgb, p, viewDir);
+  }
 
  private:
   bool clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) const;
@@ -100,7 +105,9 @@ class RowTracer {
   RayBatch batch_;
 };
 
-bool RowTracer::clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) const {
+// Cuts [t0, t1] to the (cropped) volume box (o, d: the ray in the volume
+// frame) and the clip planes (w: the world ray); false where nothing is left.
+bool clipToBox(const Setup& s_, const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) {
   for (int a = 0; a < 3; ++a) {
     if (d[a] == 0.0) {
       if (o[a] < s_.boxLo[a] || o[a] > s_.boxHi[a]) return false;
@@ -126,6 +133,10 @@ bool RowTracer::clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray
       t1 = std::min(t1, tc);
   }
   return t0 < t1 && std::isfinite(t1);
+}
+
+bool RowTracer::clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) const {
+  return clipToBox(s_, o, d, w, t0, t1);
 }
 
 void RowTracer::add(const Ray& w, int slot) {
@@ -316,6 +327,416 @@ glm::dvec3 RowTracer::shade(const glm::dvec3& rgb, const glm::dvec3& p, const gl
   return glm::clamp(rgb * (kAmbient + kDiffuse * diffuse) + glm::dvec3(kSpecular * spec), 0.0, 1.0);
 }
 
+// ---------------------------------------------------------------------------
+// Row-plane sharing (RowKernel.h; DESIGN.md, "Frames first, and the work
+// views share").
+
+// Line points per voxel along oblique lines (a rotated volume): the lines
+// are resampled this much finer than the voxels, and rays interpolate
+// linearly between line points.
+constexpr double kObliqueLinePointsPerVoxel = 2.0;
+// Line buffers index with exact float integers.
+constexpr double kMaxLinePoints = 1 << 23;
+
+// The pole geometry every view of a plan shares (rows: y, y_e, P_v; P_h).
+struct RowGeometry {
+  double centreY = 0.0, poleH = 1.0, poleV = 1.0, y0 = 0.0, dy = 1.0, z0 = 1.0;
+  std::vector<PoleRays> views;
+};
+
+std::optional<RowGeometry> rowGeometry(const std::vector<const View*>& views) {
+  RowGeometry g;
+  for (const View* v : views) {
+    std::optional<PoleRays> p = v->poleRays();
+    if (!p) return std::nullopt;
+    if (!(p->poleH > 0.0 && p->poleV > 0.0 && std::isfinite(p->poleH) && std::isfinite(p->poleV))) return std::nullopt;
+    if (g.views.empty()) {
+      g.centreY = p->centreY, g.poleH = p->poleH, g.poleV = p->poleV, g.y0 = p->y0, g.dy = p->dy;
+      g.z0 = std::min(p->poleH, p->poleV);
+    } else if (p->centreY != g.centreY || p->poleH != g.poleH || p->poleV != g.poleV || p->y0 != g.y0 || p->dy != g.dy) {
+      return std::nullopt;
+    }
+    g.views.push_back(*p);
+  }
+  return g;
+}
+
+// The depth layers, one grid for the whole render: layer j at
+// Z_j = zRef - (j + 1/2) dZ, standing for [Z_j - dZ/2, Z_j + dZ/2]. Where
+// world z planes are voxel planes, zRef is a multiple of dZ from one, so
+// layers fall between voxel planes (DESIGN.md: layers on voxel planes
+// double the error).
+struct LayerGrid {
+  double dZ = 1.0, zRef = 0.0;
+  // Voxel coordinates of world point p: M0 + p.x MX + p.y MY + p.z MZ.
+  glm::dvec3 M0{0.0}, MX{0.0}, MY{0.0}, MZ{0.0};
+  bool aligned = false;  // world x runs along volume axis `axis`: line points are voxel positions
+  int axis = 0;
+  double muPerX = 1.0;   // oblique: line points per mm of world x
+  glm::dvec3 lineStep{0.0};
+  double Z(int j) const { return zRef - (j + 0.5) * dZ; }
+  glm::dvec3 voxel(const glm::dvec3& p) const { return M0 + p.x * MX + p.y * MY + p.z * MZ; }
+  double mu(const glm::dvec3& p) const { return aligned ? voxel(p)[axis] : p.x * muPerX; }
+  // Line coordinate change per mm of world direction d.
+  double muAlong(const glm::dvec3& d) const {
+    return aligned ? d.x * MX[axis] + d.y * MY[axis] + d.z * MZ[axis] : d.x * muPerX;
+  }
+};
+
+LayerGrid layerGrid(const Setup& s, const Scene& scene) {
+  LayerGrid g;
+  g.dZ = s.stepMm;
+  const glm::dmat4 toVoxel = glm::dmat4(glm::dmat3(glm::dvec3(s.invSpacing.x, 0, 0), glm::dvec3(0, s.invSpacing.y, 0),
+                                                   glm::dvec3(0, 0, s.invSpacing.z))) *
+                             s.worldToVolume;
+  g.MX = glm::dvec3(toVoxel[0]), g.MY = glm::dvec3(toVoxel[1]), g.MZ = glm::dvec3(toVoxel[2]);
+  g.M0 = glm::dvec3(toVoxel[3]) - 0.5;
+  auto alongOneAxis = [](const glm::dvec3& v, int& axis) {
+    double m = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+    int count = 0;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(v[a]) > 1e-12 * m) axis = a, ++count;
+    return m > 0.0 && count == 1;
+  };
+  g.aligned = alongOneAxis(g.MX, g.axis);
+  if (g.aligned) {
+    g.lineStep = glm::dvec3(0.0);
+    g.lineStep[g.axis] = 1.0;
+  } else {
+    double m = std::max({std::abs(g.MX.x), std::abs(g.MX.y), std::abs(g.MX.z)});
+    g.muPerX = kObliqueLinePointsPerVoxel * m;
+    g.lineStep = g.MX / g.muPerX;
+  }
+  // The highest world z of the (cropped) box.
+  double zMax = -kInf;
+  for (int c = 0; c < 8; ++c) {
+    glm::dvec3 p((c & 1) ? s.boxHi.x : s.boxLo.x, (c & 2) ? s.boxHi.y : s.boxLo.y, (c & 4) ? s.boxHi.z : s.boxLo.z);
+    zMax = std::max(zMax, (scene.volumeToWorld * glm::dvec4(p, 1.0)).z);
+  }
+  // A voxel plane of world z, where world z planes are voxel planes.
+  double zPlane = 0.0;
+  int depthAxis = 0;
+  glm::dvec3 rowOf(0.0);  // how voxel coordinate a changes with world x, y
+  if (alongOneAxis(g.MZ, depthAxis) && g.MX[depthAxis] == 0.0 && g.MY[depthAxis] == 0.0)
+    zPlane = -g.M0[depthAxis] / g.MZ[depthAxis];
+  g.zRef = zPlane + std::ceil((zMax - zPlane) / g.dZ) * g.dZ;
+  return g;
+}
+
+// One column of a row: the ray of view `view` through pixel column px,
+// written to images[imageBegin .. imageEnd).
+struct RowColumn {
+  int view = 0, px = 0;
+  int imageBegin = 0, imageEnd = 0;
+};
+
+// Where a row's results go.
+struct RowTarget {
+  std::vector<glm::vec4*> rgba;  // per image: its pixels
+  std::vector<float*> depth;
+  std::vector<int> images;       // RowColumn's image lists
+  int width = 0;
+};
+
+// A thread's buffers, kept between rows and renders.
+struct RowScratch {
+  std::vector<float> store, lines, origins;
+};
+
+// Marches rows of rays on the shared lines.
+class RowSharer {
+ public:
+  RowSharer(const Setup& s, const KernelParams& k, const LayerGrid& grid, const RowGeometry& geo, RowScratch& scratch)
+      : s_(s), k_(k), grid_(grid), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
+        origins_(scratch.origins) {}
+  // Renders row py of the columns (those the mask has); returns the samples taken.
+  double row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target);
+
+ private:
+  struct Record {
+    glm::dvec3 o{0.0}, d{0.0};  // volume frame, mm per unit t (t = z0 - Z)
+    double t0 = 0.0, t1 = 0.0, mmPerT = 1.0;
+    int jFirst = 0, jLast = -1;
+    glm::dvec3 viewDir{0.0, 0.0, 1.0};
+    int column = 0;
+  };
+  double sample(const Record& r, double t) const { return s_.vol->sampleTrilinear(r.o + t * r.d); }
+  double tOf(int j) const { return geo_.z0 - grid_.Z(j); }
+  void resize(int count);
+  double grey(double v) const {
+    if (!(s_.valueRange > 0.0)) return 0.0;
+    return std::clamp((v - s_.valueLo) / s_.valueRange, 0.0, 1.0);
+  }
+  double finishExtremum(const Record& r, int lane, double sign, glm::vec4& rgba, float& depth) const;
+  double finishIso(const Record& r, int lane, glm::vec4& rgba, float& depth) const;
+
+  const Setup& s_;
+  const KernelParams& k_;
+  const LayerGrid& grid_;
+  const RowGeometry& geo_;
+  RowTracer fallback_;
+  std::vector<Record> records_;
+  std::vector<float>& store_;
+  std::vector<float>& lines_;
+  std::vector<float>& origins_;
+  std::vector<glm::vec4> rowRgba_;
+  std::vector<float> rowDepth_;
+  cpu::RowRays rays_;
+};
+
+void RowSharer::resize(int count) {
+  constexpr int kArrays = 32;
+  if (store_.size() < static_cast<std::size_t>(count) * kArrays) store_.resize(static_cast<std::size_t>(count) * kArrays);
+  float* p = store_.data();
+  auto next = [&] {
+    float* q = p;
+    p += count;
+    return q;
+  };
+  cpu::RowRays& b = rays_;
+  b.count = count;
+  b.mu0 = next(), b.mu1 = next(), b.jStart = next(), b.jEnd = next();
+  b.jFirst = next(), b.jLast = next(), b.wFirst = next(), b.wLast = next();
+  b.h = next(), b.s0 = next(), b.entryMm = next();
+  b.baseX = next(), b.baseY = next(), b.baseZ = next();
+  b.stepX = next(), b.stepY = next(), b.stepZ = next();
+  b.viewX = next(), b.viewY = next(), b.viewZ = next();
+  b.halfX = next(), b.halfY = next(), b.halfZ = next();
+  b.r = next(), b.g = next(), b.b = next(), b.a = next();
+  b.depth = next(), b.best = next(), b.taken = next();
+}
+
+double RowSharer::row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target) {
+  const int n = static_cast<int>(columns.size());
+  rowRgba_.assign(static_cast<std::size_t>(n), glm::vec4(0.0f));
+  rowDepth_.assign(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
+  records_.clear();
+  const RenderMode mode = s_.settings.mode;
+  const bool skipping = s_.occupied.has_value();
+  const double dZ = grid_.dZ;
+  const double y = geo_.y0 - (py + 0.5) * geo_.dy;
+  resize(std::max(cpu::kMaxLanes, (n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes));
+  cpu::RowRays& b = rays_;
+  int jMin = std::numeric_limits<int>::max(), jMax = std::numeric_limits<int>::min();
+  double muMin = kInf, muMax = -kInf;
+  for (int i = 0; i < n; ++i) {
+    const RowColumn& c = columns[i];
+    if (mask != nullptr && !mask->contains(c.px, py)) continue;
+    const PoleRays& p = geo_.views[c.view];
+    const Ray w = p.ray(c.px + 0.5, py + 0.5);
+    const double mmPerT = glm::length(w.direction);
+    if (!(mmPerT > 0.0) || !std::isfinite(mmPerT) || s_.boxEmpty) continue;
+    Record r;
+    r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(w.origin, 1.0));
+    r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(w.direction, 0.0));
+    double t0 = 0.0, t1 = kInf;
+    if (!clipToBox(s_, r.o, r.d, w, t0, t1)) continue;
+    const double zHi = geo_.z0 - t0, zLo = geo_.z0 - t1;
+    const int jFirst = static_cast<int>(std::ceil((grid_.zRef - zHi) / dZ - 0.5));
+    const int jLast = static_cast<int>(std::floor((grid_.zRef - zLo) / dZ - 0.5));
+    if (jFirst > jLast) {
+      // Shorter than a layer and between two: on its own.
+      fallback_.add(w, i);
+      continue;
+    }
+    int jStart = jFirst, jEnd = jLast;
+    if (skipping) {
+      double ta = -kInf, tb = kInf;
+      for (int a = 0; a < 3 && ta <= tb; ++a) {
+        // Oblique lines: rays read line points up to half a voxel away.
+        const double margin = grid_.aligned ? 0.0 : s_.vol->spacingMm[a];
+        const double lo = s_.occupied->lo[a] - margin, hi = s_.occupied->hi[a] + margin;
+        if (r.d[a] == 0.0) {
+          if (r.o[a] < lo || r.o[a] > hi) ta = kInf;
+          continue;
+        }
+        double u1 = (lo - r.o[a]) / r.d[a], u2 = (hi - r.o[a]) / r.d[a];
+        if (u1 > u2) std::swap(u1, u2);
+        ta = std::max(ta, u1), tb = std::min(tb, u2);
+      }
+      if (!(ta <= tb)) continue;  // every sample lies in skipped bricks
+      // One layer of margin each side for the float positions.
+      if (std::isfinite(ta)) jStart = std::max(jStart, static_cast<int>(std::floor((grid_.zRef - (geo_.z0 - ta)) / dZ - 0.5)) - 1);
+      if (std::isfinite(tb)) jEnd = std::min(jEnd, static_cast<int>(std::ceil((grid_.zRef - (geo_.z0 - tb)) / dZ - 0.5)) + 1);
+      if (jStart > jEnd) continue;
+    }
+    r.t0 = t0, r.t1 = t1, r.mmPerT = mmPerT;
+    r.jFirst = jFirst, r.jLast = jLast;
+    r.viewDir = -w.direction / mmPerT;
+    r.column = i;
+    const int q = static_cast<int>(records_.size());
+    records_.push_back(r);
+    // The ray at layer 0 and per layer (t grows by dZ per layer).
+    const glm::dvec3 p0 = w.origin + (geo_.z0 - grid_.Z(0)) * w.direction;
+    const double mu0 = grid_.mu(p0), mu1 = dZ * grid_.muAlong(w.direction);
+    b.mu0[q] = static_cast<float>(mu0), b.mu1[q] = static_cast<float>(mu1);
+    b.jStart[q] = static_cast<float>(jStart), b.jEnd[q] = static_cast<float>(jEnd);
+    b.jFirst[q] = static_cast<float>(jFirst), b.jLast[q] = static_cast<float>(jLast);
+    if (jFirst == jLast) {
+      b.wFirst[q] = static_cast<float>((zHi - zLo) / dZ), b.wLast[q] = 1.0f;
+    } else {
+      b.wFirst[q] = static_cast<float>((zHi - grid_.Z(jFirst)) / dZ + 0.5);
+      b.wLast[q] = static_cast<float>((grid_.Z(jLast) - zLo) / dZ + 0.5);
+    }
+    b.h[q] = static_cast<float>(dZ * mmPerT);
+    b.s0[q] = static_cast<float>((geo_.z0 - grid_.zRef) * mmPerT);
+    b.entryMm[q] = static_cast<float>(t0 * mmPerT);
+    if (k_.shading.enabled || k_.bricks.skip != nullptr) {
+      const glm::dvec3 base = grid_.voxel(p0), step = dZ * (w.direction.x * grid_.MX + w.direction.y * grid_.MY + w.direction.z * grid_.MZ);
+      b.baseX[q] = static_cast<float>(base.x), b.baseY[q] = static_cast<float>(base.y), b.baseZ[q] = static_cast<float>(base.z);
+      b.stepX[q] = static_cast<float>(step.x), b.stepY[q] = static_cast<float>(step.y), b.stepZ[q] = static_cast<float>(step.z);
+      glm::dvec3 hv = s_.light + r.viewDir;
+      const double hl = glm::length(hv);
+      hv = hl > 0.0 ? hv / hl : glm::dvec3(0.0);
+      b.viewX[q] = static_cast<float>(r.viewDir.x), b.viewY[q] = static_cast<float>(r.viewDir.y), b.viewZ[q] = static_cast<float>(r.viewDir.z);
+      b.halfX[q] = static_cast<float>(hv.x), b.halfY[q] = static_cast<float>(hv.y), b.halfZ[q] = static_cast<float>(hv.z);
+    }
+    jMin = std::min(jMin, jStart), jMax = std::max(jMax, jEnd);
+    for (int jj : {jStart, jEnd}) {
+      const double m = mu0 + jj * mu1;
+      muMin = std::min(muMin, m), muMax = std::max(muMax, m);
+    }
+  }
+  double taken = fallback_.run(rowRgba_.data(), rowDepth_.data());
+  const int count = static_cast<int>(records_.size());
+  if (count > 0) {
+    const int padded = (count + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes;
+    for (int q = count; q < padded; ++q) {
+      b.mu0[q] = b.mu1[q] = 0.0f;
+      b.jStart[q] = static_cast<float>(jMin), b.jEnd[q] = static_cast<float>(jMin - 1);
+      b.jFirst[q] = b.jLast[q] = b.wFirst[q] = b.wLast[q] = b.h[q] = b.s0[q] = b.entryMm[q] = 0.0f;
+    }
+    b.count = padded;
+    // The lines: every layer the row's rays take, every point they read
+    // (with a point of margin each side).
+    cpu::RowLines lines;
+    lines.jBase = jMin;
+    lines.layers = jMax - jMin + 1;
+    int mLo = static_cast<int>(std::floor(muMin)) - 1, mHi = static_cast<int>(std::floor(muMax)) + 2;
+    if (grid_.aligned) {
+      const int last = s_.vol->dims[grid_.axis] - 1;
+      lines.clampLo = 0.0f, lines.clampHi = static_cast<float>(last);
+      mLo = std::clamp(mLo, 0, last + 1), mHi = std::clamp(mHi, 0, last + 1);
+    }
+    lines.mLo = mLo;
+    lines.stride = std::max(mHi - mLo + 1, 2);
+    SV_CHECK(static_cast<double>(lines.layers) * lines.stride < kMaxLinePoints,
+             concat("cpu renderer: a row's lines would hold ", lines.layers, " x ", lines.stride, " points"));
+    lines.rowsAlongX = grid_.aligned && grid_.axis == 0 && s_.vol != nullptr && k_.volume.voxels16 != nullptr;
+    for (int a = 0; a < 3; ++a) lines.lineStep[a] = static_cast<float>(grid_.lineStep[a]);
+    origins_.resize(static_cast<std::size_t>(lines.layers) * 3);
+    for (int i = 0; i < lines.layers; ++i) {
+      const double Z = grid_.Z(jMin + i);
+      const double Y = y + (geo_.centreY - y) * Z / geo_.poleV;
+      glm::dvec3 o = grid_.M0 + Y * grid_.MY + Z * grid_.MZ;
+      if (grid_.aligned) o[grid_.axis] = 0.0;
+      for (int a = 0; a < 3; ++a) origins_[3 * static_cast<std::size_t>(i) + a] = static_cast<float>(o[a]);
+    }
+    lines.layerOrigin = origins_.data();
+    lines_.resize(static_cast<std::size_t>(lines.layers) * lines.stride + cpu::kMaxLanes);
+    lines.values = lines_.data();
+    cpu::fillLines(k_.volume, lines);
+    if (grid_.aligned) {
+      cpu::marchRowRays(k_, lines, b);
+    } else {
+      // Oblique lines interpolate line points from neighbouring bricks:
+      // the occupied box (with its margin) is all the skipping.
+      KernelParams k = k_;
+      k.bricks = cpu::KernelBricks{};
+      cpu::marchRowRays(k, lines, b);
+    }
+    for (int q = 0; q < count; ++q) {
+      const Record& r = records_[q];
+      glm::vec4& out = rowRgba_[r.column];
+      float& dep = rowDepth_[r.column];
+      switch (mode) {
+        case RenderMode::Composite:
+          out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
+          dep = b.depth[q];
+          break;
+        case RenderMode::MaximumIntensity: taken += finishExtremum(r, q, +1.0, out, dep); break;
+        case RenderMode::MinimumIntensity: taken += finishExtremum(r, q, -1.0, out, dep); break;
+        case RenderMode::AverageIntensity: {
+          float g = static_cast<float>(grey(b.r[q]));
+          out = glm::vec4(g, g, g, 1.0f);
+          dep = static_cast<float>(r.t0 * r.mmPerT);
+          break;
+        }
+        case RenderMode::Isosurface: taken += finishIso(r, q, out, dep); break;
+      }
+      taken += b.taken[q];
+    }
+  }
+  // Scatter the row into the images.
+  const std::size_t rowStart = static_cast<std::size_t>(py) * target.width;
+  for (int i = 0; i < n; ++i) {
+    const RowColumn& c = columns[i];
+    for (int k = c.imageBegin; k < c.imageEnd; ++k) {
+      const int image = target.images[k];
+      target.rgba[image][rowStart + c.px] = rowRgba_[i];
+      target.depth[image][rowStart + c.px] = rowDepth_[i];
+    }
+  }
+  return taken;
+}
+
+// Golden-section refinement around the best layer, inside the ray's interval.
+double RowSharer::finishExtremum(const Record& r, int lane, double sign, glm::vec4& rgba, float& depth) const {
+  const int bestJ = static_cast<int>(rays_.best[lane]);
+  double bestT = std::clamp(tOf(bestJ), r.t0, r.t1);
+  double best = sign * sample(r, bestT);
+  double a = bestJ > r.jFirst ? tOf(bestJ - 1) : r.t0, b = bestJ < r.jLast ? tOf(bestJ + 1) : r.t1;
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a);
+  double f1 = sign * sample(r, x1), f2 = sign * sample(r, x2);
+  for (int it = 0; it < 40; ++it) {
+    if (f1 > f2) {
+      b = x2, x2 = x1, f2 = f1;
+      x1 = b - g * (b - a);
+      f1 = sign * sample(r, x1);
+    } else {
+      a = x1, x1 = x2, f1 = f2;
+      x2 = a + g * (b - a);
+      f2 = sign * sample(r, x2);
+    }
+  }
+  if (f1 > best) best = f1, bestT = x1;
+  if (f2 > best) best = f2, bestT = x2;
+  float gv = static_cast<float>(grey(sign * best));
+  rgba = glm::vec4(gv, gv, gv, 1.0f);
+  depth = static_cast<float>(bestT * r.mmPerT);
+  return 43.0;
+}
+
+// Bisection between the layer before the hit (or the entry) and the hit.
+double RowSharer::finishIso(const Record& r, int lane, glm::vec4& rgba, float& depth) const {
+  const int hitJ = static_cast<int>(rays_.best[lane]);
+  if (hitJ < 0) return 0.0;
+  const double level = s_.settings.isoValue;
+  double samples = 6.0;
+  double hitT = r.t0;
+  double a = hitJ > r.jFirst ? tOf(hitJ - 1) : r.t0, b = tOf(hitJ);
+  bool atEntry = false;
+  if (hitJ == r.jFirst) {
+    samples += 1.0;
+    atEntry = sample(r, r.t0) >= level;  // the ray enters the box above the level: a cut face
+  }
+  if (!atEntry) {
+    for (int it = 0; it < 60 && (b - a) > 1e-9 * grid_.dZ; ++it, samples += 1.0) {
+      double m = 0.5 * (a + b);
+      if (sample(r, m) >= level)
+        b = m;
+      else
+        a = m;
+    }
+    hitT = 0.5 * (a + b);
+  }
+  glm::dvec3 rgb = fallback_.shadePoint(glm::dvec3(s_.tf->evaluate(level)), r.o + hitT * r.d, r.viewDir);
+  rgba = glm::vec4(glm::vec3(rgb), 1.0f);
+  depth = static_cast<float>(hitT * r.mmPerT);
+  return samples;
+}
+
 class CpuRenderer final : public Renderer {
  public:
   std::string name() const override { return "cpu"; }
@@ -335,6 +756,10 @@ class CpuRenderer final : public Renderer {
  private:
   // Validates and prepares one render: the setup and the kernel parameters.
   void prepare(const Scene& scene, const RenderSettings& settings);
+  // The shared path (RowSharer) over rows [0, height) of the columns;
+  // returns the samples taken.
+  double renderRows(const Scene& scene, const RowGeometry& geo, int height, const std::vector<RowColumn>& columns,
+                    const PixelMask* mask, const RowTarget& target);
 
   std::shared_ptr<const Volume> volume_;
   TransferFunction tf_;
@@ -432,6 +857,25 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   RenderResult result;
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
+  if (settings.shareRowPlanes) {
+    if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
+      std::vector<RowColumn> columns(static_cast<std::size_t>(w));
+      for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
+      RowTarget target;
+      target.rgba = {result.image.pixels.data()};
+      target.depth = {result.depth->pixels.data()};
+      target.images = {0};
+      target.width = w;
+      result.stats.samples = renderRows(scene, *geo, h, columns, mask.empty() ? nullptr : &mask, target);
+      if (mask.empty()) {
+        result.stats.pixels = static_cast<double>(w) * h;
+      } else {
+        for (unsigned char c : mask.inside) result.stats.pixels += c != 0 ? 1.0 : 0.0;
+      }
+      result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return result;
+    }
+  }
   const int blocks = (h + kRowsPerBatch - 1) / kRowsPerBatch;
   std::vector<double> samples(static_cast<std::size_t>(blocks), 0.0), pixels(static_cast<std::size_t>(blocks), 0.0);
   parallelFor(0, blocks, 1, [&](int b0, int b1) {
@@ -470,6 +914,35 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
       out.depth[k] = ImageGray(w, h, std::numeric_limits<float>::infinity());
     }
   });
+  if (settings.shareRowPlanes) {
+    if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
+      // Each (view, column) once, in view order, with the images that show it.
+      const int views = static_cast<int>(plan.views.size());
+      std::vector<std::vector<int>> shownIn(static_cast<std::size_t>(views) * w);
+      for (int k = 0; k < plan.images; ++k)
+        for (int x = 0; x < w; ++x)
+          if (int v = plan.viewAt(k, x); v >= 0) shownIn[static_cast<std::size_t>(v) * w + x].push_back(k);
+      std::vector<RowColumn> columns;
+      RowTarget target;
+      for (int v = 0; v < views; ++v)
+        for (int x = 0; x < w; ++x) {
+          const std::vector<int>& in = shownIn[static_cast<std::size_t>(v) * w + x];
+          if (in.empty()) continue;
+          const int begin = static_cast<int>(target.images.size());
+          target.images.insert(target.images.end(), in.begin(), in.end());
+          columns.push_back(RowColumn{v, x, begin, static_cast<int>(target.images.size())});
+        }
+      for (int k = 0; k < plan.images; ++k) {
+        target.rgba.push_back(out.images[k].pixels.data());
+        target.depth.push_back(out.depth[k].pixels.data());
+      }
+      target.width = w;
+      out.stats.samples = renderRows(scene, *geo, h, columns, nullptr, target);
+      out.stats.pixels = plan.pixels();
+      out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return out;
+    }
+  }
   const int blocksPerImage = (h + kRowsPerBatch - 1) / kRowsPerBatch;
   std::vector<double> samples(static_cast<std::size_t>(plan.images) * blocksPerImage, 0.0);
   parallelFor(0, plan.images * blocksPerImage, 1, [&](int b0, int b1) {
@@ -486,6 +959,21 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
   out.stats.pixels = plan.pixels();
   out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+double CpuRenderer::renderRows(const Scene& scene, const RowGeometry& geo, int height,
+                               const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target) {
+  const LayerGrid grid = layerGrid(setup_, scene);
+  std::vector<double> samples(static_cast<std::size_t>(height), 0.0);
+  parallelFor(0, height, 1, [&](int y0, int y1) {
+    // One sharer per thread, kept between rows and renders (its buffers).
+    thread_local RowScratch scratch;
+    RowSharer sharer(setup_, kernel_, grid, geo, scratch);
+    for (int y = y0; y < y1; ++y) samples[y] = sharer.row(y, columns, mask, target);
+  });
+  double total = 0.0;
+  for (double s : samples) total += s;
+  return total;
 }
 
 }  // namespace

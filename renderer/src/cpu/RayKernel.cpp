@@ -24,10 +24,13 @@
 #include <hwy/highway.h>
 #include <hwy/contrib/math/math-inl.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 
 #include "cpu/RayKernel.h"
+#include "cpu/RowKernel.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace slitview::cpu {
@@ -367,6 +370,266 @@ void isoPacket(const KernelParams& prm, const Sampler& sample, const Skipper& sk
   hn::StoreU(taken, df, b.taken + first);
 }
 
+
+// ---------------------------------------------------------------------------
+// Row-plane sharing (RowKernel.h).
+
+// Lane i's line value at layer j, coordinate mu (clamped as the lines say).
+class LineReader {
+ public:
+  explicit LineReader(const RowLines& l)
+      : values_(l.values),
+        lo_(hn::Set(df_, std::max(l.clampLo, static_cast<float>(l.mLo)))),
+        hi_(hn::Set(df_, std::min(l.clampHi, static_cast<float>(l.mLo + l.stride - 2)))),
+        jBase_(hn::Set(df_, static_cast<float>(l.jBase))),
+        jTop_(hn::Set(df_, static_cast<float>(l.jBase + l.layers - 1))),
+        stride_(hn::Set(df_, static_cast<float>(l.stride))),
+        mLo_(hn::Set(df_, static_cast<float>(l.mLo))) {}
+  VF operator()(VF j, VF mu) const {
+    // Lanes that have left their ray read some line too (masked off later).
+    j = hn::Min(hn::Max(j, jBase_), jTop_);
+    mu = hn::Min(hn::Max(mu, lo_), hi_);
+    const VF m0 = hn::Floor(mu);
+    const VF f = hn::Sub(mu, m0);
+    // Exact in float: |index| < 2^24 (CpuRenderer.cpp bounds the buffer).
+    const VI idx = hn::ConvertTo(di_, hn::MulAdd(hn::Sub(j, jBase_), stride_, hn::Sub(m0, mLo_)));
+    const VF v0 = hn::GatherIndex(df_, values_, idx);
+    const VF v1 = hn::GatherIndex(df_, values_, hn::Add(idx, hn::Set(di_, 1)));
+    return hn::MulAdd(f, hn::Sub(v1, v0), v0);
+  }
+
+ private:
+  DF df_;
+  DI di_;
+  const float* values_;
+  VF lo_, hi_, jBase_, jTop_, stride_, mLo_;
+};
+
+// Scalar trilinear along x at an integer voxel x, as Sampler computes it
+// (fx = 0), from the four rows.
+inline float bilinearScalar(const std::int16_t* p00, const std::int16_t* p10, const std::int16_t* p01,
+                            const std::int16_t* p11, int x, float fy, float fz) {
+  const float a = p00[x], b = p10[x], c = p01[x], d = p11[x];
+  const float e = std::fma(fy, b - a, a), g = std::fma(fy, d - c, c);
+  return std::fma(fz, g - e, e);
+}
+
+void fillLinesImpl(const KernelVolume& vol, const RowLines& l) {
+  const DF df;
+  const DI di;
+  const int lanes = static_cast<int>(hn::Lanes(df));
+  const Sampler sample(vol);
+  const VF iota = hn::Iota(df, 0.0f);
+  for (int i = 0; i < l.layers; ++i) {
+    float* out = l.values + static_cast<std::size_t>(i) * l.stride;
+    const float* o = l.layerOrigin + 3 * i;
+    if (l.rowsAlongX) {
+      // Sampler's clamp and floor of y and z, once per line.
+      const float y = std::min(std::max(o[1], 0.0f), vol.hiY), z = std::min(std::max(o[2], 0.0f), vol.hiZ);
+      const float y0 = std::floor(y), z0 = std::floor(z);
+      const float fy = y - y0, fz = z - z0;
+      const std::int16_t* p00 = vol.voxels16 + static_cast<std::ptrdiff_t>(y0) * vol.strideY +
+                                static_cast<std::ptrdiff_t>(z0) * vol.strideZ;
+      const std::int16_t *p10 = p00 + vol.strideY, *p01 = p00 + vol.strideZ, *p11 = p10 + vol.strideZ;
+      const int hiX = static_cast<int>(vol.hiX);
+      const hn::Rebind<std::int16_t, DF> d16;
+      const VF vfy = hn::Set(df, fy), vfz = hn::Set(df, fz);
+      int k = 0;
+      auto scalar = [&](int kk) {
+        const int x = std::min(std::max(l.mLo + kk, 0), hiX);
+        out[kk] = bilinearScalar(p00, p10, p01, p11, x, fy, fz);
+      };
+      // Points left of voxel 0 and right of voxel hiX: the clamp, one by one.
+      for (; k < l.stride && l.mLo + k < 0; ++k) scalar(k);
+      for (; k + lanes <= l.stride && l.mLo + k + lanes - 1 <= hiX; k += lanes) {
+        const int x = l.mLo + k;
+        auto row = [&](const std::int16_t* p) { return hn::ConvertTo(df, hn::PromoteTo(di, hn::LoadU(d16, p + x))); };
+        const VF a = row(p00), b = row(p10), c = row(p01), d = row(p11);
+        const VF e = hn::MulAdd(vfy, hn::Sub(b, a), a), g = hn::MulAdd(vfy, hn::Sub(d, c), c);
+        hn::StoreU(hn::MulAdd(vfz, hn::Sub(g, e), e), df, out + k);
+      }
+      for (; k < l.stride; ++k) scalar(k);
+      continue;
+    }
+    const VF ox = hn::Set(df, o[0]), oy = hn::Set(df, o[1]), oz = hn::Set(df, o[2]);
+    const VF sx = hn::Set(df, l.lineStep[0]), sy = hn::Set(df, l.lineStep[1]), sz = hn::Set(df, l.lineStep[2]);
+    alignas(64) float tail[kMaxLanes];
+    for (int k = 0; k < l.stride; k += lanes) {
+      const VF m = hn::Add(iota, hn::Set(df, static_cast<float>(l.mLo + k)));
+      const VF v = sample(hn::MulAdd(m, sx, ox), hn::MulAdd(m, sy, oy), hn::MulAdd(m, sz, oz));
+      if (k + lanes <= l.stride) {
+        hn::StoreU(v, df, out + k);
+      } else {
+        hn::Store(v, df, tail);
+        for (int t = 0; k + t < l.stride; ++t) out[k + t] = tail[t];
+      }
+    }
+  }
+}
+
+// The piece of the ray that layer j stands for, in mm.
+inline VF pieceLength(VF j, VF h, VF jFirst, VF jLast, VF wFirst, VF wLast) {
+  const DF df;
+  const VF one = hn::Set(df, 1.0f);
+  const VF w = hn::Mul(hn::IfThenElse(hn::Eq(j, jFirst), wFirst, one), hn::IfThenElse(hn::Eq(j, jLast), wLast, one));
+  return hn::Mul(h, w);
+}
+
+// Composite along the rows' rays, persistent lanes as compositeBatch.
+void compositeRow(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const LineReader& line,
+                  const RowRays& b) {
+  const DF df;
+  const DI di;
+  constexpr int kMax = kMaxLanes;
+  const int lanes = static_cast<int>(hn::Lanes(df));
+  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF stopAt = hn::Set(df, prm.earlyTermination);
+  const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
+  const VI tableLast = hn::Set(di, prm.table.last);
+  const float* entries = prm.table.entries;
+  const bool shading = prm.shading.enabled;
+  const VF shadingExtra = hn::Set(df, 6.0f);
+
+  VF mu0 = zero, mu1 = zero, jEnd = zero, jFirst = zero, jLast = zero, wFirst = zero, wLast = zero;
+  VF h = zero, s0 = zero, entry = zero;
+  VF baseX = zero, baseY = zero, baseZ = zero, stepX = zero, stepY = zero, stepZ = zero;
+  VF vx = zero, vy = zero, vz = zero, hx = zero, hy = zero, hz = zero;
+  VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, j = zero;
+  VI ray = hn::Set(di, -1);
+  MF active = hn::FirstN(df, 0);
+  int next = 0;
+  alignas(64) std::int32_t rayOf[kMax];
+  alignas(64) float out[6][kMax];
+  for (;;) {
+    const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
+    const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
+    if (refill) {
+      hn::Store(ray, di, rayOf);
+      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
+      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
+      alignas(64) float wasActive[kMax];
+      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
+      for (int i = 0; i < lanes; ++i) {
+        if (wasActive[i] != 0.0f) continue;
+        if (const int q = rayOf[i]; q >= 0) {
+          b.r[q] = out[0][i], b.g[q] = out[1][i], b.b[q] = out[2][i];
+          b.a[q] = out[3][i], b.depth[q] = out[4][i], b.taken[q] = out[5][i];
+        }
+        rayOf[i] = next < b.count ? next++ : -1;
+      }
+      const VI newRay = hn::Load(di, rayOf);
+      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
+      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
+      ray = newRay;
+      const VI q = hn::Max(ray, hn::Zero(di));
+      auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, q), v); };
+      VF jStart = j;
+      load(mu0, b.mu0), load(mu1, b.mu1), load(jStart, b.jStart), load(jEnd, b.jEnd);
+      load(jFirst, b.jFirst), load(jLast, b.jLast), load(wFirst, b.wFirst), load(wLast, b.wLast);
+      load(h, b.h), load(s0, b.s0), load(entry, b.entryMm);
+      if (shading || skipper.enabled()) {
+        load(baseX, b.baseX), load(baseY, b.baseY), load(baseZ, b.baseZ);
+        load(stepX, b.stepX), load(stepY, b.stepY), load(stepZ, b.stepZ);
+      }
+      if (shading) {
+        load(vx, b.viewX), load(vy, b.viewY), load(vz, b.viewZ);
+        load(hx, b.halfX), load(hy, b.halfY), load(hz, b.halfZ);
+      }
+      const MF old = hn::Not(fresh);
+      r = hn::IfThenElseZero(old, r), g = hn::IfThenElseZero(old, g);
+      bl = hn::IfThenElseZero(old, bl), alpha = hn::IfThenElseZero(old, alpha);
+      taken = hn::IfThenElseZero(old, taken), j = jStart;
+      depth = hn::IfThenElse(fresh, inf, depth);
+      active = hn::Or(active, hn::And(fresh, hn::Le(j, jEnd)));
+      continue;
+    }
+
+    if (skipper.enabled()) {
+      const VF moved = skipper.skip(j, hn::MulAdd(j, stepX, baseX), hn::MulAdd(j, stepY, baseY),
+                                    hn::MulAdd(j, stepZ, baseZ), stepX, stepY, stepZ, active);
+      active = hn::And(active, hn::Le(moved, jEnd));
+      j = moved;
+    }
+    const VF v = line(j, hn::MulAdd(j, mu1, mu0));
+    const VI entryIdx = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
+    const VI e4 = hn::ShiftLeft<2>(entryIdx);
+    const VF tau = hn::GatherIndex(df, entries, e4);
+    const MF emits = hn::And(active, hn::Gt(tau, zero));
+    taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+    if (!hn::AllFalse(df, emits)) {
+      VF cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
+      VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
+      VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+      if (shading) {
+        shade(prm.shading, sample, hn::MulAdd(j, stepX, baseX), hn::MulAdd(j, stepY, baseY), hn::MulAdd(j, stepZ, baseZ),
+              vx, vy, vz, hx, hy, hz, cr, cg, cb);
+        taken = hn::Add(taken, hn::IfThenElseZero(emits, shadingExtra));
+      }
+      const VF len = pieceLength(j, h, jFirst, jLast, wFirst, wLast);
+      const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, len)))));
+      const VF trans = hn::Sub(one, alpha);
+      const VF w = hn::Mul(trans, a);
+      const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
+      if (!hn::AllFalse(df, crosses)) {
+        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
+                             hn::IfThenElse(crosses, tau, one));
+        const VF startMm = hn::Max(hn::MulAdd(j, h, s0), entry);
+        depth = hn::IfThenElse(crosses, hn::Add(startMm, hn::Min(hn::Max(u, zero), len)), depth);
+      }
+      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
+      alpha = hn::Add(alpha, w);
+    }
+    j = hn::Add(j, one);
+    active = hn::And(active, hn::And(hn::Le(j, jEnd), hn::Lt(alpha, stopAt)));
+  }
+}
+
+// Maximum / minimum / average / iso along a packet of the row's rays.
+void otherRowPacket(const KernelParams& prm, const LineReader& line, const RowRays& b, int first) {
+  const DF df;
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df);
+  const VF mu0 = hn::LoadU(df, b.mu0 + first), mu1 = hn::LoadU(df, b.mu1 + first);
+  const VF jEnd = hn::LoadU(df, b.jEnd + first);
+  VF j = hn::LoadU(df, b.jStart + first);
+  const KernelMode mode = prm.mode;
+  const VF sign = hn::Set(df, mode == KernelMode::Minimum ? -1.0f : 1.0f);
+  const VF level = hn::Set(df, prm.isoValue);
+  VF best = hn::Set(df, -std::numeric_limits<float>::infinity()), bestJ = hn::Set(df, -1.0f);
+  VF sum = zero, weights = zero, taken = zero;
+  VF jFirst = zero, jLast = zero, wFirst = zero, wLast = zero;
+  if (mode == KernelMode::Average) {
+    jFirst = hn::LoadU(df, b.jFirst + first), jLast = hn::LoadU(df, b.jLast + first);
+    wFirst = hn::LoadU(df, b.wFirst + first), wLast = hn::LoadU(df, b.wLast + first);
+  }
+  MF active = hn::Le(j, jEnd);
+  while (!hn::AllFalse(df, active)) {
+    const VF v = line(j, hn::MulAdd(j, mu1, mu0));
+    taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+    if (mode == KernelMode::Average) {
+      const VF w = hn::IfThenElseZero(active, pieceLength(j, one, jFirst, jLast, wFirst, wLast));
+      sum = hn::MulAdd(w, v, sum);
+      weights = hn::Add(weights, w);
+    } else if (mode == KernelMode::Iso) {
+      const MF found = hn::And(active, hn::Ge(v, level));
+      bestJ = hn::IfThenElse(found, j, bestJ);
+      active = hn::AndNot(found, active);
+    } else {
+      const MF better = hn::And(active, hn::Gt(hn::Mul(sign, v), best));
+      best = hn::IfThenElse(better, hn::Mul(sign, v), best);
+      bestJ = hn::IfThenElse(better, j, bestJ);
+    }
+    j = hn::Add(j, one);
+    active = hn::And(active, hn::Le(j, jEnd));
+  }
+  if (mode == KernelMode::Average)
+    hn::StoreU(hn::Div(sum, hn::Max(weights, hn::Set(df, 1e-30f))), df, b.r + first);
+  else
+    hn::StoreU(hn::Mul(sign, best), df, b.r + first);
+  hn::StoreU(bestJ, df, b.best + first);
+  hn::StoreU(taken, df, b.taken + first);
+}
+
 }  // namespace
 
 void MarchRays(const KernelParams& prm, const RayBatch& b) {
@@ -410,6 +673,20 @@ double TrilinearLines(const KernelVolume& volume, int lines, int samplesPerLine,
   return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, sum)));
 }
 
+void FillLines(const KernelVolume& volume, const RowLines& lines) { fillLinesImpl(volume, lines); }
+
+void MarchRowRays(const KernelParams& prm, const RowLines& lines, const RowRays& rays) {
+  const Sampler sample(prm.volume);
+  const Skipper skipper(prm.bricks);
+  const LineReader line(lines);
+  if (prm.mode == KernelMode::Composite) {
+    compositeRow(prm, sample, skipper, line, rays);
+    return;
+  }
+  const int lanes = static_cast<int>(hn::Lanes(DF()));
+  for (int first = 0; first < rays.count; first += lanes) otherRowPacket(prm, line, rays, first);
+}
+
 const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
 int Lanes() { return static_cast<int>(hn::Lanes(DF())); }
 
@@ -422,6 +699,8 @@ namespace slitview::cpu {
 
 HWY_EXPORT(MarchRays);
 HWY_EXPORT(TrilinearLines);
+HWY_EXPORT(FillLines);
+HWY_EXPORT(MarchRowRays);
 HWY_EXPORT(TargetName);
 HWY_EXPORT(Lanes);
 
@@ -430,6 +709,11 @@ void marchRays(const KernelParams& params, const RayBatch& batch) { HWY_DYNAMIC_
 double trilinearLines(const KernelVolume& volume, int lines, int samplesPerLine, const float start[3],
                       const float lineOffset[3], const float step[3]) {
   return HWY_DYNAMIC_DISPATCH(TrilinearLines)(volume, lines, samplesPerLine, start, lineOffset, step);
+}
+
+void fillLines(const KernelVolume& volume, const RowLines& lines) { HWY_DYNAMIC_DISPATCH(FillLines)(volume, lines); }
+void marchRowRays(const KernelParams& params, const RowLines& lines, const RowRays& rays) {
+  HWY_DYNAMIC_DISPATCH(MarchRowRays)(params, lines, rays);
 }
 
 const char* kernelTargetName() { return HWY_DYNAMIC_DISPATCH(TargetName)(); }

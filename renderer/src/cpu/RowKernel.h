@@ -1,0 +1,76 @@
+// Row-plane sharing (DESIGN.md, "Frames first, and the work views share"):
+// the SIMD kernels of the cpu method's shared path.
+//
+// Rays with poles step in depth layers Z_j, the same for every ray of every
+// view. All rays of one screen row lie in one plane, and at layer j all their
+// samples lie on one line of that plane, parallel to the world x axis. The
+// line is resampled once per row and layer (fillLines: trilinear samples at
+// integer line coordinates m), and every ray of the row reads its sample by
+// linear interpolation on the line at its own coordinate mu (marchRowRays).
+// Where the world x axis is a volume axis, line coordinates are that axis'
+// voxel coordinates, so the line's samples are voxel positions and the
+// interpolated value is the trilinear value itself; otherwise lines are
+// sampled finer than the voxels (CpuRenderer.cpp).
+//
+// Layer indices j are global (one grid for the whole render, so a ray's
+// samples do not depend on which other rays share its row). A ray's
+// coordinate on layer j's line is mu0 + j mu1 (lines lie on one plane, rays
+// are straight), its voxel position base + j step (shading), and
+// its layer j stands for the piece of the ray between the layer's
+// neighbours' midpoints, cut to the ray's interval: length h, h wFirst on
+// the ray's first layer jFirst, h wLast on its last jLast.
+#pragma once
+
+#include "cpu/RayKernel.h"
+
+namespace slitview::cpu {
+
+// The lines of one row: value of line point m of layer j at
+// values[j * stride + m - mLo], for mLo <= m <= mLo + stride - 1.
+struct RowLines {
+  float* values = nullptr;
+  int layers = 0, stride = 0, mLo = 0;
+  int jBase = 0;  // the (global) layer index of values' first line
+  // Line point m of layer jBase + i lies at voxel coordinates
+  // layerOrigin[3 i ..] + m lineStep.
+  const float* layerOrigin = nullptr;
+  float lineStep[3] = {0, 0, 0};
+  // Rays clamp their line coordinate to [clampLo, clampHi] (where line
+  // points are voxel positions: the trilinear clamp, [0, n - 1]).
+  float clampLo = -1e30f, clampHi = 1e30f;
+  // Where line points are voxel positions along the volume's x axis
+  // (lineStep = (1, 0, 0)) and the volume is int16: filled from voxel rows.
+  bool rowsAlongX = false;
+};
+
+// Fills every layer's line (mLo .. mLo + stride - 1) with trilinear samples.
+void fillLines(const KernelVolume& volume, const RowLines& lines);
+
+// The rays of a row, structures of arrays, count a multiple of kMaxLanes
+// (padding rays have jStart > jEnd).
+struct RowRays {
+  int count = 0;
+  float* mu0; float* mu1;
+  float* jStart; float* jEnd;      // layers marched (ESS may narrow [jFirst, jLast])
+  float* jFirst; float* jLast;     // the ray's first and last layer inside its interval
+  float* wFirst; float* wLast;     // their pieces, in layer lengths
+  float* h;                        // mm per layer along the ray
+  float* s0;                       // mm along the ray where layer 0's piece starts (unclipped)
+  float* entryMm;                  // mm along the ray where its interval starts
+  float* baseX; float* baseY; float* baseZ;  // voxel position at layer 0 (shading)
+  float* stepX; float* stepY; float* stepZ;  // per layer
+  float* viewX; float* viewY; float* viewZ;  // unit, world, towards the viewer (shading)
+  float* halfX; float* halfY; float* halfZ;  // normalize(light + view) (shading)
+  // Outputs as RayBatch's; best: the layer of the extreme / the hit (-1: none).
+  float* r; float* g; float* b; float* a;
+  float* depth;
+  float* best;
+  float* taken;
+};
+
+// Marches every ray of the row through its layers (params.mode). Composite
+// skips bricks (params.bricks, null: none) at the rays' voxel positions
+// base + j step; rays' jStart / jEnd carry the skipping of the rest.
+void marchRowRays(const KernelParams& params, const RowLines& lines, const RowRays& rays);
+
+}  // namespace slitview::cpu
