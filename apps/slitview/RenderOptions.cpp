@@ -62,7 +62,7 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
   s.opacityCorrection = !a.noOpacityCorrection;
   s.earlyTermination = a.earlyTermination;
   s.emptySpaceSkipping = !a.noEmptySpaceSkipping;
-  s.shareRowPlanes = !a.noRowSharing;
+  s.shareRowPlanes = RenderSettings{}.shareRowPlanes && !a.noRowSharing;  // the default stays the library's (off for now)
   s.jitter = a.jitter;
   s.quantizeRaySetup8bit = a.ray8bit;
   s.sliceInterpolation = !a.noSliceInterpolation;
