@@ -163,7 +163,7 @@ std::vector<std::shared_ptr<const EyeOutput>> SimWorker::takeLog() {
 }
 
 void SimWorker::run() {
-  lowerThreadPriority();
+  // Not lowered: an eye drag waits on this thread alone.
   OpaqueCache cache;
   Clock::time_point lastTop{};
   for (;;) {
