@@ -121,7 +121,8 @@ struct Errors {
 Errors errorsOver(const std::vector<ImageRGBA>& a, const std::vector<ImageRGBA>& b);
 nlohmann::json errorsJson(const Errors& e);
 
-// The reference settings: default step, no early termination (ground truth).
+// The reference settings: the converged reference (ground truth; it never
+// terminates early); early termination off as well for the fixed-step configurations.
 RenderSettings referenceSettings();
 
 // The exact phantom images of the views (sheppLoganOracleImage).

@@ -185,7 +185,7 @@ void sweepFrames(SweepContext& c) {
       each.pixels += x.pixels;
     }
     row("16 views one at a time", 16, 16, each);
-    if (!plan.quick) {
+    if (!plan.quick && method == "cpu") {  // raycast: 48 full views take minutes on llvmpipe
       Measured v48 = timePlan(r, fullViewsPlan(pointers(owners48, owners48.size())), s.scene, settings, 1);
       row(concat(allViews, " views"), allViews, allViews, v48);
     }

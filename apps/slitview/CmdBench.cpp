@@ -116,10 +116,13 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
   const bool q = plan.quick, full = !q && !s.phantom;
   using D = std::vector<double>;
   using I = std::vector<int>;
-  // reference: its default is the baseline (added by the caller); a coarser step.
-  for (double f : q ? D{4} : D{2, 4})
-    add("reference", concat("step x", f), "step", f * base, [&](RenderSettings& r) {
+  // reference: its converged default is the baseline (added by the
+  // caller); its fixed-step midpoint integrator at the quarter-voxel step
+  // and coarser.
+  for (double f : q ? D{4} : D{1, 2, 4})
+    add("reference", concat("fixed step x", f), "step", f * base, [&](RenderSettings& r) {
       r = referenceSettings();
+      r.referenceFixedStep = true;
       r.stepMm = f * base;
     });
   // raycast: step (x1 is its default, the reference's step), early
@@ -395,10 +398,11 @@ int runBench(const BenchArgs& a) {
       say("main sweep: %s (%s, %d^3 voxels max), %d hybrid views of %dx%d", s.label.c_str(), s.tfName.c_str(),
           std::max({s.volume->dims.x, s.volume->dims.y, s.volume->dims.z}), plan.views, plan.frameSize,
           plan.frameSize);
-      // The baseline: the reference at its default step, no early termination.
+      // The baseline: the converged reference (every channel to its tolerance, 1e-4).
       Config refConfig{"reference", "default (baseline)", "default", 0.5 * defaultStepMm(*s.volume, s.scene),
                        referenceSettings()};
-      FrameRun ref = measureFrame(renderers.get("reference", s), views, s.scene, refConfig.settings, plan.maxReps,
+      // One repetition: the converged reference is the yardstick, not a contender.
+      FrameRun ref = measureFrame(renderers.get("reference", s), views, s.scene, refConfig.settings, 1,
                                   plan.repBudgetS, false);
       std::vector<ImageRGBA> exact;
       if (s.phantom) exact = exactImages(s, views);
