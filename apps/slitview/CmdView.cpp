@@ -48,7 +48,11 @@ int runView(const ViewCmdArgs& a) {
   s.set("empty-space-skipping", a.render.noEmptySpaceSkipping ? "off" : "on");
   s.set("shading", a.render.shading ? "on" : "off");
   s.set("iso", concat(a.render.iso));
-  s.set("threads", concat(a.render.threads));
+  if (a.render.threads != RenderArgs::kAllCores) {
+    if (a.render.threads < 1)
+      throw SettingsError(concat("--threads: ", a.render.threads, " must be >= 1 (leave it out for all cores)"));
+    s.set("threads", concat(a.render.threads));
+  }
   s.set("display", a.display);
   s.set("model", a.model);
   s.set("views", concat(a.views));

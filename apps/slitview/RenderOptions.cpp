@@ -18,7 +18,7 @@ void addRenderOptions(CLI::App& cmd, RenderArgs& a) {
   for (const auto& n : gl::rendererNames()) methods += (methods.empty() ? "" : ", ") + n;
   cmd.add_option("--method", a.method, "rendering method: auto (raycast on a hardware GL, else cpu), " + methods)
       ->capture_default_str();
-  cmd.add_option("--threads", a.threads, "CPU threads to render with (0 = all cores)")->capture_default_str();
+  cmd.add_option("--threads", a.threads, "CPU threads to render with, >= 1 (default: all cores)");
   cmd.add_option("--memory-limit", a.memoryLimitMiB, "most MiB of output images a render may hold")
       ->capture_default_str();
   cmd.add_option("--mode", a.mode, "composite, mip, minip, average or iso")->capture_default_str();
@@ -129,10 +129,11 @@ bool softwareGl(const gl::GlContext& c) {
 }  // namespace
 
 ChosenRenderer createRendererFor(const RenderArgs& a) {
-  if (a.threads < 0) throw SettingsError(concat("--threads: ", a.threads, " must be >= 1 (0 = all cores)"));
+  if (a.threads != RenderArgs::kAllCores && a.threads < 1)
+    throw SettingsError(concat("--threads: ", a.threads, " must be >= 1 (leave it out for all cores)"));
   if (!(std::isfinite(a.memoryLimitMiB) && a.memoryLimitMiB > 0))
     throw SettingsError(concat("--memory-limit: ", a.memoryLimitMiB, " MiB must be positive"));
-  setThreadCount(a.threads);
+  setThreadCount(a.threads == RenderArgs::kAllCores ? 0 : a.threads);
   setRenderMemoryLimitBytes(static_cast<std::size_t>(a.memoryLimitMiB * 1024.0 * 1024.0));
   ChosenRenderer c;
   if (a.method != "auto") {

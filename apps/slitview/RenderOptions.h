@@ -2,6 +2,7 @@
 // shared by `render` and the commands that render views.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,7 +38,8 @@ struct RenderArgs {
   double iso = 0.0;
   std::vector<std::string> clip;  // "nx,ny,nz,d"
   std::string crop;               // "x0,y0,z0,x1,y1,z1"
-  int threads = 0;                // 0 = all cores
+  static constexpr int kAllCores = std::numeric_limits<int>::min();  // --threads not given
+  int threads = kAllCores;        // --threads N (N >= 1); not given: all cores
   double memoryLimitMiB = 8192.0; // output images a render may hold
 };
 

@@ -240,6 +240,7 @@ TEST(Cli, RenderRefusesOptionsThatWouldHaveNoEffect) {
       {{"--display", display.string(), "--output", "frames,mesh"}, "--output"},
       {{"--display", display.string(), "--eye", "0,0,400", "--views", "4"}, "--views"},
       {{"--display", display.string(), "--threads", "-1"}, "--threads"},
+      {{"--display", display.string(), "--threads", "0"}, "--threads"},
   };
   for (const Case& c : cases) {
     std::vector<std::string> args = {"render", "phantom:shepp-logan:16", "--tf", "phantom-steps", "--method", "reference"};
