@@ -160,17 +160,7 @@ TEST(Cli, ClipPlanesThatRemoveEverythingGiveAnEmptyImage) {
   for (const auto& p : img.pixels) ASSERT_EQ(p, glm::vec4(0.0f));
 }
 
-namespace {
-// A small display for command-line tests: 16 slits, 4 phases, 96x72 pixels.
-std::filesystem::path writeSmallDisplay(const std::filesystem::path& dir) {
-  auto file = dir / "small.json";
-  std::ofstream(file) << R"({"name": "small", "screen_width_mm": 200, "screen_height_mm": 150,
-    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
-    "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,
-    "zone_centre_mm": 0, "eye_height_mm": 0})";
-  return file;
-}
-}  // namespace
+using slitview::test::writeSmallDisplay;
 
 TEST(Cli, RenderDisplayWritesViewsFramesQuiltAndRecord) {
   auto dir = slitview::test::outputDir("cli_render_display");

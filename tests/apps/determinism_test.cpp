@@ -27,21 +27,11 @@ std::vector<float> pixels(const fs::path& file) {
   return out;
 }
 
-// 16 slits, 4 phases, 96x72 pixels: small enough for three runs of every method.
-fs::path smallDisplay(const fs::path& dir) {
-  fs::path file = dir / "small.json";
-  std::ofstream(file) << R"({"name": "small", "screen_width_mm": 200, "screen_height_mm": 150,
-    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
-    "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,
-    "zone_centre_mm": 0, "eye_height_mm": 0})";
-  return file;
-}
-
 }  // namespace
 
 TEST(Determinism, RenderIsBitIdenticalAcrossThreadCountsAndRuns) {
   auto dir = slitview::test::outputDir("determinism");
-  fs::path display = smallDisplay(dir);
+  fs::path display = slitview::test::writeSmallDisplay(dir);
   for (const std::string method : {"reference", "cpu", "raycast", "slices3d"}) {
     std::vector<fs::path> outs;
     for (const std::string threads : {"1", "2", "2"}) {

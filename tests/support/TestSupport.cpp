@@ -108,4 +108,13 @@ std::vector<unsigned char> deflateBytes(const std::vector<unsigned char>& in, bo
   return out;
 }
 
+std::filesystem::path writeSmallDisplay(const std::filesystem::path& dir) {
+  auto file = dir / "small.json";
+  std::ofstream(file) << R"({"name": "small", "screen_width_mm": 200, "screen_height_mm": 150,
+    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
+    "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,
+    "zone_centre_mm": 0, "eye_height_mm": 0})";
+  return file;
+}
+
 }  // namespace slitview::test

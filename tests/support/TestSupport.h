@@ -36,4 +36,8 @@ std::vector<unsigned char> readBytes(const std::filesystem::path& p);
 // A gzip (gzip = true: windowBits 15 + 16) or zlib (15) stream of the bytes.
 std::vector<unsigned char> deflateBytes(const std::vector<unsigned char>& in, bool gzip);
 
+// A small display JSON for command-line tests (16 slits, 4 phases, 96x72
+// pixels on 200x150 mm, D 60, V 400) written as dir/small.json; its path.
+std::filesystem::path writeSmallDisplay(const std::filesystem::path& dir);
+
 }  // namespace slitview::test
