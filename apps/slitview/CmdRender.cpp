@@ -83,6 +83,23 @@ std::string indexed(const char* stem, int i, const char* ext) {
   return buf;
 }
 
+// Warns when the transfer function gives no opacity anywhere in the
+// volume's value range (composite renders would be empty, e.g. a CT preset
+// on a phantom of values 0..1), naming the presets that do fit.
+void warnIfTransferFunctionMissesTheVolume(const TransferFunction& tf, const Volume& v, const RenderSettings& s,
+                                           const std::string& tfName) {
+  if (s.mode != RenderMode::Composite || tf.maxOpacity(v.minValue, v.maxValue) > 0.0) return;
+  std::string fits;
+  for (const auto& name : TransferFunction::presetNames()) {
+    TransferFunction p = TransferFunction::preset(name).resolved(v.minValue, v.maxValue);
+    if (p.maxOpacity(v.minValue, v.maxValue) > 0.0) fits += (fits.empty() ? "" : ", ") + name;
+  }
+  std::fprintf(stderr,
+               "slitview: warning: --tf %s has zero opacity over the volume's values [%g, %g]: the image will be "
+               "empty; presets that fit: %s\n",
+               tfName.c_str(), v.minValue, v.maxValue, fits.empty() ? "none" : fits.c_str());
+}
+
 int runDisplayRender(const RenderCmdArgs& a) {
   refuseRemoved(a);
   refuseUnused(a, {"--size", "--azimuth", "--elevation", "--distance", "--fov"},
@@ -119,6 +136,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   std::fprintf(stderr, "slitview: method %s (%s)\n", methodName.c_str(), chosen.why.c_str());
   auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
   TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
+  warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
   Scene scene = displayScene(*volume, a, g, budget);
   renderer->setVolume(volume);
   renderer->setTransferFunction(tf);
@@ -242,6 +260,7 @@ int runRender(const RenderCmdArgs& a) {
 
   auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
   TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
+  warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
 
   Scene scene = sceneForVolume(*volume, a.orient);
   glm::dvec3 extent = volume->extentMm();

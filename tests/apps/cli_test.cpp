@@ -242,6 +242,20 @@ TEST(Cli, RenderRefusesOptionsThatWouldHaveNoEffect) {
   }
 }
 
+TEST(Cli, RenderWarnsWhenTheTransferFunctionMissesTheVolume) {
+  // The default CT preset on the phantom (values 0..1) would render black.
+  auto dir = slitview::test::outputDir("cli_render_tf_warning");
+  auto r = runSlitview({"render", "phantom:shepp-logan:16", "--tf", "ct-bone", "--size", "32x32", "--out",
+                        (dir / "o").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("zero opacity"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("phantom-steps"), std::string::npos) << r.err;
+  r = runSlitview({"render", "phantom:shepp-logan:16", "--tf", "phantom-steps", "--size", "32x32", "--out",
+                   (dir / "o2").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(r.err.find("zero opacity"), std::string::npos) << r.err;
+}
+
 TEST(Cli, RenderAutoChoosesAndRecordsTheMethod) {
   auto dir = slitview::test::outputDir("cli_render_auto");
   auto display = writeSmallDisplay(dir);
