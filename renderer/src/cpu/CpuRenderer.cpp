@@ -38,6 +38,43 @@ bool finiteMat(const glm::dmat4& m) {
   return true;
 }
 
+// The reference's golden-section search for a maximum of f on [a, b]: 40
+// steps from the two first points (42 samples); bestT and best are
+// replaced where a final point beats them.
+template <class F>
+void goldenSectionMax(const F& f, double a, double b, double& bestT, double& best) {
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a);
+  double f1 = f(x1), f2 = f(x2);
+  for (int it = 0; it < 40; ++it) {
+    if (f1 > f2) {
+      b = x2, x2 = x1, f2 = f1;
+      x1 = b - g * (b - a);
+      f1 = f(x1);
+    } else {
+      a = x1, x1 = x2, f1 = f2;
+      x2 = a + g * (b - a);
+      f2 = f(x2);
+    }
+  }
+  if (f1 > best) best = f1, bestT = x1;
+  if (f2 > best) best = f2, bestT = x2;
+}
+
+// The reference's bisection for the first crossing of `level` in [a, b]
+// (f(a) < level <= f(b)), to `tolerance` or 60 steps; counts its samples.
+template <class F>
+double bisectUp(const F& f, double level, double a, double b, double tolerance, double& samples) {
+  for (int it = 0; it < 60 && (b - a) > tolerance; ++it, samples += 1.0) {
+    double m = 0.5 * (a + b);
+    if (f(m) >= level)
+      b = m;
+    else
+      a = m;
+  }
+  return 0.5 * (a + b);
+}
+
 // Everything a ray needs, fixed for one render (as the reference's Setup).
 struct Setup {
   const Volume* vol = nullptr;
@@ -260,22 +297,7 @@ double RowTracer::finishExtremum(const RayRecord& r, int lane, double sign, glm:
   double bestT = t0 + bestK * dt;
   double best = sign * sample(r, bestT);
   double a = t0 + std::max(bestK - 1, 0) * dt, b = t0 + std::min(bestK + 1, r.n) * dt;
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = b - g * (b - a), x2 = a + g * (b - a);
-  double f1 = sign * sample(r, x1), f2 = sign * sample(r, x2);
-  for (int it = 0; it < 40; ++it) {
-    if (f1 > f2) {
-      b = x2, x2 = x1, f2 = f1;
-      x1 = b - g * (b - a);
-      f1 = sign * sample(r, x1);
-    } else {
-      a = x1, x1 = x2, f1 = f2;
-      x2 = a + g * (b - a);
-      f2 = sign * sample(r, x2);
-    }
-  }
-  if (f1 > best) best = f1, bestT = x1;
-  if (f2 > best) best = f2, bestT = x2;
+  goldenSectionMax([&](double t) { return sign * sample(r, t); }, a, b, bestT, best);
   float gv = static_cast<float>(grey(sign * best));
   rgba = glm::vec4(gv, gv, gv, 1.0f);
   depth = static_cast<float>(bestT * r.mmPerT);
@@ -291,14 +313,7 @@ double RowTracer::finishIso(const RayRecord& r, int lane, glm::vec4& rgba, float
   double samples = 6.0;  // the gradient
   if (hitK > 0) {
     double a = r.t0 + (hitK - 1) * r.dt, b = r.t0 + hitK * r.dt;
-    for (int it = 0; it < 60 && (b - a) > 1e-9 * r.dt; ++it, samples += 1.0) {
-      double m = 0.5 * (a + b);
-      if (sample(r, m) >= level)
-        b = m;
-      else
-        a = m;
-    }
-    hitT = 0.5 * (a + b);
+    hitT = bisectUp([&](double t) { return sample(r, t); }, level, a, b, 1e-9 * r.dt, samples);
   }
   glm::dvec3 rgb = shade(glm::dvec3(s_.tf->evaluate(level)), r.o + hitT * r.d, r.viewDir);
   rgba = glm::vec4(glm::vec3(rgb), 1.0f);
@@ -686,22 +701,7 @@ double RowSharer::finishExtremum(const Record& r, int lane, double sign, glm::ve
   double bestT = std::clamp(tOf(bestJ), r.t0, r.t1);
   double best = sign * sample(r, bestT);
   double a = bestJ > r.jFirst ? tOf(bestJ - 1) : r.t0, b = bestJ < r.jLast ? tOf(bestJ + 1) : r.t1;
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = b - g * (b - a), x2 = a + g * (b - a);
-  double f1 = sign * sample(r, x1), f2 = sign * sample(r, x2);
-  for (int it = 0; it < 40; ++it) {
-    if (f1 > f2) {
-      b = x2, x2 = x1, f2 = f1;
-      x1 = b - g * (b - a);
-      f1 = sign * sample(r, x1);
-    } else {
-      a = x1, x1 = x2, f1 = f2;
-      x2 = a + g * (b - a);
-      f2 = sign * sample(r, x2);
-    }
-  }
-  if (f1 > best) best = f1, bestT = x1;
-  if (f2 > best) best = f2, bestT = x2;
+  goldenSectionMax([&](double t) { return sign * sample(r, t); }, a, b, bestT, best);
   float gv = static_cast<float>(grey(sign * best));
   rgba = glm::vec4(gv, gv, gv, 1.0f);
   depth = static_cast<float>(bestT * r.mmPerT);
@@ -722,14 +722,7 @@ double RowSharer::finishIso(const Record& r, int lane, glm::vec4& rgba, float& d
     atEntry = sample(r, r.t0) >= level;  // the ray enters the box above the level: a cut face
   }
   if (!atEntry) {
-    for (int it = 0; it < 60 && (b - a) > 1e-9 * grid_.dZ; ++it, samples += 1.0) {
-      double m = 0.5 * (a + b);
-      if (sample(r, m) >= level)
-        b = m;
-      else
-        a = m;
-    }
-    hitT = 0.5 * (a + b);
+    hitT = bisectUp([&](double t) { return sample(r, t); }, level, a, b, 1e-9 * grid_.dZ, samples);
   }
   glm::dvec3 rgb = fallback_.shadePoint(glm::dvec3(s_.tf->evaluate(level)), r.o + hitT * r.d, r.viewDir);
   rgba = glm::vec4(glm::vec3(rgb), 1.0f);
