@@ -25,13 +25,6 @@ namespace slitview {
 
 namespace {
 
-bool finiteMat(const glm::dmat4& m) {
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r)
-      if (!std::isfinite(m[c][r])) return false;
-  return true;
-}
-
 class ReferenceRenderer final : public Renderer {
  public:
   std::string name() const override { return "reference"; }
@@ -66,11 +59,8 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
                         mask.inside.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h)))
     throw SettingsError(concat("pixel mask: ", mask.width, "x", mask.height, " does not match the view's ", w, "x", h));
   const glm::dmat4& m = scene.volumeToWorld;
-  if (!finiteMat(m)) throw SettingsError("scene: volume-to-world matrix must be finite");
-  if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0)
-    throw SettingsError("scene: volume-to-world matrix must be affine (last row 0 0 0 1)");
+  scene.validate();
   glm::dmat3 lin(m);
-  if (std::abs(glm::determinant(lin)) <= 1e-300) throw SettingsError("scene: volume-to-world matrix is singular");
 
   reference::Setup s;
   s.vol = &vol;

@@ -21,6 +21,17 @@ constexpr std::pair<RenderMode, const char*> kModes[] = {
 bool finite3(const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 }  // namespace
 
+void Scene::validate() const {
+  const glm::dmat4& m = volumeToWorld;
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r)
+      if (!std::isfinite(m[c][r])) throw SettingsError("scene: volume-to-world matrix must be finite");
+  if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0)
+    throw SettingsError("scene: volume-to-world matrix must be affine (last row 0 0 0 1)");
+  if (std::abs(glm::determinant(glm::dmat3(m))) <= 1e-300)
+    throw SettingsError("scene: volume-to-world matrix is singular");
+}
+
 std::string renderModeName(RenderMode m) {
   for (const auto& [mode, name] : kModes)
     if (mode == m) return name;

@@ -13,6 +13,7 @@
 #include "cpu/CpuVolume.h"
 #include "cpu/RayKernel.h"
 #include "cpu/RowKernel.h"
+#include "../RayInterval.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 
@@ -30,13 +31,6 @@ constexpr int kTableEntries = 8192;
 // batch, so a bigger batch leaves fewer lanes idle at its end.
 constexpr int kRowsPerBatch = 8;
 constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
-
-bool finiteMat(const glm::dmat4& m) {
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r)
-      if (!std::isfinite(m[c][r])) return false;
-  return true;
-}
 
 // The reference's golden-section search for a maximum of f on [a, b]: 40
 // steps from the two first points (42 samples); bestT and best are
@@ -145,31 +139,7 @@ class RowTracer {
 // Cuts [t0, t1] to the (cropped) volume box (o, d: the ray in the volume
 // frame) and the clip planes (w: the world ray); false where nothing is left.
 bool clipToBox(const Setup& s_, const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) {
-  for (int a = 0; a < 3; ++a) {
-    if (d[a] == 0.0) {
-      if (o[a] < s_.boxLo[a] || o[a] > s_.boxHi[a]) return false;
-      continue;
-    }
-    double ta = (s_.boxLo[a] - o[a]) / d[a], tb = (s_.boxHi[a] - o[a]) / d[a];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  }
-  for (const glm::dvec4& p : s_.settings.clipPlanes) {
-    glm::dvec3 nrm(p);
-    double at0 = glm::dot(nrm, w.origin) + p.w;
-    double slope = glm::dot(nrm, w.direction);
-    if (slope == 0.0) {
-      if (at0 < 0.0) return false;
-      continue;
-    }
-    double tc = -at0 / slope;
-    if (slope > 0.0)
-      t0 = std::max(t0, tc);
-    else
-      t1 = std::min(t1, tc);
-  }
-  return t0 < t1 && std::isfinite(t1);
+  return cutToBoxAndPlanes(s_.boxLo, s_.boxHi, s_.settings.clipPlanes, o, d, w, t0, t1);
 }
 
 bool RowTracer::clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray& w, double& t0, double& t1) const {
@@ -770,11 +740,8 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   SV_CHECK(vol.dims.x > 0 && vol.dims.y > 0 && vol.dims.z > 0 && vol.values.size() == vol.voxelCount(),
            "cpu renderer: volume has no voxels");
   const glm::dmat4& m = scene.volumeToWorld;
-  if (!finiteMat(m)) throw SettingsError("scene: volume-to-world matrix must be finite");
-  if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0)
-    throw SettingsError("scene: volume-to-world matrix must be affine (last row 0 0 0 1)");
+  scene.validate();
   glm::dmat3 lin(m);
-  if (std::abs(glm::determinant(lin)) <= 1e-300) throw SettingsError("scene: volume-to-world matrix is singular");
 
   if (!prepared_) prepared_.emplace(vol);
   if (!table_) {

@@ -11,6 +11,7 @@
 
 #include <glm/glm.hpp>
 
+#include "../RayInterval.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
 #include "slitview/renderer/View.h"
@@ -60,33 +61,10 @@ inline bool cutRay(const Setup& s, const Ray& w, RaySpan& r) {
   if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s.boxEmpty) return false;
   r.viewDir = -w.direction / r.mmPerT;
   double t0 = 0.0, t1 = kInf;
-  for (int a = 0; a < 3; ++a) {
-    if (r.d[a] == 0.0) {
-      if (r.o[a] < s.boxLo[a] || r.o[a] > s.boxHi[a]) return false;
-      continue;
-    }
-    double ta = (s.boxLo[a] - r.o[a]) / r.d[a], tb = (s.boxHi[a] - r.o[a]) / r.d[a];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  }
-  for (const glm::dvec4& p : s.settings.clipPlanes) {
-    glm::dvec3 nrm(p);
-    double at0 = glm::dot(nrm, w.origin) + p.w;  // plane function at t = 0
-    double slope = glm::dot(nrm, w.direction);
-    if (slope == 0.0) {
-      if (at0 < 0.0) return false;
-      continue;
-    }
-    double tc = -at0 / slope;
-    if (slope > 0.0)
-      t0 = std::max(t0, tc);
-    else
-      t1 = std::min(t1, tc);
-  }
+  bool any = cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1);
   r.t0 = t0;
   r.t1 = t1;
-  return t0 < t1 && std::isfinite(t1);
+  return any;
 }
 
 inline double grey(const Setup& s, double v) {

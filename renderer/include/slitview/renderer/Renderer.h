@@ -93,6 +93,9 @@ struct RenderSettings {
 
 struct Scene {
   glm::dmat4 volumeToWorld{1.0};
+  // Throws SettingsError unless volumeToWorld is finite, affine (last row
+  // 0 0 0 1) and invertible.
+  void validate() const;
 };
 
 
