@@ -21,6 +21,8 @@
 // the ray's first layer jFirst, h wLast on its last jLast.
 #pragma once
 
+#include <cstdint>
+
 #include "cpu/RayKernel.h"
 
 namespace slitview::cpu {
@@ -41,6 +43,13 @@ struct RowLines {
   // Where line points are voxel positions along the volume's x axis
   // (lineStep = (1, 0, 0)) and the volume is int16: filled from voxel rows.
   bool rowsAlongX = false;
+  // marchRowPackets' empty-space skipping (null: none): where line points
+  // are voxel positions, flag i * skipBricks + q is 1 where every sample of
+  // layer jBase + i whose point m0 lies in [q, q + 1) skipSize (clamped to
+  // the bricks) reads a skippable brick.
+  const std::uint8_t* skip = nullptr;
+  int skipBricks = 0;
+  float skipSize = 8.0f;
 };
 
 // Fills every layer's line (mLo .. mLo + stride - 1) with trilinear samples.
@@ -72,5 +81,13 @@ struct RowRays {
 // skips bricks (params.bricks, null: none) at the rays' voxel positions
 // base + j step; rays' jStart / jEnd carry the skipping of the rest.
 void marchRowRays(const KernelParams& params, const RowLines& lines, const RowRays& rays);
+
+// Composite without shading, as marchRowRays returns it to the last bit
+// (RowPacketKernel.cpp), in lock step: the rays of each packet of
+// consecutive rays (best: neighbouring columns of one view) take every layer
+// together and read it from the line with loads and permutes where their
+// points lie close, instead of gathers. Bricks are not consulted. The line
+// buffer must extend 2 kMaxLanes + 1 values past the last line.
+void marchRowPackets(const KernelParams& params, const RowLines& lines, const RowRays& rays);
 
 }  // namespace slitview::cpu

@@ -1,0 +1,182 @@
+// The row-sharing composite kernel in lock step (RowKernel.h,
+// marchRowPackets): a packet holds the rays of neighbouring columns of one
+// view, and all its lanes take the same layer together. Their line
+// coordinates then lie within a few line points of each other, so the
+// packet reads its samples from two vectors loaded from the line and
+// permuted into place instead of gathering every lane's pair of points
+// (gathers dominate the other kernels' cost on this machine). Where a
+// packet's lanes lie too far apart on a line (rays of different views, or
+// of a wide view in front of the screen), that layer gathers.
+//
+// Every lane's arithmetic is compositeRow's (RayKernel.cpp), in the same
+// order, so both kernels return the same images to the last bit; only the
+// schedule differs (no lane refill, no brick skipping: samples in skipped
+// bricks have zero extinction, so skipping them changes nothing but the
+// time).
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "cpu/RowPacketKernel.cpp"
+#define HWY_DISABLED_TARGETS HWY_SSSE3
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+
+#include <hwy/highway.h>
+#include <hwy/contrib/math/math-inl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "cpu/RayKernel.h"
+#include "cpu/RowKernel.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace slitview::cpu {
+namespace HWY_NAMESPACE {
+namespace {
+
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MF = hn::Mask<DF>;
+
+// Lane i's points m0_i and m0_i + 1 of one line, where the lanes' m0 lie in
+// [base, base + 2N - 1]: from two windows of 2N points each (at base and
+// base + 1), permuted.
+struct Window {
+  VF lo0, hi0, lo1, hi1;
+  Window(const float* p, DF df)
+      : lo0(hn::LoadU(df, p)),
+        hi0(hn::LoadU(df, p + hn::Lanes(df))),
+        lo1(hn::LoadU(df, p + 1)),
+        hi1(hn::LoadU(df, p + 1 + hn::Lanes(df))) {}
+};
+
+void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays& b) {
+  const DF df;
+  const DI di;
+  const int lanes = static_cast<int>(hn::Lanes(df));
+  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF stopAt = hn::Set(df, prm.earlyTermination);
+  const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
+  const VI tableLast = hn::Set(di, prm.table.last);
+  const float* entries = prm.table.entries;
+  // LineReader's clamps.
+  const VF muLo = hn::Set(df, std::max(l.clampLo, static_cast<float>(l.mLo)));
+  const VF muHi = hn::Set(df, std::min(l.clampHi, static_cast<float>(l.mLo + l.stride - 2)));
+  const VI laneMask = hn::Set(di, lanes - 1), laneCount = hn::Set(di, lanes);
+  const int jTop = l.jBase + l.layers - 1;
+
+  for (int first = 0; first < b.count; first += lanes) {
+    const VF mu0 = hn::LoadU(df, b.mu0 + first), mu1 = hn::LoadU(df, b.mu1 + first);
+    const VF jStart = hn::LoadU(df, b.jStart + first), jEnd = hn::LoadU(df, b.jEnd + first);
+    const VF jFirst = hn::LoadU(df, b.jFirst + first), jLast = hn::LoadU(df, b.jLast + first);
+    const VF wFirst = hn::LoadU(df, b.wFirst + first), wLast = hn::LoadU(df, b.wLast + first);
+    const VF h = hn::LoadU(df, b.h + first), s0 = hn::LoadU(df, b.s0 + first);
+    const VF entry = hn::LoadU(df, b.entryMm + first);
+    // Padding lanes have jStart > jEnd: they never take a layer.
+    const MF real = hn::Le(jStart, jEnd);
+    VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero;
+    if (hn::AllFalse(df, real)) {
+      hn::StoreU(r, df, b.r + first), hn::StoreU(g, df, b.g + first), hn::StoreU(bl, df, b.b + first);
+      hn::StoreU(alpha, df, b.a + first), hn::StoreU(depth, df, b.depth + first);
+      hn::StoreU(taken, df, b.taken + first), hn::StoreU(hn::Set(df, -1.0f), df, b.best + first);
+      continue;
+    }
+    const int jBegin = std::max(static_cast<int>(hn::GetLane(hn::MinOfLanes(df, hn::IfThenElse(real, jStart, inf)))), l.jBase);
+    const int jStop = std::min(static_cast<int>(hn::GetLane(hn::MaxOfLanes(df, hn::IfThenElse(real, jEnd, hn::Neg(inf))))), jTop);
+    MF live = real;  // not yet terminated
+    for (int jj = jBegin; jj <= jStop; ++jj) {
+      const VF j = hn::Set(df, static_cast<float>(jj));
+      const MF active = hn::And(live, hn::And(hn::Ge(j, jStart), hn::Le(j, jEnd)));
+      if (hn::AllFalse(df, active)) continue;
+      // LineReader: the clamped coordinate, its point and fraction.
+      const VF mu = hn::Min(hn::Max(hn::MulAdd(j, mu1, mu0), muLo), muHi);
+      const VF m0 = hn::Floor(mu);
+      const VF f = hn::Sub(mu, m0);
+      const float* row = l.values + static_cast<std::ptrdiff_t>(jj - l.jBase) * l.stride - l.mLo;
+      const VF mMin = hn::MinOfLanes(df, hn::IfThenElse(active, m0, inf));
+      const VF mMax = hn::MaxOfLanes(df, hn::IfThenElse(active, m0, hn::Neg(inf)));
+      const float base = hn::GetLane(mMin);
+      if (l.skip != nullptr) {
+        // Every active lane's sample in a skippable brick: nothing to add.
+        const std::uint8_t* flags = l.skip + static_cast<std::ptrdiff_t>(jj - l.jBase) * l.skipBricks;
+        const int qLo = std::min(static_cast<int>(std::floor(std::max(base, 0.0f) / l.skipSize)), l.skipBricks - 1);
+        const int qHi = std::min(static_cast<int>(std::floor(std::max(hn::GetLane(mMax), 0.0f) / l.skipSize)), l.skipBricks - 1);
+        bool empty = true;
+        for (int q = qLo; q <= qHi && empty; ++q) empty = flags[q] != 0;
+        if (empty) continue;
+      }
+      VF v0, v1;
+      if (hn::GetLane(mMax) - base <= static_cast<float>(2 * lanes - 1)) {
+        // Inactive lanes may point anywhere: clamp them into the window.
+        const VI idx = hn::Min(hn::Max(hn::ConvertTo(di, hn::Sub(m0, mMin)), hn::Zero(di)), hn::Add(laneMask, laneCount));
+        const Window w(row + static_cast<std::ptrdiff_t>(base), df);
+        const auto inLane = hn::IndicesFromVec(df, hn::And(idx, laneMask));
+        const MF low = hn::RebindMask(df, hn::Lt(idx, laneCount));
+        v0 = hn::IfThenElse(low, hn::TableLookupLanes(w.lo0, inLane), hn::TableLookupLanes(w.hi0, inLane));
+        v1 = hn::IfThenElse(low, hn::TableLookupLanes(w.lo1, inLane), hn::TableLookupLanes(w.hi1, inLane));
+      } else {
+        const VI idx = hn::ConvertTo(di, m0);
+        v0 = hn::GatherIndex(df, row, idx);
+        v1 = hn::GatherIndex(df, row, hn::Add(idx, hn::Set(di, 1)));
+      }
+      const VF v = hn::MulAdd(f, hn::Sub(v1, v0), v0);
+      // compositeRow's classification and compositing.
+      const VI entryIdx = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
+      const VI e4 = hn::ShiftLeft<2>(entryIdx);
+      const VF tau = hn::GatherIndex(df, entries, e4);
+      const MF emits = hn::And(active, hn::Gt(tau, zero));
+      taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+      if (!hn::AllFalse(df, emits)) {
+        const VF cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
+        const VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
+        const VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+        const VF wgt = hn::Mul(hn::IfThenElse(hn::Eq(j, jFirst), wFirst, one), hn::IfThenElse(hn::Eq(j, jLast), wLast, one));
+        const VF len = hn::Mul(h, wgt);
+        const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, len)))));
+        const VF trans = hn::Sub(one, alpha);
+        const VF w = hn::Mul(trans, a);
+        const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
+        if (!hn::AllFalse(df, crosses)) {
+          const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
+                               hn::IfThenElse(crosses, tau, one));
+          const VF startMm = hn::Max(hn::MulAdd(j, h, s0), entry);
+          depth = hn::IfThenElse(crosses, hn::Add(startMm, hn::Min(hn::Max(u, zero), len)), depth);
+        }
+        r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
+        alpha = hn::Add(alpha, w);
+        live = hn::And(live, hn::Lt(alpha, stopAt));
+        if (hn::AllFalse(df, live)) break;
+      }
+    }
+    hn::StoreU(r, df, b.r + first), hn::StoreU(g, df, b.g + first), hn::StoreU(bl, df, b.b + first);
+    hn::StoreU(alpha, df, b.a + first), hn::StoreU(depth, df, b.depth + first);
+    hn::StoreU(taken, df, b.taken + first), hn::StoreU(hn::Set(df, -1.0f), df, b.best + first);
+  }
+}
+
+}  // namespace
+
+void MarchRowPackets(const KernelParams& prm, const RowLines& lines, const RowRays& rays) {
+  compositePackets(prm, lines, rays);
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace slitview::cpu
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace slitview::cpu {
+
+HWY_EXPORT(MarchRowPackets);
+
+void marchRowPackets(const KernelParams& params, const RowLines& lines, const RowRays& rays) {
+  HWY_DYNAMIC_DISPATCH(MarchRowPackets)(params, lines, rays);
+}
+
+}  // namespace slitview::cpu
+#endif
