@@ -50,6 +50,9 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   auto start = std::chrono::steady_clock::now();
   SV_CHECK(volume_ != nullptr, "reference renderer: render() before setVolume()");
   settings.validate();
+  if (settings.preIntegration.value_or(false))
+    throw SettingsError("pre-integration: the reference integrates the transfer function itself (converged or "
+                        "fixed-step midpoint); pre-integration applies to cpu and raycast");
   const Volume& vol = *volume_;
   SV_CHECK(vol.dims.x > 0 && vol.dims.y > 0 && vol.dims.z > 0 && vol.values.size() == vol.voxelCount(),
            "reference renderer: volume has no voxels");

@@ -25,6 +25,7 @@
 
 #include "slitview/gl/GlApi.h"
 #include "slitview/gl/GlContext.h"
+#include "slitview/renderer/Error.h"
 #include "slitview/renderer/Renderer.h"
 
 namespace slitview::gl {
@@ -115,6 +116,13 @@ inline int glslModeIndex(RenderMode m) {
     case RenderMode::Isosurface: return 4;
   }
   return 0;
+}
+
+// Methods without pre-integration refuse settings.preIntegration = true,
+// saying why (what they sample instead).
+inline void refusePreIntegration(const RenderSettings& s, const char* method, const char* why) {
+  if (s.preIntegration.value_or(false))
+    throw SettingsError(concat("pre-integration: ", method, " ", why, "; pre-integration applies to cpu and raycast"));
 }
 
 // slices3d, views without a matrix: the normal of the view-aligned planes,

@@ -115,6 +115,17 @@
 // maximum / minimum (mip / minip), the entry (average), the hit (iso);
 // inf where there is none.
 //
+// Pre-integration (settings.preIntegration, composite): samples at the N + 1
+// segment ends instead of the midpoints; segment k, from sample k to
+// k + 1, reads the pre-integration table (PreIntegration.h, built on the
+// CPU for the step and uploaded as an RGBA32F texture of kPreTableNodes^2,
+// front value along y, back along x, bilinear filtering): opacity
+// 1 - exp(-taubar h), colour ehat / taubar (shaded with the gradient at the
+// segment's midpoint). Empty-space skipping moves the front sample to the
+// last sample inside an empty brick and samples it again (the segments
+// before lie inside the brick, so their values too). Jitter does not
+// apply (refused).
+//
 // Settings: the base validates them; raycast also refuses a step that
 // would take more than 2^20 steps along the longest ray through the box
 // (SettingsError naming "step").
@@ -131,6 +142,7 @@
 
 #include "GlVolumeRenderer.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/PreIntegration.h"
 
 namespace slitview::gl {
 
@@ -146,6 +158,10 @@ constexpr double kMaxStepsPerRay = 1 << 20;
 // Transfer functions with up to this many keys are evaluated exactly in the
 // shader (kMaxTfPoints there too).
 constexpr std::size_t kMaxTfPoints = 64;
+// Pre-integration: table nodes per axis, and the default where
+// settings.preIntegration is unset (docs/rendering.md, "Pre-integration").
+constexpr int kPreTableNodes = 512;
+constexpr bool kPreIntegrationDefault = false;
 
 const char* const kFragmentBody = R"(
 // Compile-time choices: one program per combination (beginDraw), so that
@@ -157,6 +173,9 @@ const int kMode = MODE;                     // 0 composite, 1 mip, 2 minip, 3 av
 const bool kShading = SHADING != 0;
 const bool kJitter = JITTER != 0;
 const bool kQuantize = QUANTIZE != 0;
+const bool kPreIntegrated = PRE_INTEGRATION != 0;
+uniform sampler2D uPreTable;    // unit 9: pre-integration (taubar, ehat); x back, y front
+uniform vec2 uPreMap;           // texture coordinate = value * x + y
 uniform sampler2D uRayOrigin;   // unit 3: views without a description: world mm, GL rows,
 uniform sampler2D uRayDir;      // unit 4: direction, world mm per unit t; texel 2x hi, 2x + 1 lo
 uniform sampler2D uViews;       // unit 7: row v: view v's ray description, texels 0-5 hi, 6-11 lo
@@ -371,6 +390,54 @@ void main() {
   float dt = (t1 - t0) / float(n);
   float h = dt * mmPerT;
   vec3 towardsEye = -dW;
+
+  if (kMode == 0 && kPreIntegrated) {
+    vec3 colour = vec3(0.0);
+    float alpha = 0.0;
+    float depthMm = -1.0;
+    ivec3 occupied = ivec3(-1);
+    int k = 0;  // the front sample: segment k runs from sample k to sample k + 1
+    float vf = sampleAt(o + t0 * d);
+    while (k < n) {
+      vec3 p = o + (t0 + float(k) * dt) * d;
+      ivec3 b = kUseBricks ? brickOf(p) : occupied;
+      if (b != occupied) {
+        if (texelFetch(uBrickEmpty, b, 0).r < 0.5) {
+          // The last sample inside the brick becomes the front.
+          int kn = int(floor((brickExit(b, o, d) - t0) / dt)) + 1;
+          if (kn - 1 > k) {
+            k = min(kn - 1, n);
+            vf = sampleAt(o + (t0 + float(k) * dt) * d);
+            continue;
+          }
+        } else {
+          occupied = b;
+        }
+      }
+      float vb = sampleAt(o + (t0 + float(k + 1) * dt) * d);
+      vec4 e = texture(uPreTable, vec2(vb, vf) * uPreMap.x + uPreMap.y);
+      if (e.x > 0.0) {
+        float a = 1.0 - exp(-e.x * h);
+        vec3 rgb = e.yzw / e.x;
+        if (kShading) {
+          gSamples += 6.0;
+          rgb = shade(rgb, gradientWorld(o + (t0 + (float(k) + 0.5) * dt) * d), towardsEye);
+        }
+        float trans = 1.0 - alpha;
+        if (depthMm < 0.0 && alpha + trans * a >= 0.5) {
+          float u = clamp(log(trans / 0.5) / e.x, 0.0, h);
+          depthMm = depthBase + float(k) * dt * depthScale + u;
+        }
+        colour += trans * a * rgb;
+        alpha += trans * a;
+        if (alpha >= uEarlyTermination) break;
+      }
+      vf = vb;
+      ++k;
+    }
+    emit(vec4(colour, alpha), depthMm);
+    return;
+  }
 
   if (kMode == 0) {
     float frac = kJitter ? hash12(uvec2(px)) : 0.5;
@@ -600,14 +667,15 @@ class RaycastRenderer final : public GlVolumeRenderer {
     glGenTextures(1, &auxTexture_);
     glGenTextures(1, &viewsTexture_);
     glGenTextures(1, &columnTexture_);
+    glGenTextures(1, &preTexture_);
     checkGlError("RaycastRenderer()");
   }
 
   ~RaycastRenderer() override {
     if (glApiOwner() != &context()) return;  // the context is gone or another one is current
     GLuint textures[] = {originTexture_, directionTexture_, brickRangeTexture_, brickEmptyTexture_,
-                         auxTexture_,    viewsTexture_,     columnTexture_};
-    glDeleteTextures(7, textures);
+                         auxTexture_,    viewsTexture_,     columnTexture_,     preTexture_};
+    glDeleteTextures(8, textures);
     glDeleteVertexArrays(1, &quadVao_);
   }
 
@@ -616,11 +684,13 @@ class RaycastRenderer final : public GlVolumeRenderer {
   void setVolume(std::shared_ptr<const Volume> volume) override {
     GlVolumeRenderer::setVolume(std::move(volume));
     buildBricks(RenderSettings{}.brickSize);
+    preTable_.reset();
   }
 
   void setTransferFunction(const TransferFunction& tf) override {
     GlVolumeRenderer::setTransferFunction(tf);
     emptyBrickSize_ = 0;  // re-classify the bricks at the next render
+    preTable_.reset();
   }
 
   // One pass and one read-back (colour, and samples with depth) per image.
@@ -740,11 +810,16 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
     // The program for this combination of choices (see kFragmentBody).
     bool composite = s.mode == RenderMode::Composite;
+    bool preIntegrated = composite && s.preIntegration.value_or(kPreIntegrationDefault);
+    if (preIntegrated && s.jitter)
+      throw SettingsError("pre-integration: raycast samples segment ends with pre-integration, which a jittered "
+                          "start does not apply to; turn jitter or pre-integration off");
+    if (preIntegrated) preparePreTable(step);
     int choices[] = {glslModeIndex(s.mode), composite && s.shading, composite && s.jitter, s.quantizeRaySetup8bit,
-                     useBricks, rayTexture};
+                     useBricks, rayTexture, preIntegrated};
     std::string preamble = "#extension GL_ARB_gpu_shader_fp64 : enable\n", name = "raycast";
-    const char* macros[] = {"MODE", "SHADING", "JITTER", "QUANTIZE", "USE_BRICKS", "RAY_TEXTURE"};
-    for (int i = 0; i < 6; ++i) {
+    const char* macros[] = {"MODE", "SHADING", "JITTER", "QUANTIZE", "USE_BRICKS", "RAY_TEXTURE", "PRE_INTEGRATION"};
+    for (int i = 0; i < 7; ++i) {
       preamble += concat("#define ", macros[i], " ", choices[i], "\n");
       name += concat("-", choices[i]);
     }
@@ -758,7 +833,14 @@ class RaycastRenderer final : public GlVolumeRenderer {
     bindTexture(6, GL_TEXTURE_3D, brickEmptyTexture_);
     bindTexture(7, GL_TEXTURE_2D, viewsTexture_);
     bindTexture(8, GL_TEXTURE_2D, columnTexture_);
+    bindTexture(9, GL_TEXTURE_2D, preTexture_);
     glActiveTexture(GL_TEXTURE0);
+    glUniform1i(loc("uPreTable"), 9);
+    if (preIntegrated) {
+      // Node i at texel centre (i + 0.5) / n, value lo + i (hi - lo) / (n - 1).
+      const double n = preTable_->size(), scale = (n - 1.0) / (preTable_->hi() - preTable_->lo());
+      glUniform2f(loc("uPreMap"), static_cast<float>(scale / n), static_cast<float>((0.5 - preTable_->lo() * scale) / n));
+    }
     glUniform1i(loc("uRayOrigin"), 3);
     glUniform1i(loc("uRayDir"), 4);
     glUniform1i(loc("uBrickRange"), 5);
@@ -1017,6 +1099,26 @@ class RaycastRenderer final : public GlVolumeRenderer {
     emptyBrickSize_ = brickSize_;
   }
 
+  // The pre-integration table for segments of stepMm, built and uploaded
+  // unless the one there is for this step (and this volume and function).
+  void preparePreTable(double stepMm) {
+    if (preTable_ && preTable_->segmentMm() == stepMm) return;
+    const Volume& v = volume();
+    preTable_.emplace(transferFunction().resolved(v.minValue, v.maxValue), v.minValue, v.maxValue, kPreTableNodes,
+                      stepMm);
+    glActiveTexture(GL_TEXTURE9);
+    glBindTexture(GL_TEXTURE_2D, preTexture_);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, kPreTableNodes, kPreTableNodes, 0, GL_RGBA, GL_FLOAT,
+                 preTable_->floatEntries().data());
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glActiveTexture(GL_TEXTURE0);
+    checkGlError("raycast pre-integration table");
+  }
+
   static void setNearest3D() {
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -1026,7 +1128,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
   GLuint quadVao_ = 0;
   GLuint originTexture_ = 0, directionTexture_ = 0, brickRangeTexture_ = 0, brickEmptyTexture_ = 0,
-         auxTexture_ = 0, viewsTexture_ = 0, columnTexture_ = 0;
+         auxTexture_ = 0, viewsTexture_ = 0, columnTexture_ = 0, preTexture_ = 0;
+  std::optional<PreIntegrationTable> preTable_;  // the one uploaded to preTexture_
   glm::ivec2 raySize_{0}, auxSize_{0};
   int viewRows_ = 0, columnWidth_ = 0;  // sizes of the views and column textures
   GLint fixedViewLoc_ = -1;

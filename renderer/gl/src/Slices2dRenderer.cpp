@@ -357,6 +357,7 @@ GLuint Slices2dRenderer::countedDraw(const std::vector<WorldVertex>& verts, cons
 
 double Slices2dRenderer::draw(const FrameSetup& f) {
   const RenderSettings& s = *f.settings;
+  refusePreIntegration(s, "slices2d", "classifies each slice's fragments on their own, not pairs of slices");
   const Volume& vol = volume();
   const glm::dvec3 lo = f.boxMinVol, hi = f.boxMaxVol;
   if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z)) return 0.0;  // the crop box removes everything

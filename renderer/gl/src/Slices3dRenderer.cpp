@@ -801,6 +801,7 @@ void Slices3dRenderer::drawShells(const FrameSetup& f, Frame& fr, const Box& box
 
 double Slices3dRenderer::draw(const FrameSetup& f) {
   const RenderSettings& s = *f.settings;
+  refusePreIntegration(s, "slices3d", "classifies each plane's or shell's fragments on their own, not pairs of slices");
   const View& view = *f.view;
   if (!(f.boxMinVol.x < f.boxMaxVol.x && f.boxMinVol.y < f.boxMaxVol.y && f.boxMinVol.z < f.boxMaxVol.z))
     return 0.0;  // the crop box misses the volume

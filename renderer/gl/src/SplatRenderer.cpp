@@ -331,6 +331,7 @@ class SplatRenderer final : public GlVolumeRenderer {
 
 double SplatRenderer::draw(const FrameSetup& f) {
   const RenderSettings& st = *f.settings;
+  refusePreIntegration(st, "splat", "classifies voxels, not ray segments");
   if (st.splatRadiusVoxels > kMaxRadiusVoxels)
     throw SettingsError(concat("splat-radius: ", st.splatRadiusVoxels, " voxels is more than splat supports (",
                                kMaxRadiusVoxels, "): every voxel's quad would cover most of the image"));

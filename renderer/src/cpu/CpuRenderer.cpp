@@ -16,6 +16,7 @@
 #include "../RayInterval.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
+#include "slitview/renderer/PreIntegration.h"
 
 namespace slitview {
 
@@ -27,6 +28,11 @@ using cpu::RayBatch;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kTableEntries = 8192;
+// Pre-integration (settings.preIntegration): nodes per axis of the table
+// (PreIntegration.h; 4 MiB of floats), and the default where the setting
+// is unset (docs/rendering.md, "Pre-integration").
+constexpr int kPreTableNodes = 512;
+constexpr bool kPreIntegrationDefault = false;
 // Rows of pixels marched as one batch: the kernels refill lanes within a
 // batch, so a bigger batch leaves fewer lanes idle at its end.
 constexpr int kRowsPerBatch = 8;
@@ -83,6 +89,7 @@ struct Setup {
   double valueLo = 0.0, valueRange = 0.0;
   glm::dvec3 light{0.0, 0.0, 1.0};
   double gradientEpsilon = 0.0;
+  bool preIntegrated = false;  // composite through the pre-integration table: samples at segment ends
   // Empty-space skipping: samples outside this box (volume frame) lie in
   // skipped bricks, so rays start and end at its faces.
   std::optional<cpu::CpuVolume::Box> occupied;
@@ -210,7 +217,7 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
   const int count = static_cast<int>((rays_.size() + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes);
   resize(count);
   const RenderMode mode = s_.settings.mode;
-  const bool midpoints = mode == RenderMode::Composite || mode == RenderMode::AverageIntensity;
+  const bool midpoints = (mode == RenderMode::Composite && !s_.preIntegrated) || mode == RenderMode::AverageIntensity;
   RayBatch& b = batch_;
   for (std::size_t i = 0; i < rays_.size(); ++i) {
     const RayRecord& r = rays_[i];
@@ -707,10 +714,12 @@ class CpuRenderer final : public Renderer {
     volume_ = std::move(volume);
     prepared_.reset();
     table_.reset();
+    preTable_.reset();
   }
   void setTransferFunction(const TransferFunction& tf) override {
     tf_ = tf;
     table_.reset();
+    preTable_.reset();
   }
   RenderResult render(const View& view, const Scene& scene, const RenderSettings& settings,
                       const PixelMask& mask) override;
@@ -719,6 +728,9 @@ class CpuRenderer final : public Renderer {
  private:
   // Validates and prepares one render: the setup and the kernel parameters.
   void prepare(const Scene& scene, const RenderSettings& settings);
+  // The pre-integration table for this render's step (kept while the
+  // volume, transfer function and step stay), into the kernel parameters.
+  void preparePreIntegration(const RenderSettings& settings);
   // The shared path (RowSharer) over rows [0, height) of the columns;
   // returns the samples taken.
   double renderRows(const Scene& scene, const RowGeometry& geo, int height, const std::vector<RowColumn>& columns,
@@ -729,6 +741,7 @@ class CpuRenderer final : public Renderer {
   TransferFunction resolved_;
   std::optional<cpu::CpuVolume> prepared_;
   std::optional<cpu::CpuTable> table_;
+  std::optional<PreIntegrationTable> preTable_;
   Setup setup_;
   KernelParams kernel_;
 };
@@ -781,6 +794,7 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   }
   k.volume = prepared_->kernel();
   k.table = table_->kernel();
+  preparePreIntegration(settings);
   k.earlyTermination = settings.earlyTermination >= 1.0 ? std::numeric_limits<float>::infinity()
                                                         : static_cast<float>(settings.earlyTermination);
   k.isoValue = static_cast<float>(settings.isoValue);
@@ -804,6 +818,22 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   }
 }
 
+void CpuRenderer::preparePreIntegration(const RenderSettings& settings) {
+  Setup& s = setup_;
+  s.preIntegrated = settings.mode == RenderMode::Composite && settings.preIntegration.value_or(kPreIntegrationDefault);
+  if (!s.preIntegrated) return;
+  // Pre-integrated rays take the per-ray path (its segments' end samples;
+  // the shared path samples layer midpoints).
+  const Volume& vol = *volume_;
+  if (!preTable_ || preTable_->segmentMm() != s.stepMm)
+    preTable_.emplace(resolved_, vol.minValue, vol.maxValue, kPreTableNodes, s.stepMm);
+  cpu::KernelPreTable& t = kernel_.pre;
+  t.entries = &preTable_->floatEntries()[0].x;
+  t.lo = static_cast<float>(preTable_->lo());
+  t.scale = static_cast<float>((preTable_->size() - 1) / (preTable_->hi() - preTable_->lo()));
+  t.size = preTable_->size();
+}
+
 RenderResult CpuRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
                                  const PixelMask& mask) {
   auto start = std::chrono::steady_clock::now();
@@ -817,7 +847,7 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   RenderResult result;
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
-  if (settings.shareRowPlanes) {
+  if (settings.shareRowPlanes && !setup_.preIntegrated) {
     if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
       std::vector<RowColumn> columns(static_cast<std::size_t>(w));
       for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
@@ -874,7 +904,7 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
       out.depth[k] = ImageGray(w, h, std::numeric_limits<float>::infinity());
     }
   });
-  if (settings.shareRowPlanes) {
+  if (settings.shareRowPlanes && !setup_.preIntegrated) {
     if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
       // Each (view, column) once, in view order, with the images that show it.
       const int views = static_cast<int>(plan.views.size());

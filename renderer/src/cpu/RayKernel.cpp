@@ -313,6 +313,168 @@ void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skippe
   }
 }
 
+// The pre-integration table's bilinear lookup (KernelPreTable) for the
+// segment from value vf to value vb: taubar, and ehat where any lane of
+// `want` has taubar > 0 (else the colours are left unread).
+struct PreLookup {
+  VF taubar, er, eg, eb;
+  MF emits;
+};
+
+inline PreLookup preLookup(const KernelPreTable& t, VF vf, VF vb, MF want) {
+  const DF df;
+  const DI di;
+  const VF zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const VF lo = hn::Set(df, t.lo), scale = hn::Set(df, t.scale);
+  const VF top = hn::Set(df, static_cast<float>(t.size - 1)), topCell = hn::Set(df, static_cast<float>(t.size - 2));
+  const VF uf = hn::Min(hn::Max(hn::Mul(hn::Sub(vf, lo), scale), zero), top);
+  const VF ub = hn::Min(hn::Max(hn::Mul(hn::Sub(vb, lo), scale), zero), top);
+  const VF f0 = hn::Min(hn::Floor(uf), topCell), b0 = hn::Min(hn::Floor(ub), topCell);
+  const VF wf = hn::Sub(uf, f0), wb = hn::Sub(ub, b0);
+  const VI row = hn::Set(di, 4 * t.size);
+  const VI i00 = hn::Add(hn::Mul(hn::ConvertTo(di, f0), row), hn::ShiftLeft<2>(hn::ConvertTo(di, b0)));
+  const VI i01 = hn::Add(i00, hn::Set(di, 4)), i10 = hn::Add(i00, row), i11 = hn::Add(i10, hn::Set(di, 4));
+  const VF w00 = hn::Mul(hn::Sub(one, wf), hn::Sub(one, wb)), w01 = hn::Mul(hn::Sub(one, wf), wb);
+  const VF w10 = hn::Mul(wf, hn::Sub(one, wb)), w11 = hn::Mul(wf, wb);
+  auto bilinear = [&](int c) {
+    const VI o = hn::Set(di, c);
+    const float* e = t.entries;
+    return hn::MulAdd(w00, hn::GatherIndex(df, e, hn::Add(i00, o)),
+                      hn::MulAdd(w01, hn::GatherIndex(df, e, hn::Add(i01, o)),
+                                 hn::MulAdd(w10, hn::GatherIndex(df, e, hn::Add(i10, o)),
+                                            hn::Mul(w11, hn::GatherIndex(df, e, hn::Add(i11, o))))));
+  };
+  PreLookup out;
+  out.taubar = bilinear(0);
+  out.emits = hn::And(want, hn::Gt(out.taubar, zero));
+  out.er = out.eg = out.eb = zero;
+  if (!hn::AllFalse(df, out.emits)) out.er = bilinear(1), out.eg = bilinear(2), out.eb = bilinear(3);
+  return out;
+}
+
+// compositeBatch with pre-integrated classification (KernelPreTable): each
+// lane keeps its segment's front value; sample k is segment k's front. A
+// lane whose front lies in a skippable brick moves its front to the last
+// sample inside that brick (the segments before it lie inside the brick:
+// both ends in the brick's value range, hence so is every value between)
+// and samples the new front again. Shading: the colour per unit opacity,
+// shaded with the gradient at the segment's midpoint.
+void compositeBatchPreIntegrated(const KernelParams& prm, const Sampler& sample, const Skipper& skipper,
+                                 const RayBatch& b) {
+  const DF df;
+  const DI di;
+  constexpr int kMax = kMaxLanes;
+  const int lanes = static_cast<int>(hn::Lanes(df));
+  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF stopAt = hn::Set(df, prm.earlyTermination);
+  const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const bool shading = prm.shading.enabled;
+  const VF shadingExtra = hn::Set(df, 6.0f);
+
+  VF baseX = zero, baseY = zero, baseZ = zero, stepX = zero, stepY = zero, stepZ = zero, first = zero, samples = zero;
+  VF h = zero, start = zero, vx = zero, vy = zero, vz = zero, hx = zero, hy = zero, hz = zero;
+  VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero, front = zero;
+  VI ray = hn::Set(di, -1);
+  MF active = hn::FirstN(df, 0);
+  int next = 0;
+  alignas(64) std::int32_t rayOf[kMax];
+  alignas(64) float out[6][kMax];
+  auto at = [&](VF kk, VF& x, VF& y, VF& z) {
+    x = hn::MulAdd(kk, stepX, baseX), y = hn::MulAdd(kk, stepY, baseY), z = hn::MulAdd(kk, stepZ, baseZ);
+  };
+  for (;;) {
+    const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
+    const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
+    if (refill) {
+      hn::Store(ray, di, rayOf);
+      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
+      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
+      alignas(64) float wasActive[kMax];
+      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
+      for (int i = 0; i < lanes; ++i) {
+        if (wasActive[i] != 0.0f) continue;
+        if (const int j = rayOf[i]; j >= 0) {
+          b.r[j] = out[0][i], b.g[j] = out[1][i], b.b[j] = out[2][i];
+          b.a[j] = out[3][i], b.depth[j] = out[4][i], b.taken[j] = out[5][i];
+        }
+        rayOf[i] = next < b.count ? next++ : -1;
+      }
+      const VI newRay = hn::Load(di, rayOf);
+      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
+      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
+      ray = newRay;
+      const VI j = hn::Max(ray, hn::Zero(di));
+      auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, j), v); };
+      load(baseX, b.baseX), load(baseY, b.baseY), load(baseZ, b.baseZ);
+      load(stepX, b.stepX), load(stepY, b.stepY), load(stepZ, b.stepZ);
+      load(first, b.first), load(samples, b.samples), load(h, b.stepMm), load(start, b.startMm);
+      if (shading) {
+        load(vx, b.viewX), load(vy, b.viewY), load(vz, b.viewZ);
+        load(hx, b.halfX), load(hy, b.halfY), load(hz, b.halfZ);
+      }
+      r = hn::IfThenElseZero(hn::Not(fresh), r), g = hn::IfThenElseZero(hn::Not(fresh), g);
+      bl = hn::IfThenElseZero(hn::Not(fresh), bl), alpha = hn::IfThenElseZero(hn::Not(fresh), alpha);
+      taken = hn::IfThenElseZero(hn::Not(fresh), taken), k = hn::IfThenElse(fresh, first, k);
+      depth = hn::IfThenElse(fresh, inf, depth);
+      // A segment needs two samples: rays with fewer end at once.
+      const MF starts = hn::And(fresh, hn::Lt(hn::Add(k, one), samples));
+      if (!hn::AllFalse(df, starts)) {
+        VF x, y, z;
+        at(k, x, y, z);
+        front = hn::IfThenElse(starts, sample(x, y, z), front);
+        taken = hn::Add(taken, hn::IfThenElseZero(starts, one));
+      }
+      active = hn::Or(active, starts);
+      continue;
+    }
+
+    VF x, y, z;
+    if (skipper.enabled()) {
+      at(k, x, y, z);
+      const VF moved = hn::Sub(skipper.skip(k, x, y, z, stepX, stepY, stepZ, active), one);
+      const MF jumped = hn::And(active, hn::Gt(moved, k));
+      if (!hn::AllFalse(df, jumped)) {
+        k = hn::IfThenElse(jumped, moved, k);
+        active = hn::And(active, hn::Lt(hn::Add(k, one), samples));
+        const MF again = hn::And(jumped, active);
+        at(k, x, y, z);
+        front = hn::IfThenElse(again, sample(x, y, z), front);
+        taken = hn::Add(taken, hn::IfThenElseZero(again, one));
+      }
+    }
+    const VF kb = hn::Add(k, one);
+    at(kb, x, y, z);
+    const VF back = sample(x, y, z);
+    taken = hn::Add(taken, hn::IfThenElseZero(active, one));
+    const PreLookup seg = preLookup(prm.pre, front, back, active);
+    if (!hn::AllFalse(df, seg.emits)) {
+      const VF safe = hn::IfThenElse(seg.emits, seg.taubar, one);
+      VF cr = hn::Div(seg.er, safe), cg = hn::Div(seg.eg, safe), cb = hn::Div(seg.eb, safe);
+      if (shading) {
+        VF mx, my, mz;
+        at(hn::Add(k, half), mx, my, mz);
+        shade(prm.shading, sample, mx, my, mz, vx, vy, vz, hx, hy, hz, cr, cg, cb);
+        taken = hn::Add(taken, hn::IfThenElseZero(seg.emits, shadingExtra));
+      }
+      const VF a = hn::IfThenElseZero(seg.emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(seg.taubar, h)))));
+      const VF trans = hn::Sub(one, alpha);
+      const VF w = hn::Mul(trans, a);
+      const MF crosses = hn::And(hn::And(seg.emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
+      if (!hn::AllFalse(df, crosses)) {
+        // Where inside the segment the opacity reaches 0.5, at its mean extinction.
+        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
+                             hn::IfThenElse(crosses, seg.taubar, one));
+        depth = hn::IfThenElse(crosses, hn::Add(hn::MulAdd(k, h, start), hn::Min(hn::Max(u, zero), h)), depth);
+      }
+      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
+      alpha = hn::Add(alpha, w);
+    }
+    front = back;
+    k = kb;
+    active = hn::And(active, hn::And(hn::Lt(hn::Add(k, one), samples), hn::Lt(alpha, stopAt)));
+  }
+}
+
 // Maximum / minimum (sign -1) intensity: the extreme sample and its index
 // (the first of equal ones); average: the mean.
 void intensityPacket(const KernelParams& prm, const Sampler& sample, const RayBatch& b, int first) {
@@ -636,7 +798,10 @@ void MarchRays(const KernelParams& prm, const RayBatch& b) {
   const Sampler sample(prm.volume);
   const Skipper skipper(prm.bricks);
   if (prm.mode == KernelMode::Composite) {
-    compositeBatch(prm, sample, skipper, b);
+    if (prm.pre.entries != nullptr)
+      compositeBatchPreIntegrated(prm, sample, skipper, b);
+    else
+      compositeBatch(prm, sample, skipper, b);
     return;
   }
   const int lanes = static_cast<int>(hn::Lanes(DF()));

@@ -48,6 +48,19 @@ struct KernelTable {
   int last = 0;
 };
 
+// Pre-integration (composite with settings.preIntegration): the table of
+// PreIntegration.h, `size` x `size` nodes of (taubar per mm, ehat r, g, b),
+// node (front i, back j) at entries + 4 (i size + j); value v sits at node
+// coordinate (v - lo) * scale, clamped to [0, size - 1], and lookups are
+// bilinear. Null entries: post-classification (the sample at each
+// segment's midpoint through KernelTable). With a table, sample k lies at
+// segment k's front and segment k runs from sample k to sample k + 1.
+struct KernelPreTable {
+  const float* entries = nullptr;
+  float lo = 0.0f, scale = 0.0f;
+  int size = 0;
+};
+
 // Shading (Renderer.h's model) for composite with settings.shading.
 struct KernelShading {
   bool enabled = false;
@@ -64,6 +77,7 @@ struct KernelParams {
   KernelBricks bricks;
   KernelTable table;
   KernelShading shading;
+  KernelPreTable pre;  // composite: pre-integrated when entries is set
   float earlyTermination = 2.0f;  // composite: stop at this accumulated opacity
   float isoValue = 0.0f;
 };

@@ -87,6 +87,15 @@ struct RenderSettings {
   // earlyTermination apply, as in the methods it is compared with step for
   // step). Off by default: the reference is the converged one.
   bool referenceFixedStep = false;
+  // Pre-integrated classification (raycast, cpu; composite mode): each
+  // step segment is classified from its front and back samples through a
+  // pre-integration table (PreIntegration.h: exact opacity for any segment
+  // length, colour exact at the table's length, the step) instead of by
+  // one sample at its midpoint. Unset: the method's default (cpu and
+  // raycast: off, docs/rendering.md "Pre-integration" has the measurements).
+  // The reference, slices2d, slices3d and splat refuse true (SettingsError
+  // naming pre-integration); the other modes ignore it.
+  std::optional<bool> preIntegration;
   // Throws SettingsError naming the setting when a value cannot be honoured.
   void validate() const;
 };
