@@ -10,6 +10,8 @@ into OUT_DIR/charts/:
                         each method's Pareto front drawn (one panel per scene)
     convergence.png     RMSE against sampling spacing, log-log, with the fitted
                         order per method
+    orders.png          the orders part: RMSE against the step (in voxels) per
+                        method and setting, log-log, with the fitted order
     sweep_angle.png     error against the volume's rotation about the vertical axis
     sweep_tf.png        error against the width of a narrowing opacity peak
     sweep_distance.png  error against camera distance
@@ -168,6 +170,41 @@ def convergence(record, out):
         ax.grid(True, which="both", alpha=0.25)
         ax.legend(fontsize=7)
     save(fig, out, "convergence.png")
+
+
+def orders(record, out):
+    o = record.get("orders", {})
+    series = o.get("series", [])
+    if not series:
+        return
+    scenes = []
+    for s in series:
+        if s["scene"] not in scenes:
+            scenes.append(s["scene"])
+    dashes = {"pre-integrated": "-", "post-classified": "--", "fixed step": ":"}
+    fig, axes = plt.subplots(1, len(scenes), figsize=(6.0 * len(scenes), 4.6), squeeze=False)
+    for ax, scene in zip(axes[0], scenes):
+        for s in [s for s in series if s["scene"] == scene]:
+            pts = sorted([p for p in s["points"] if positive(p["rmse"])], key=lambda p: p["step_voxels"])
+            if not pts:
+                continue
+            colour, marker = style(s["series"])
+            ls = next((v for k, v in dashes.items() if k in s["series"]), "-")
+            order = s.get("order")
+            lab = s["series"] + (" (order %.2f)" % order if order is not None else "")
+            ax.plot([p["step_voxels"] for p in pts], [p["rmse"] for p in pts], marker=marker, c=colour, ls=ls,
+                    mfc="none" if "post" in s["series"] else colour, label=lab)
+        ax.axhline(o.get("fit_floor_rmse", 1e-4), c="#999999", lw=0.8, ls=":")
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel("step, voxels (the volume's smallest spacing)")
+        ax.set_ylabel("RMSE against the converged reference")
+        label = {"ct-head": "CT head", "phantom": "Shepp-Logan phantom"}.get(scene, scene)
+        ax.set_title("%s, %d hybrid views of %d x %d\norder fitted above the dotted floor (10x the reference's "
+                     "tolerance)" % (label, o.get("views", 0), o.get("size_px", 0), o.get("size_px", 0)), fontsize=8.5)
+        ax.grid(True, which="both", alpha=0.25)
+        ax.legend(fontsize=7)
+    save(fig, out, "orders.png")
 
 
 def sweep_chart(record, out, key, xkey, xlabel, title, name, logx=False, invert=False):
@@ -366,6 +403,20 @@ def summary(record, base):
             lines.append("| %s | %s | %s | %s |" % (c["scene"], c["method"], "-" if o is None else "%.2f" % o,
                                                     "-" if x is None else "%.2f" % x))
         lines.append("")
+    o = record.get("orders", {})
+    if o.get("series"):
+        lines += ["## Observed orders (the orders part)", "", "%d hybrid views of %d x %d against the converged "
+                  "reference (tolerance %g); the step halved from 2 voxels until the RMSE reaches %g." % (
+                      o["views"], o["size_px"], o["size_px"], o["reference_tolerance"], o["fit_floor_rmse"]), "",
+                  "| scene | series | order | steps fitted (voxels) | RMSE at 1 voxel |", "|---|---|---|---|---|"]
+        for s in o["series"]:
+            fit = [p for p in s["points"] if p["fitted"]]
+            one = [p for p in s["points"] if abs(p["step_voxels"] - 1.0) < 1e-6]
+            lines.append("| %s | %s | %s | %s | %s |" % (
+                s["scene"], s["series"], "-" if s.get("order") is None else "%.2f" % s["order"],
+                ("%g to %g" % (fit[-1]["step_voxels"], fit[0]["step_voxels"])) if fit else "-",
+                fmt_e(one[0]["rmse"]) if one else "-"))
+        lines.append("")
     v = record.get("vtk", {})
     if v.get("status") == "ok":
         lines += ["## VTK", "", "%d %s views of %d x %d, CT head, VTK %s. Ratio = slitview time / VTK time per "
@@ -418,6 +469,7 @@ def main():
     os.makedirs(out, exist_ok=True)
     time_vs_error(record, out)
     convergence(record, out)
+    orders(record, out)
     sweep_chart(record, out, "angle", "angle_deg", "rotation of the volume about the vertical axis, degrees",
                 "Error against view angle: CT head, one pinhole view from the design eye", "sweep_angle.png")
     sweep_chart(record, out, "tf", "peak_width_hu",

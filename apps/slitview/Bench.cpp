@@ -15,6 +15,7 @@
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Phantom.h"
 #include "slitview/renderer/PhantomOracle.h"
+#include "slitview/renderer/ReferenceCache.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace slitview::app::bench {
@@ -74,7 +75,8 @@ nlohmann::json settingsJson(const RenderSettings& s) {
           {"empty_space_skipping", s.emptySpaceSkipping},
           {"opacity_correction", s.opacityCorrection},
           {"slice_interpolation", s.sliceInterpolation},
-          {"emission_only", s.emissionOnly}};
+          {"emission_only", s.emissionOnly},
+          {"pre_integration", s.preIntegration ? nlohmann::json(*s.preIntegration) : nlohmann::json("default")}};
 }
 
 Renderers::Renderers(const std::string& glBackend) {
@@ -169,6 +171,27 @@ RenderSettings referenceSettings() {
   RenderSettings s;
   s.earlyTermination = 2.0;  // off: the ground truth composites every segment
   return s;
+}
+
+ReferenceFrame referenceFrame(const SweepContext& c, const BenchScene& s, const std::vector<const View*>& views,
+                              const RenderSettings& settings) {
+  fs::path dir = c.referenceCache.empty() ? c.out / "reference-cache" : c.referenceCache;
+  ReferenceImages cached = cachedReferenceImages(dir, s.volume, s.tf, views, s.scene, settings);
+  ReferenceFrame f;
+  f.fromCache = cached.fromCache;
+  f.key = cached.key;
+  Timing& t = f.run.timing;
+  for (const RenderStats& st : cached.stats) {
+    f.seconds += st.seconds;
+    t.samples += st.samples;
+    t.pixels += st.pixels;
+  }
+  t.reps = 1;
+  t.frameS = {f.seconds};
+  t.medianS = t.minS = f.seconds;
+  t.viewMinS = f.seconds / std::max<std::size_t>(1, views.size());
+  f.run.images = std::move(cached.images);
+  return f;
 }
 
 std::vector<ImageRGBA> exactImages(const BenchScene& s, const std::vector<const View*>& views) {

@@ -168,7 +168,25 @@ struct SweepContext {
   Renderers& renderers;
   const fs::path& out;
   nlohmann::json& record;  // bench.json: each sweep adds its section
+  // Where the converged reference's images are kept between runs
+  // (ReferenceCache.h; --reference-cache, default OUT/reference-cache).
+  fs::path referenceCache{};
 };
+
+// The reference's images of the views with `settings` (the converged
+// reference unless settings.referenceFixedStep), read from c.referenceCache
+// when a run with the same inputs stored them (volume, transfer function,
+// views, scene and the reference's settings: ReferenceCache.h), else
+// rendered once and stored. run.timing is the original render's (one
+// repetition, seconds from its stats).
+struct ReferenceFrame {
+  FrameRun run;
+  bool fromCache = false;
+  std::string key;
+  double seconds = 0.0;  // the original render's, the whole frame
+};
+ReferenceFrame referenceFrame(const SweepContext& c, const BenchScene& s, const std::vector<const View*>& views,
+                              const RenderSettings& settings);
 void sweepAngle(SweepContext& c);
 void sweepTransferFunction(SweepContext& c);
 void sweepDistance(SweepContext& c);
@@ -176,6 +194,9 @@ void sweepSlitGeometry(SweepContext& c);
 // The frames part (BenchFrames.cpp): 1, 16, 48 views and R frames per
 // method, threads, samples/s against the trilinear peak, memory per preset.
 void sweepFrames(SweepContext& c);
+// The orders part (BenchOrders.cpp): the step refined by 2 per method and
+// setting, the observed order of convergence against the converged reference.
+void sweepOrders(SweepContext& c);
 
 // --- the peer (BenchPeer.cpp) ---------------------------------------------------
 struct PeerRequest {

@@ -44,7 +44,19 @@ struct BenchArgs {
   std::string python = "/usr/bin/python3";
   std::string gl;
   int size = 0;
+  std::string referenceCache;  // empty: OUT/reference-cache
+  std::string methods, scenes;  // main sweep: only these (comma-separated; empty: all)
+  std::set<std::string> given;  // givenOptions
 };
+
+bool listed(const std::string& list, const std::string& item) {
+  if (list.empty()) return true;
+  std::stringstream ss(list);
+  std::string x;
+  while (std::getline(ss, x, ','))
+    if (x == item) return true;
+  return false;
+}
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -171,6 +183,26 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
       r.stepMm = 4 * base;
       r.emptySpaceSkipping = false;
     });
+  // Row-plane sharing off (every ray on its own), ET off: its own series.
+  for (double f : q ? D{4} : D{1, 2, 4, 8}) {
+    add("cpu", concat("step x", f, ", per ray, ET off"), "row_sharing", 0, [&](RenderSettings& r) {
+      r.stepMm = f * base;
+      r.earlyTermination = 2.0;
+      r.shareRowPlanes = false;
+    });
+    out.back().series = "cpu, per ray, ET off";
+  }
+  // Pre-integrated classification (cpu and raycast), ET off: its own
+  // convergence series per method (x4 = a 1-voxel step).
+  for (const char* method : {"cpu", "raycast"})
+    for (double f : q ? D{4} : s.phantom ? D{2, 4, 8} : D{1, 2, 4, 8, 16}) {
+      add(method, concat("step x", f, ", pre-integrated, ET off"), "pre_integration", 1, [&](RenderSettings& r) {
+        r.stepMm = f * base;
+        r.earlyTermination = 2.0;
+        r.preIntegration = true;
+      });
+      out.back().series = concat(method, ", pre-integrated, ET off");
+    }
   // slices2d: slice counts; opacity correction and slice interpolation off at 64.
   for (int n : q ? I{0, 16} : full ? I{256, 128, 64, 32} : I{128, 64})
     add("slices2d", n == 0 ? "default" : concat(n, " slices"), n == 0 ? "default" : "slices", n,
@@ -350,22 +382,32 @@ int runBench(const BenchArgs& a) {
   auto start = std::chrono::steady_clock::now();
   Plan plan = makePlan(a.quick);
   if (a.size > 0) plan.frameSize = plan.vtkFrameSize = a.size;
-  std::set<std::string> parts{"main", "frames", "angle", "tf", "distance", "slits", "vtk", "charts"};
+  std::set<std::string> parts{"main", "frames", "orders", "angle", "tf", "distance", "slits", "vtk", "charts"};
   if (!a.only.empty()) {
     std::set<std::string> chosen;
     std::stringstream ss(a.only);
     std::string item;
     while (std::getline(ss, item, ',')) {
       if (!parts.count(item))
-        throw SettingsError(concat("--only: unknown part '", item, "' (main, frames, angle, tf, distance, slits, vtk, charts)"));
+        throw SettingsError(
+            concat("--only: unknown part '", item, "' (main, frames, orders, angle, tf, distance, slits, vtk, charts)"));
       chosen.insert(item);
     }
     parts = chosen;
   }
+  if (a.vtk && a.noVtk) throw SettingsError("--no-vtk: contradicts --vtk; give one of the two");
+  if (a.noVtk && !parts.count("vtk"))
+    throw SettingsError("--no-vtk: has no effect with --only " + a.only + " (it leaves out the vtk part)");
   if (a.noVtk) parts.erase("vtk");
   if (a.vtk) parts.insert("vtk");
-  fs::path out(a.out);
-  fs::create_directories(out);
+  if (!parts.count("vtk") && !parts.count("charts"))
+    for (const char* o : {"--python", "--scripts-dir"})
+      if (a.given.count(o))
+        throw SettingsError(concat(o, ": has no effect without the vtk or charts parts (they run the Python scripts)"));
+  if (!parts.count("main"))
+    for (const char* o : {"--methods", "--scenes"})
+      if (a.given.count(o)) throw SettingsError(concat(o, ": has no effect without the main part (it narrows its sweep)"));
+  fs::path out = prepareOutputDir(a.out, "--out");
   Renderers renderers(a.gl);
   nlohmann::json record;
   record["command"] = a.quick ? "slitview bench --quick" : "slitview bench";
@@ -377,10 +419,12 @@ int runBench(const BenchArgs& a) {
   record["sweeps"] = nlohmann::json::object();
   record["timings_s"] = nlohmann::json::object();
   SweepContext ctx{plan, renderers, out, record};
+  ctx.referenceCache = a.referenceCache.empty() ? out / "reference-cache" : fs::path(a.referenceCache);
+  record["reference_cache"] = ctx.referenceCache.string();
   fs::path scripts = scriptsDir(a);
   auto writeRecord = [&] {
     record["timings_s"]["total"] = since(start);
-    std::ofstream(out / "bench.json") << record.dump(1) << "\n";
+    writeTextFile(out / "bench.json", record.dump(1) + "\n");
   };
 
   std::vector<Row> rows;
@@ -394,6 +438,7 @@ int runBench(const BenchArgs& a) {
     for (const auto& v : viewOwners) views.push_back(v.get());
     const View& centre = *views[views.size() / 2];
     for (const std::string id : {"ct-head", "phantom"}) {
+      if (!listed(a.scenes, id)) continue;
       BenchScene s = loadScene(id, plan.phantomVoxels, g);
       say("main sweep: %s (%s, %d^3 voxels max), %d hybrid views of %dx%d", s.label.c_str(), s.tfName.c_str(),
           std::max({s.volume->dims.x, s.volume->dims.y, s.volume->dims.z}), plan.views, plan.frameSize,
@@ -401,9 +446,12 @@ int runBench(const BenchArgs& a) {
       // The baseline: the converged reference (every channel to its tolerance, 1e-4).
       Config refConfig{"reference", "default (baseline)", "default", 0.5 * defaultStepMm(*s.volume, s.scene),
                        referenceSettings()};
-      // One repetition: the converged reference is the yardstick, not a contender.
-      FrameRun ref = measureFrame(renderers.get("reference", s), views, s.scene, refConfig.settings, 1,
-                                  plan.repBudgetS, false);
+      // One repetition, computed once per scene and kept in the reference
+      // cache: the converged reference is the yardstick, not a contender.
+      ReferenceFrame cachedRef = referenceFrame(ctx, s, views, refConfig.settings);
+      const FrameRun& ref = cachedRef.run;
+      say("  reference %s (%s, %.1f s when rendered)", cachedRef.fromCache ? "from the cache" : "rendered and cached",
+          cachedRef.key.c_str(), cachedRef.seconds);
       std::vector<ImageRGBA> exact;
       if (s.phantom) exact = exactImages(s, views);
       auto addRow = [&](const Config& c, const FrameRun& run, bool baseline) {
@@ -422,6 +470,7 @@ int runBench(const BenchArgs& a) {
       };
       addRow(refConfig, ref, true);
       for (const Config& c : mainConfigs(plan, s)) {
+        if (!listed(a.methods, c.method)) continue;
         FrameRun run = measureFrame(renderers.get(c.method, s), views, s.scene, c.settings, plan.maxReps,
                                     plan.repBudgetS);
         addRow(c, run, false);
@@ -473,7 +522,8 @@ int runBench(const BenchArgs& a) {
       };
       for (const std::string scene : {"ct-head", "phantom"})
         for (const std::string method :
-             {"reference", "raycast", "raycast, ET off", "cpu, ET off", "slices2d", "slices3d"}) {
+             {"reference", "raycast", "raycast, ET off", "cpu, ET off", "raycast, pre-integrated, ET off",
+              "cpu, pre-integrated, ET off", "slices2d", "slices3d"}) {
           std::vector<std::pair<double, double>> pts, ptsExact;
           std::vector<const Row*> used;
           // The reference's own step: a method sampling there (raycast's
@@ -563,6 +613,13 @@ int runBench(const BenchArgs& a) {
     say("frames: what a multiview frame costs");
     sweepFrames(ctx);
     record["timings_s"]["frames"] = since(t0);
+    writeRecord();
+  }
+  if (parts.count("orders")) {
+    auto t0 = std::chrono::steady_clock::now();
+    say("orders: observed order of convergence in the step");
+    sweepOrders(ctx);
+    record["timings_s"]["orders"] = since(t0);
     writeRecord();
   }
   if (parts.count("angle")) {
@@ -656,12 +713,20 @@ void addBenchCommand(CLI::App& app, Action& action) {
   cmd->add_option("--out", a->out, "output folder")->capture_default_str();
   cmd->add_flag("--vtk", a->vtk, "run the VTK peer (the default when python3-vtk9 is installed)");
   cmd->add_flag("--no-vtk", a->noVtk, "leave the VTK peer out");
-  cmd->add_option("--only", a->only, "comma-separated parts: main, frames, angle, tf, distance, slits, vtk, charts");
+  cmd->add_option("--only", a->only,
+                  "comma-separated parts: main, frames, orders, angle, tf, distance, slits, vtk, charts");
+  cmd->add_option("--methods", a->methods, "main sweep: only these methods (comma-separated; default all)");
+  cmd->add_option("--scenes", a->scenes, "main sweep: only these scenes, ct-head and/or phantom (default both)");
+  cmd->add_option("--reference-cache", a->referenceCache,
+                  "folder of the converged reference's cached images (default: OUT/reference-cache)");
   cmd->add_option("--size", a->size, "view size of the main frame and the peer (pixels, square)");
   cmd->add_option("--scripts-dir", a->scriptsDir, "where bench_charts.py and vtk_peer.py are (default: the source tree's scripts/)");
   cmd->add_option("--python", a->python, "the Python with matplotlib (and VTK)")->capture_default_str();
   cmd->add_option("--gl", a->gl, "GL backend: osmesa, egl or glfw (default $SLITVIEW_GL or osmesa)");
-  cmd->callback([a, &action] { action = [a] { return runBench(*a); }; });
+  cmd->callback([a, &action, cmd] {
+    a->given = givenOptions(*cmd);
+    action = [a] { return runBench(*a); };
+  });
 }
 
 }  // namespace slitview::app
