@@ -9,7 +9,7 @@
 
 namespace slitview::simulator {
 
-ImageRGBA topView(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes, const TopViewOptions& o) {
+TopViewLayout topViewLayout(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes, const TopViewOptions& o) {
   g.validate();
   if (eyes.empty()) throw SettingsError("top view: no eye");
   for (const auto& e : eyes) checkEye(g, e);
@@ -17,7 +17,7 @@ ImageRGBA topView(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes,
   const double W = g.screenWidthMm, D = g.shutterDistanceMm, V = g.viewingDistanceMm;
   const int R = g.regions;
   const int nE = static_cast<int>(eyes.size());
-  const double margin = 12.0;
+  TopViewLayout L;
 
   // Horizontal extent: the screen and the eyes, padded.
   double xmin = -0.5 * W, xmax = 0.5 * W, zmax = V;
@@ -36,22 +36,35 @@ ImageRGBA topView(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes,
     if (k < W) zmax = std::max(zmax, std::min(V * W / (W - k), 2.0 * zmax));
   }
   zmax *= 1.04;
-  const double sx = (o.width - 2.0 * margin) / (xmax - xmin);
+  L.xmin = xmin;
+  L.xmax = xmax;
+  L.sx = (o.width - 2.0 * L.margin) / (xmax - xmin);
 
   // Vertical layout: phase band, per-eye screen bars, then z = 0 downwards.
-  const int rowH = std::clamp(96 / R, 3, 10);
-  const int rowGap = rowH < 6 ? 1 : 2;
-  const double bandTop = margin;
-  const double bandH = R * (rowH + rowGap);
-  const double barH = 5.0;
-  const double screenY = bandTop + bandH + 4.0 + nE * (barH + 1.0);
-  double hz = std::min(zmax * sx, o.maxAspect * o.width - screenY - margin);
+  L.rowH = std::clamp(96 / R, 3, 10);
+  L.rowGap = L.rowH < 6 ? 1 : 2;
+  L.bandTop = L.margin;
+  const double bandH = R * (L.rowH + L.rowGap);
+  L.screenY = L.bandTop + bandH + 4.0 + nE * (L.barH + 1.0);
+  double hz = std::min(zmax * L.sx, o.maxAspect * o.width - L.screenY - L.margin);
   hz = std::max(hz, 60.0);
-  const double sz = hz / zmax;
-  const int height = static_cast<int>(std::ceil(screenY + hz + margin));
+  L.sz = hz / zmax;
+  L.width = o.width;
+  L.height = static_cast<int>(std::ceil(L.screenY + hz + L.margin));
+  return L;
+}
 
-  auto px = [&](double x) { return margin + (x - xmin) * sx; };
-  auto py = [&](double z) { return screenY + z * sz; };
+ImageRGBA topView(const DisplayGeometry& g, const std::vector<glm::dvec3>& eyes, const TopViewOptions& o) {
+  const TopViewLayout L = topViewLayout(g, eyes, o);
+  const double W = g.screenWidthMm, D = g.shutterDistanceMm, V = g.viewingDistanceMm;
+  const int R = g.regions;
+  const int nE = static_cast<int>(eyes.size());
+  const double margin = L.margin, xmin = L.xmin, sx = L.sx, sz = L.sz, screenY = L.screenY, bandTop = L.bandTop,
+               barH = L.barH, xmax = L.xmax;
+  const int rowH = L.rowH, rowGap = L.rowGap, height = L.height;
+
+  auto px = [&](double x) { return L.px(x); };
+  auto py = [&](double z) { return L.py(z); };
   auto col = [](glm::vec3 c, float a = 1.0f) { return glm::vec4(c, a); };
 
   ImageRGBA im(o.width, height, glm::vec4(0.07f, 0.07f, 0.09f, 1.0f));

@@ -7,7 +7,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "slitview/gl/GlApi.h"
 #include "slitview/gl/GlContext.h"
@@ -192,6 +194,37 @@ TEST(GlContext, LiveContextsOfBothBackendsSwitchWithMakeCurrent) {
     }
   a.reset();  // not current (b is): the table stays b's
   EXPECT_EQ(glApiOwner(), b.get());
+  renderGradientAndCheck();
+}
+
+// The function table is per thread (GlApi.h): a context made, used and
+// destroyed on another thread leaves this thread's table and context alone
+// (the viewer's render lanes next to its window).
+TEST(GlContext, EachThreadHasItsOwnFunctionTable) {
+  auto a = GlContext::create(Backend::OSMesa);
+  ASSERT_EQ(glApiOwner(), a.get());
+  const void* mine = reinterpret_cast<const void*>(glClear);
+  bool otherOk = false;
+  std::string otherError;
+  std::thread other([&] {
+    try {
+      if (glApiOwner() != nullptr || glClear != nullptr) throw std::runtime_error("a new thread's table is not empty");
+      for (Backend b : {Backend::EGL, Backend::OSMesa}) {
+        auto c = GlContext::create(b);
+        if (glApiOwner() != c.get()) throw std::runtime_error("not loaded from the thread's context");
+        renderQuadAndCheck();
+        renderGradientAndCheck();
+      }
+      otherOk = glApiOwner() == nullptr && !::testing::Test::HasFailure();
+    } catch (const std::exception& e) {
+      otherError = e.what();
+    }
+  });
+  other.join();
+  EXPECT_TRUE(otherOk) << otherError;
+  EXPECT_EQ(glApiOwner(), a.get()) << "the other thread's contexts took this thread's table";
+  EXPECT_EQ(reinterpret_cast<const void*>(glClear), mine);
+  renderQuadAndCheck();
   renderGradientAndCheck();
 }
 

@@ -406,6 +406,37 @@ TEST(EyeView, TopViewStereoAndSweep) {
   EXPECT_EQ(sheet.height, 4 + 2 * 79);
 }
 
+TEST(EyeView, TopViewLayoutIsWhereTheDiagramDraws) {
+  // The layout the viewer maps the mouse with (topViewLayout) is the one
+  // topView draws with: same size, the eyes' white discs centred at
+  // toPixel(eye) (one eye farther than V, a stereo pair at V), and xAt / zAt
+  // invert toPixel.
+  DisplayGeometry g = preset("desktop-48");
+  for (const std::vector<glm::dvec3>& eyes : {std::vector<glm::dvec3>{{40, 0, 700}},
+                                              std::vector<glm::dvec3>{{-32, 0, 600}, {32, 0, 600}}}) {
+    TopViewOptions o;
+    o.width = 640;
+    ImageRGBA top = topView(g, eyes, o);
+    TopViewLayout L = topViewLayout(g, eyes, o);
+    EXPECT_EQ(L.width, top.width);
+    EXPECT_EQ(L.height, top.height);
+    for (const auto& e : eyes) {
+      glm::dvec2 p = L.toPixel(e.x, e.z);
+      EXPECT_NEAR(L.xAt(p.x), e.x, 1e-9);
+      EXPECT_NEAR(L.zAt(p.y), e.z, 1e-9);
+      const int cx = static_cast<int>(std::floor(p.x)), cy = static_cast<int>(std::floor(p.y));
+      auto white = [&](int x, int y) {
+        glm::vec4 c = top.at(x, y);
+        return c.r > 0.95f && c.g > 0.95f && c.b > 0.95f;
+      };
+      // The white disc (radius 4.5 px) around toPixel(eye); nothing white 10 px away.
+      EXPECT_TRUE(white(cx, cy)) << "eye " << e.x;
+      for (auto [dx, dy] : {std::pair{3, 0}, {-3, 0}, {0, 3}, {0, -3}}) EXPECT_TRUE(white(cx + dx, cy + dy)) << "eye " << e.x;
+      for (auto [dx, dy] : {std::pair{10, 0}, {-10, 0}, {0, 10}, {0, -10}}) EXPECT_FALSE(white(cx + dx, cy + dy)) << "eye " << e.x;
+    }
+  }
+}
+
 TEST(EyeViews, APupilSpreadsEachIntervalEdgeOverItsBlurWidth) {
   // A pupil of diameter d at distance e_z sees each slit edge spread over
   // d D / (e_z - D) on the screen: a pupil point u off the eye centre sees

@@ -9,6 +9,7 @@
 #include "TestSupport.h"
 #include "slitview/gl/Methods.h"
 #include "slitview/multiview/Projection.h"
+#include "slitview/multiview/RenderFrame.h"
 #include "slitview/renderer/VolumeIO.h"
 #include "slitview/simulator/EyeViews.h"
 #include "slitview/viewer/ScriptRunner.h"
@@ -91,6 +92,58 @@ TEST(ViewerCore, RefinesCoarseThenFineAndEyeMovesOnlyTheSimulator) {
   auto frames = opaqueFrames(core.frames()->images);
   ImageRGBA expect = simulator::orthoView(frames, simulator::orthoMap(core.frames()->geometry, {30, 0, 620}));
   EXPECT_EQ(compareImages(e1->ortho->front(), expect).maxAbs, 0.0);
+}
+
+TEST(RenderLane, ANewerJobCancelsTheFineRenderItNoLongerWants) {
+  // Job A: the reference method (seconds per fine frame set); once its
+  // coarse frames are out, its fine render is running. Job B changes the
+  // transfer function: A's fine render is cancelled (or dropped before it
+  // starts), and B's fine frames equal a direct render (nothing of the
+  // cancelled one leaks in). Job C only moves the eye: B's fine render is
+  // still wanted and goes on.
+  auto volume = std::make_shared<const Volume>(loadVolume("phantom:shepp-logan:48", LoadOptions{}));
+  ViewerState a = smallState();
+  a.volumeRange = std::make_pair(static_cast<double>(volume->minValue), static_cast<double>(volume->maxValue));
+  a.set("method", "reference");
+  RenderLane lane(RenderLane::Kind::Frames, testServices());
+  lane.submit(RenderJob{volume, a, Clock::now()});
+  auto waitFor = [&](auto done) {
+    auto t0 = Clock::now();
+    while (!done() && std::chrono::duration<double>(Clock::now() - t0).count() < 300)
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    return done();
+  };
+  ASSERT_TRUE(waitFor([&] { return lane.frames() != nullptr; })) << lane.error();
+  ASSERT_EQ(lane.frames()->level, 0);
+  ViewerState b = a;
+  b.set("method", "cpu");
+  b.setTfKey(0.5 * (volume->minValue + volume->maxValue), {1, 0.2, 0.1, 0.3});
+  lane.submit(RenderJob{volume, b, Clock::now()});
+  // Cancelled in submit, or dropped when it was about to begin.
+  EXPECT_TRUE(waitFor([&] { return lane.cancelledRenders() == 1u; }));
+  ViewerState c = b;
+  c.setEye(c.eye + glm::dvec3(20, 0, 0));
+  ASSERT_EQ(c.framesKey(), b.framesKey());
+  ASSERT_TRUE(waitFor([&] { return lane.frames() && lane.frames()->key == b.framesKey(); })) << lane.error();
+  lane.submit(RenderJob{volume, c, Clock::now()});
+  ASSERT_TRUE(waitFor([&] { return lane.refined(); })) << lane.error();
+  EXPECT_EQ(lane.error(), "");
+  EXPECT_EQ(lane.cancelledRenders(), 1u);
+  auto f = lane.frames();
+  ASSERT_EQ(f->level, 1);
+  ASSERT_EQ(f->key, b.framesKey());
+  // B's fine frames, rendered directly.
+  auto r = gl::createRenderer("cpu", nullptr);
+  r->setVolume(volume);
+  r->setTransferFunction(b.tf.resolved(volume->minValue, volume->maxValue));
+  Scene scene = testServices().displayScene(*volume, b.orient, b.display, b.depthBudget(), 0, 0);
+  std::vector<ImageRGBA> frames(static_cast<std::size_t>(b.display.regions));
+  multiview::DisplayRenderCallbacks cb;
+  cb.frame = [&](int k, const ImageRGBA& im, const ImageGray*) { frames[static_cast<std::size_t>(k)] = im; };
+  multiview::renderDisplay(*r, b.display, scene, b.renderSettings(), b.projectionModel(), b.viewCount(),
+                           multiview::DisplayOutputs{}, multiview::defaultDepthRange(b.display), cb);
+  for (std::size_t k = 0; k < frames.size(); ++k)
+    EXPECT_EQ(compareImages(f->images[k], frames[k]).maxAbs, 0.0) << "frame " << k;
 }
 
 TEST(ViewerCore, FineSceneEqualsADirectRender) {

@@ -96,13 +96,44 @@ TEST(ViewerState, SetChangesAndRefuses) {
   s.set("method", "cpu");
   EXPECT_EQ(s.method, "cpu");
   s.set("method", "auto");
-  EXPECT_EQ(s.resolvedMethod(), "cpu");
-  // GL methods are refused with the reason.
+  EXPECT_EQ(s.resolvedMethod(), "cpu");  // autoMethod until ViewerCore probes GL
+  s.autoMethod = "raycast";
+  EXPECT_EQ(s.resolvedMethod(), "raycast");
+  // Every method of `slitview render` is offered, GL ones included.
+  for (const char* m : {"reference", "cpu", "raycast", "slices2d", "slices3d", "splat"}) {
+    s.set("method", m);
+    EXPECT_EQ(s.resolvedMethod(), m);
+  }
+  // The GL methods' quality settings reach the render settings and the frames key.
+  {
+    std::string before = s.framesKey();
+    s.set("slices", "64");
+    s.set("geometry", "shells");
+    s.set("shell-tessellation", "32");
+    s.set("slice-interpolation", "off");
+    s.set("splat-threshold", "0.01");
+    s.set("splat-radius", "2");
+    s.set("jitter", "on");
+    RenderSettings rs = s.renderSettings();
+    EXPECT_EQ(rs.slices, 64);
+    EXPECT_EQ(rs.sliceGeometry, SliceGeometry::Shells);
+    EXPECT_EQ(rs.shellTessellation, 32);
+    EXPECT_FALSE(rs.sliceInterpolation);
+    EXPECT_DOUBLE_EQ(rs.splatOpacityThreshold, 0.01);
+    EXPECT_DOUBLE_EQ(rs.splatRadiusVoxels, 2.0);
+    EXPECT_TRUE(rs.jitter);
+    EXPECT_NE(s.framesKey(), before);
+    EXPECT_THROW(s.set("geometry", "spheres"), SettingsError);
+    EXPECT_THROW(s.set("slices", "-1"), SettingsError);
+    EXPECT_THROW(s.set("splat-threshold", "1"), SettingsError);
+  }
+  s.set("method", "auto");
+  // An unknown one is refused, listing the known ones.
   try {
-    s.set("method", "raycast");
+    s.set("method", "fast");
     FAIL();
   } catch (const SettingsError& e) {
-    EXPECT_NE(std::string(e.what()).find("worker threads"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("slices3d"), std::string::npos) << e.what();
   }
   EXPECT_EQ(s.method, "auto");
   s.set("step", "0.5");
@@ -210,6 +241,6 @@ TEST(ViewerScript, RunnerAppliesStateCommands) {
   EXPECT_EQ(s.sceneMode, SceneMode::Eye);
   EXPECT_EQ(s.stereo, StereoMode::SideBySide);
   EXPECT_THROW(ScriptRunner::apply(parseCommand("eye 0,0,10"), s), SettingsError);
-  EXPECT_THROW(ScriptRunner::apply(parseCommand("set method splat"), s), SettingsError);
+  EXPECT_THROW(ScriptRunner::apply(parseCommand("set method fast"), s), SettingsError);
   EXPECT_THROW(ScriptRunner::apply(parseCommand("tf load /no/such/file.json"), s), InputError);
 }

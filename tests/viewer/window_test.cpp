@@ -198,9 +198,53 @@ TEST(ViewerWindow, ScreenshotAfterFramesAndRecord) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_TRUE(fs::exists(out / "shot.png"));
   EXPECT_TRUE(fs::exists(out / "sweep.gif"));
-  // GL methods are refused with the reason, not silently replaced.
-  auto g = test::runSlitview({"view", "phantom:shepp-logan:16", "--method", "raycast", "--screenshot",
+}
+
+// GL methods run in the viewer on the render lanes' own headless contexts
+// (the GL function table is per thread): the scene pane and the shutter
+// frames equal `slitview render --method raycast` within 2/255, while the
+// window keeps drawing through its own context.
+TEST(ViewerWindow, RaycastInTheViewerMatchesRenderRaycast) {
+  EnvGuard d("DISPLAY");
+  Xvfb x;
+  std::string why;
+  if (!x.start(&why)) GTEST_SKIP() << why;
+  setenv("DISPLAY", x.display().c_str(), 1);
+  auto out = test::outputDir("viewer_raycast");
+  test::writeText(out / "display.json", kDisplayJson);
+  const std::string volume = "phantom:shepp-logan:48";
+  test::writeText(out / "session.txt",
+                  "set method raycast\n"
+                  "set step 0.5\n"
+                  "wait\n"
+                  "screenshot " + (out / "raycast.png").string() + "\n"
+                  "save-scene " + (out / "scene.png").string() + "\n"
+                  "save-frames " + (out / "viewer").string() + "\n"
+                  "tf save " + (out / "tf.json").string() + "\n"
+                  "set method slices3d\n"
+                  "wait\n"
+                  "save-scene " + (out / "slices3d.png").string() + "\n"
+                  "quit\n");
+  auto r = test::runSlitview({"view", volume, "--display", (out / "display.json").string(), "--size", "96x96",
+                              "--azimuth", "20", "--script", (out / "session.txt").string(), "--window", "1024x700"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out / "raycast.png"));
+  EXPECT_TRUE(fs::exists(out / "slices3d.png"));
+  auto rr = test::runSlitview({"render", volume, "--method", "raycast", "--step", "0.5", "--tf", (out / "tf.json").string(),
+                               "--size", "96x96", "--azimuth", "20", "--out", (out / "render").string()});
+  ASSERT_EQ(rr.exitCode, 0) << rr.err;
+  expectSame("raycast_scene", out / "scene.png", out / "render" / "render.png", 2.0 / 255.0);
+  auto rd = test::runSlitview({"render", volume, "--method", "raycast", "--step", "0.5", "--tf", (out / "tf.json").string(),
+                               "--display", (out / "display.json").string(), "--out", (out / "display").string()});
+  ASSERT_EQ(rd.exitCode, 0) << rd.err;
+  for (int k = 0; k < 4; ++k) {
+    std::string f = "frame_0" + std::to_string(k) + ".png";
+    expectSame("raycast_frame" + std::to_string(k), out / "viewer" / "frames" / f, out / "display" / "frames" / f,
+               2.0 / 255.0);
+  }
+  // An unknown method is refused, naming the known ones.
+  auto g = test::runSlitview({"view", "phantom:shepp-logan:16", "--method", "fast", "--screenshot",
                               (out / "never.png").string()});
   EXPECT_EQ(g.exitCode, 2);
-  EXPECT_NE(g.err.find("GL methods do not run in the viewer"), std::string::npos) << g.err;
+  EXPECT_NE(g.err.find("fast"), std::string::npos) << g.err;
 }

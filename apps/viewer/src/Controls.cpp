@@ -68,12 +68,11 @@ void drawControls(ViewerCore& core, Ui& ui) {
     std::string cur = s.method;
     ImGui::SetNextItemWidth(150);
     if (ImGui::BeginCombo("method", cur.c_str())) {
-      for (const auto& m : std::vector<std::string>{"auto", "cpu", "reference"})
+      std::vector<std::string> methods = {"auto"};
+      for (const auto& m : gl::rendererNames()) methods.push_back(m);
+      for (const auto& m : methods) {
         if (ImGui::Selectable(m.c_str(), m == cur)) tryChange(ui, core, [&] { s.set("method", m); });
-      for (const auto& m : gl::rendererNames()) {
-        if (!gl::rendererNeedsGl(m)) continue;
-        ImGui::Selectable((m + " (GL: not in the viewer)").c_str(), false, ImGuiSelectableFlags_Disabled);
-        if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled)) ImGui::SetTooltip("%s", viewerMethodRefusal(m).c_str());
+        if (m == "auto" && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", core.autoWhy().c_str());
       }
       ImGui::EndCombo();
     }
@@ -87,8 +86,22 @@ void drawControls(ViewerCore& core, Ui& ui) {
     boolField(core, ui, "empty-space skipping", "empty-space-skipping");
     boolField(core, ui, "shading", "shading");
     if (s.mode == "iso") numberField(core, ui, "iso value", "iso", "%.1f");
+    // The chosen GL method's own settings.
+    const std::string m = s.resolvedMethod();
+    if (m == "raycast") boolField(core, ui, "jitter", "jitter");
+    if (m == "slices2d" || m == "slices3d") intField(core, ui, "slices (0 = auto)", "slices");
+    if (m == "slices2d") boolField(core, ui, "slice interpolation", "slice-interpolation");
+    if (m == "slices3d") {
+      comboField(core, ui, "geometry", "geometry", {"planes", "shells"});
+      if (s.sliceGeometry == "shells") intField(core, ui, "shell tessellation", "shell-tessellation");
+    }
+    if (m == "splat") {
+      numberField(core, ui, "splat threshold", "splat-threshold", "%.3f");
+      numberField(core, ui, "splat radius voxels", "splat-radius", "%.2f");
+    }
     boolField(core, ui, "progressive (coarse first)", "progressive");
     intField(core, ui, "coarse pixel factor", "coarse-pixels");
+    intField(core, ui, "coarse frames pixel factor", "coarse-frames-pixels");
     numberField(core, ui, "coarse step factor", "coarse-step", "%.2f");
     intField(core, ui, "threads (0 = all)", "threads");
   }

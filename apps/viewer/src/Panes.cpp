@@ -9,6 +9,7 @@
 #include <GLFW/glfw3.h>
 
 #include "Ui.h"
+#include "slitview/gl/GlApi.h"
 #include "slitview/renderer/Error.h"
 
 namespace slitview::viewer {
@@ -39,7 +40,12 @@ Placed placeImage(const Texture& t, const char* id) {
   p.scale = std::min(avail.x / t.width(), avail.y / t.height());
   ImVec2 size(t.width() * p.scale, t.height() * p.scale);
   p.p0 = ImVec2(c.x + 0.5f * (avail.x - size.x), c.y + 0.5f * (avail.y - size.y));
-  ImGui::GetWindowDrawList()->AddImage(t.id(), p.p0, ImVec2(p.p0.x + size.x, p.p0.y + size.y));
+  // The images are opaque: drawn without blending (on llvmpipe a blended
+  // pixel costs a read of the framebuffer), then ImGui's state is restored.
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->AddCallback([](const ImDrawList*, const ImDrawCmd*) { gl::glDisable(GL_BLEND); }, nullptr);
+  dl->AddImage(t.id(), p.p0, ImVec2(p.p0.x + size.x, p.p0.y + size.y));
+  dl->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
   p.ok = true;
   return p;
 }
@@ -63,7 +69,7 @@ double autoDistance(const Volume& v, double fovDeg) {
 void drawScenePane(ViewerCore& core, Ui& ui) {
   ViewerState& s = core.state;
   auto out = core.scene();
-  if (out) ui.scene.upload(out->images.front(), out->serial);
+  if (out) ui.scene.upload(out->shown.front(), out->serial);
   ImGui::Text("Scene: %s", s.sceneMode == SceneMode::Orbit ? "orbit camera" : "ideal view from the eye");
   ImGui::SameLine();
   if (ImGui::SmallButton(s.sceneMode == SceneMode::Orbit ? "from the eye" : "orbit"))
@@ -110,7 +116,7 @@ void drawFramesPane(ViewerCore& core, Ui& ui) {
   ImGui::TextDisabled("%s", outputInfo(out.get(), core.framesBusy()).c_str());
   if (out && !out->images.empty()) {
     std::size_t k = mode == 0 ? static_cast<std::size_t>(std::min<int>(s.frameIndex, static_cast<int>(out->images.size()) - 1)) : 0;
-    ui.frames.upload(out->images[k], out->serial * 4096 + k + (mode == 0 ? 0 : 1u << 30));
+    ui.frames.upload(out->shown[k], out->serial * 4096 + k + (mode == 0 ? 0 : 1u << 30));
   }
   placeImage(ui.frames, "##frames");
 }
@@ -118,7 +124,7 @@ void drawFramesPane(ViewerCore& core, Ui& ui) {
 void drawEyePane(ViewerCore& core, Ui& ui) {
   ViewerState& s = core.state;
   auto out = core.eye();
-  if (out && out->display) ui.eye.upload(*out->display, out->displayId);
+  if (out && out->displayShown) ui.eye.upload(*out->displayShown, out->displayId, out->display->width, out->display->height);
   int proj = s.eyeProjection == EyeProjection::Ortho ? 0 : 1;
   ImGui::SetNextItemWidth(110);
   if (ImGui::Combo("##proj", &proj, "orthographic\0perspective\0"))
@@ -138,23 +144,46 @@ void drawEyePane(ViewerCore& core, Ui& ui) {
   }
   // Tearing figures.
   if (out && !out->tearing.empty()) {
-    const auto& t = out->tearing.front();
-    ImGui::Text("seam offset: worst %.2f px, mean %.2f px (%d seams)   intensity jump: worst %.3f", t.offsetPx.worst,
-                t.offsetPx.mean, t.offsetPx.count, t.intensity.worst);
+    if (out->tearing.size() == 2) {
+      const auto& l = out->tearing[0];
+      const auto& r = out->tearing[1];
+      ImGui::Text("seam offset worst/mean: left %.2f/%.2f px (%d), right %.2f/%.2f px (%d)", l.offsetPx.worst,
+                  l.offsetPx.mean, l.offsetPx.count, r.offsetPx.worst, r.offsetPx.mean, r.offsetPx.count);
+    } else {
+      const auto& t = out->tearing.front();
+      ImGui::Text("seam offset: worst %.2f px, mean %.2f px (%d seams)   intensity jump: worst %.3f", t.offsetPx.worst,
+                  t.offsetPx.mean, t.offsetPx.count, t.intensity.worst);
+    }
   } else {
     ImGui::TextDisabled("seam offset: measuring...");
   }
+  {
+    ImVec2 avail = ImGui::GetContentRegionAvail();
+    core.eyePaneWidth = static_cast<int>(avail.x), core.eyePaneHeight = static_cast<int>(avail.y);
+  }
   Placed p = placeImage(ui.eye, "##eye");
   if (!out || !p.ok || s.eyeProjection != EyeProjection::Ortho) return;
-  // Seams and their measured offsets over the orthographic view(s).
+  // Seams and their measured offsets over the orthographic view(s). In the
+  // anaglyph both eyes' seams lie over the one image: the left eye's in red
+  // with its offsets along the top, the right eye's in cyan with its offsets
+  // below them (the colours of the anaglyph's channels).
   ImDrawList* dl = ImGui::GetWindowDrawList();
   const auto& g = out->geometry;
   const float eyeWidth = static_cast<float>(g.screenWidthPx);
+  const bool anaglyph = s.stereo == StereoMode::Anaglyph && out->maps.size() == 2;
   for (std::size_t e = 0; e < out->maps.size(); ++e) {
-    if (s.stereo == StereoMode::Anaglyph && e > 0) break;
     float ox = s.stereo == StereoMode::SideBySide ? static_cast<float>(e) * (eyeWidth + 8.0f) : 0.0f;
     const auto& vis = out->maps[e].visible;
     const simulator::TearingReport* rep = e < out->tearing.size() ? &out->tearing[e] : nullptr;
+    ImU32 measuredLine = IM_COL32(255, 200, 40, 170), otherLine = IM_COL32(160, 160, 160, 110),
+          label = IM_COL32(255, 220, 80, 255);
+    float labelY = 2.0f;
+    if (anaglyph) {
+      measuredLine = e == 0 ? IM_COL32(255, 80, 80, 190) : IM_COL32(70, 230, 255, 190);
+      otherLine = e == 0 ? IM_COL32(255, 80, 80, 80) : IM_COL32(70, 230, 255, 80);
+      label = e == 0 ? IM_COL32(255, 120, 120, 255) : IM_COL32(120, 240, 255, 255);
+      labelY = e == 0 ? 2.0f : 30.0f;
+    }
     for (std::size_t i = 0; i + 1 < vis.size(); ++i) {
       double x = 0.5 * (vis[i].screenMm.hi + vis[i + 1].screenMm.lo);
       float sx = p.p0.x + (ox + static_cast<float>(g.pixelX(x))) * p.scale;
@@ -163,12 +192,11 @@ void drawEyePane(ViewerCore& core, Ui& ui) {
       if (rep)
         for (const auto& sm : rep->seams)
           if (sm.leftSlit == vis[i].slit) m = &sm;
-      ImU32 col = m && m->measured ? IM_COL32(255, 200, 40, 170) : IM_COL32(160, 160, 160, 110);
-      dl->AddLine(ImVec2(sx, y0), ImVec2(sx, y1), col, 1.0f);
+      dl->AddLine(ImVec2(sx, y0), ImVec2(sx, y1), m && m->measured ? measuredLine : otherLine, 1.0f);
       if (m && m->measured) {
         char buf[32];
         std::snprintf(buf, sizeof buf, "%.1f", m->offsetPx);
-        dl->AddText(ImVec2(sx + 2, y0 + 2 + 12.0f * static_cast<float>(i % 2)), IM_COL32(255, 220, 80, 255), buf);
+        dl->AddText(ImVec2(sx + 2, y0 + labelY + 12.0f * static_cast<float>(i % 2)), label, buf);
       }
     }
   }
@@ -177,11 +205,15 @@ void drawEyePane(ViewerCore& core, Ui& ui) {
 void drawTopPane(ViewerCore& core, Ui& ui) {
   ViewerState& s = core.state;
   auto out = core.eye();
-  if (out && out->top) ui.top.upload(*out->top, out->topId);
+  if (out && out->topShown) ui.top.upload(*out->topShown, out->topId, out->top->width, out->top->height);
   ImGui::Text("Top view");
   ImGui::SameLine();
   ImGui::TextDisabled("drag the eye; x %.0f mm, z %.0f mm; clean zone at V: +-%.0f mm", s.eye.x, s.eye.z,
                       s.display.cleanHalfWidth());
+  {
+    ImVec2 avail = ImGui::GetContentRegionAvail();
+    core.topPaneWidth = static_cast<int>(avail.x), core.topPaneHeight = static_cast<int>(avail.y);
+  }
   Placed p = placeImage(ui.top, "##top");
   if (!out || !out->top || !p.ok) return;
   if (ImGui::IsItemActivated()) ui.topDrag = out->topLayout;

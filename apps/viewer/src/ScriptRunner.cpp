@@ -139,4 +139,15 @@ ScriptRunner::Status ScriptRunner::step() {
   return status_;
 }
 
+bool ScriptRunner::needsDrawnFrames() const {
+  if (status_ != Status::Running || next_ >= commands_.size()) return false;
+  switch (commands_[next_].kind) {
+    case CommandKind::Frames:
+    case CommandKind::DragEye:
+    case CommandKind::OrbitDrag:
+    case CommandKind::Screenshot: return true;
+    default: return false;
+  }
+}
+
 }  // namespace slitview::viewer

@@ -4,48 +4,11 @@
 #include <cmath>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/viewer/PaneImage.h"
 
 namespace slitview::viewer {
 
 namespace sim = slitview::simulator;
-
-TopLayout topLayout(const multiview::DisplayGeometry& g, const std::vector<glm::dvec3>& eyes,
-                    const sim::TopViewOptions& o) {
-  // The layout of simulator/src/TopView.cpp (topView), step for step.
-  const double W = g.screenWidthMm, D = g.shutterDistanceMm, V = g.viewingDistanceMm;
-  const int R = g.regions;
-  const int nE = static_cast<int>(eyes.size());
-  TopLayout L;
-  L.margin = 12.0;
-  double xmin = -0.5 * W, xmax = 0.5 * W, zmax = V;
-  for (const auto& e : eyes) {
-    xmin = std::min(xmin, e.x);
-    xmax = std::max(xmax, e.x);
-    zmax = std::max(zmax, e.z);
-  }
-  double pad = 0.06 * (xmax - xmin);
-  xmin -= pad;
-  xmax += pad;
-  {
-    double k = V * (R * g.pitch() - g.slitWidth()) / D;
-    if (k < W) zmax = std::max(zmax, std::min(V * W / (W - k), 2.0 * zmax));
-  }
-  zmax *= 1.04;
-  L.xmin = xmin;
-  L.sx = (o.width - 2.0 * L.margin) / (xmax - xmin);
-  const int rowH = std::clamp(96 / R, 3, 10);
-  const int rowGap = rowH < 6 ? 1 : 2;
-  const double bandTop = L.margin;
-  const double bandH = R * (rowH + rowGap);
-  const double barH = 5.0;
-  L.screenY = bandTop + bandH + 4.0 + nE * (barH + 1.0);
-  double hz = std::min(zmax * L.sx, o.maxAspect * o.width - L.screenY - L.margin);
-  hz = std::max(hz, 60.0);
-  L.sz = hz / zmax;
-  L.width = o.width;
-  L.height = static_cast<int>(std::ceil(L.screenY + hz + L.margin));
-  return L;
-}
 
 std::vector<ImageRGBA> opaqueFrames(const std::vector<ImageRGBA>& frames) {
   std::vector<ImageRGBA> out;
@@ -66,7 +29,21 @@ struct OpaqueCache {
   }
 };
 
-EyeOutput viewsFor(const SimRequest& r, const std::vector<ImageRGBA>& frames) {
+// Eye-view buffers reused from one eye update to the next (an 800 x 600
+// float image is 7.7 MB: allocating it fresh each time costs page faults),
+// once no output holds them any more.
+struct OrthoPool {
+  std::vector<std::shared_ptr<std::vector<ImageRGBA>>> buffers;
+  std::shared_ptr<std::vector<ImageRGBA>> take() {
+    for (const auto& b : buffers)
+      if (b.use_count() == 1) return b;
+    buffers.push_back(std::make_shared<std::vector<ImageRGBA>>());
+    if (buffers.size() > 4) buffers.erase(buffers.begin());  // held elsewhere: let it go
+    return buffers.back();
+  }
+};
+
+EyeOutput viewsFor(const SimRequest& r, const std::vector<ImageRGBA>& frames, OrthoPool* pool = nullptr) {
   auto t0 = Clock::now();
   EyeOutput out;
   out.eyeKey = r.eyeKey;
@@ -75,28 +52,31 @@ EyeOutput viewsFor(const SimRequest& r, const std::vector<ImageRGBA>& frames) {
   out.geometry = r.frames->geometry;
   out.eyes = r.eyes;
   const auto& g = out.geometry;
-  auto ortho = std::make_shared<std::vector<ImageRGBA>>();
+  auto ortho = pool ? pool->take() : std::make_shared<std::vector<ImageRGBA>>();
+  ortho->resize(r.eyes.size());
   std::vector<ImageRGBA> shown;
-  for (const auto& e : r.eyes) {
+  for (std::size_t i = 0; i < r.eyes.size(); ++i) {
+    const auto& e = r.eyes[i];
     sim::checkEye(g, e);
     out.maps.push_back(sim::orthoMap(g, e));
-    ortho->push_back(sim::orthoView(frames, out.maps.back()));
+    sim::orthoView(frames, out.maps.back(), (*ortho)[i]);
     out.zones.push_back(sim::eyeZone(g, e));
     if (r.projection == EyeProjection::Perspective) {
       sim::PerspectiveOptions po;
       po.supersample = 1;  // interactive; `simulate` uses 2
-      shown.push_back(sim::perspectiveView(ortho->back(), g, e, po));
-    } else if (r.eyes.size() == 1) {
-      shown.push_back(ortho->back());
+      shown.push_back(sim::perspectiveView((*ortho)[i], g, e, po));
     }
   }
   if (r.eyes.size() == 2) {
     const ImageRGBA& a = shown.empty() ? (*ortho)[0] : shown[0];
     const ImageRGBA& b = shown.empty() ? (*ortho)[1] : shown[1];
     out.display = std::make_shared<const ImageRGBA>(r.stereo == StereoMode::Anaglyph ? sim::anaglyph(a, b) : sim::sideBySide(a, b));
-  } else {
+  } else if (!shown.empty()) {
     out.display = std::make_shared<const ImageRGBA>(std::move(shown.front()));
+  } else {
+    out.display = std::shared_ptr<const ImageRGBA>(ortho, &(*ortho)[0]);  // the orthographic view itself, no copy
   }
+  out.displayShown = std::make_shared<const ImageRGBA8>(paneImage(*out.display, r.eyePaneWidth, r.eyePaneHeight));
   out.ortho = ortho;
   out.viewSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
   out.made = Clock::now();
@@ -104,11 +84,12 @@ EyeOutput viewsFor(const SimRequest& r, const std::vector<ImageRGBA>& frames) {
   return out;
 }
 
-void addTop(EyeOutput& out, int width) {
+void addTop(EyeOutput& out, const SimRequest& r) {
   sim::TopViewOptions to;
-  to.width = width;
+  to.width = r.topWidth;
   out.top = std::make_shared<const ImageRGBA>(sim::topView(out.geometry, out.eyes, to));
-  out.topLayout = topLayout(out.geometry, out.eyes, to);
+  out.topShown = std::make_shared<const ImageRGBA8>(paneImage(*out.top, r.topPaneWidth, r.topPaneHeight));
+  out.topLayout = sim::topViewLayout(out.geometry, out.eyes, to);
 }
 
 }  // namespace
@@ -116,7 +97,7 @@ void addTop(EyeOutput& out, int width) {
 EyeOutput simulateViews(const SimRequest& request) {
   if (!request.frames) throw SettingsError("simulator: no frames yet");
   EyeOutput out = viewsFor(request, opaqueFrames(request.frames->images));
-  addTop(out, request.topWidth);
+  addTop(out, request);
   return out;
 }
 
@@ -165,6 +146,7 @@ std::vector<std::shared_ptr<const EyeOutput>> SimWorker::takeLog() {
 void SimWorker::run() {
   // Not lowered: an eye drag waits on this thread alone.
   OpaqueCache cache;
+  OrthoPool pool;
   Clock::time_point lastTop{};
   for (;;) {
     SimRequest req;
@@ -181,7 +163,7 @@ void SimWorker::run() {
     try {
       if (!req.frames) throw SettingsError("simulator: no frames yet");
       const auto& frames = cache.get(*req.frames);
-      auto out = std::make_shared<EyeOutput>(viewsFor(req, frames));
+      auto out = std::make_shared<EyeOutput>(viewsFor(req, frames, &pool));
       auto newer = [&] {
         std::lock_guard<std::mutex> lock(mutex_);
         return pending_.has_value() || stop_;
@@ -201,6 +183,7 @@ void SimWorker::run() {
         if (output_ && output_->top) {  // the last top view until this eye's is drawn
           out->top = output_->top;
           out->topLayout = output_->topLayout;
+          out->topShown = output_->topShown;
           out->topId = output_->topId;
         }
       }
@@ -209,7 +192,7 @@ void SimWorker::run() {
       bool topRecent = std::chrono::duration<double>(Clock::now() - lastTop).count() < 0.1;
       if (!(newer() && topRecent && out->top)) {
         auto withTop = std::make_shared<EyeOutput>(*out);
-        addTop(*withTop, req.topWidth);
+        addTop(*withTop, req);
         lastTop = Clock::now();
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -219,6 +202,12 @@ void SimWorker::run() {
         out = withTop;
       } else {
         complete = false;
+      }
+      // The tearing figures only once the eye rests: while it is dragged
+      // they would take the cores from the next eye views.
+      if (complete) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait_for(lock, std::chrono::milliseconds(120), [&] { return stop_ || pending_.has_value(); });
       }
       if (complete && !newer()) {
         auto t0 = Clock::now();

@@ -1,7 +1,8 @@
 #include "Textures.h"
 
+#include "Redraw.h"
+
 #include <algorithm>
-#include <cmath>
 #include <vector>
 
 #include "slitview/gl/GlApi.h"
@@ -14,27 +15,30 @@ Texture::~Texture() {
   if (tex_ && glDeleteTextures) glDeleteTextures(1, &tex_);
 }
 
-void Texture::upload(const ImageRGBA& image, std::uint64_t key) {
+void Texture::upload(const ImageRGBA8& image, std::uint64_t key, int logicalWidth, int logicalHeight) {
   if (key == key_ && !empty()) return;
   key_ = key;
-  if (image.empty()) return;
-  std::vector<unsigned char> rgba(static_cast<std::size_t>(image.width) * image.height * 4);
-  for (std::size_t i = 0; i < image.pixels.size(); ++i) {
-    const glm::vec4& p = image.pixels[i];
-    for (int c = 0; c < 3; ++c)
-      rgba[4 * i + c] = static_cast<unsigned char>(std::lround(std::clamp(p[c], 0.0f, 1.0f) * 255.0f));
-    rgba[4 * i + 3] = 255;
+  if (image.width <= 0 || image.height <= 0) return;
+  if (!tex_) {
+    glGenTextures(1, &tex_);
+    glBindTexture(GL_TEXTURE_2D, tex_);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  } else {
+    glBindTexture(GL_TEXTURE_2D, tex_);
   }
-  if (!tex_) glGenTextures(1, &tex_);
-  glBindTexture(GL_TEXTURE_2D, tex_);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, image.width, image.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
-  width_ = image.width;
-  height_ = image.height;
+  if (image.width == texW_ && image.height == texH_)
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, image.width, image.height, GL_RGBA, GL_UNSIGNED_BYTE, image.rgba.data());
+  else
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, image.width, image.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, image.rgba.data());
+  texW_ = image.width;
+  texH_ = image.height;
+  bumpTextureVersion(id());  // the pane is redrawn (Redraw.h)
+  width_ = logicalWidth > 0 ? logicalWidth : image.width;
+  height_ = logicalHeight > 0 ? logicalHeight : image.height;
 }
 
 ImageRGBA8 readWindow(int width, int height) {

@@ -19,7 +19,7 @@ struct Ui {
   std::string message;         // the last refusal or error, shown in the status line
   double messageUntil = 0.0;
   // Top view drag: the layout at the drag's start (the diagram rescales as the eye moves).
-  std::optional<TopLayout> topDrag;
+  std::optional<simulator::TopViewLayout> topDrag;
   int tfSelected = -1;
   int tfDragging = -1;
   char volumePath[512] = "";

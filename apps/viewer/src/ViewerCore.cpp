@@ -35,6 +35,7 @@ ViewerCore::ViewerCore(Services services, ViewerState initial)
       services_(services),
       framesLane_(RenderLane::Kind::Frames, services),
       sceneLane_(RenderLane::Kind::Scene, services) {
+  state.autoMethod = viewerAutoMethod(&autoWhy_);
   volume_ = std::make_shared<const Volume>(services_.loadVolume(state.volumeSpec));
   volumeSpec_ = state.volumeSpec;
   histogram_ = volumeHistogram(*volume_);
@@ -93,6 +94,8 @@ void ViewerCore::update() {
     r.projection = state.eyeProjection;
     r.stereo = state.stereo;
     r.eyeKey = ek;
+    r.eyePaneWidth = eyePaneWidth, r.eyePaneHeight = eyePaneHeight;
+    r.topPaneWidth = topPaneWidth, r.topPaneHeight = topPaneHeight;
     r.submitted = Clock::now();
     bool eyeValid = true;
     for (const auto& e : r.eyes) eyeValid = eyeValid && e.z > f->geometry.shutterDistanceMm;
@@ -180,8 +183,9 @@ void ViewerCore::recordSweep(const fs::path& file, int positions) const {
   sim::writeAnimatedGif(file, gif, 8);
 }
 
-void ViewerCore::logInterfaceFrame(double ms, double workMs) {
-  uiFrames_.push_back({{"t", secondsSinceStart()}, {"ms", ms}, {"work_ms", workMs},
+void ViewerCore::logInterfaceFrame(double ms, double workMs, bool afterIdle, double redrawn) {
+  uiFrames_.push_back({{"t", secondsSinceStart()}, {"ms", ms}, {"work_ms", workMs}, {"after_idle", afterIdle},
+                       {"redrawn", redrawn},
                        {"rendering", framesLane_.busy() || sceneLane_.busy()}});
 }
 
@@ -229,11 +233,18 @@ nlohmann::json ViewerCore::statsJson() {
   j["view_renders"] = viewLog_;
   j["eye_updates"] = eyeLog_;
   nlohmann::json s;
-  s["interface_frame_ms"] = summary(uiFrames_, "ms");
-  s["interface_work_ms"] = summary(uiFrames_, "work_ms");
-  nlohmann::json busy = nlohmann::json::array();
+  // Frame to frame only between frames drawn one after the other (after
+  // skipped, idle frames the interval is idle time); work for every frame.
+  nlohmann::json drawn = nlohmann::json::array(), busy = nlohmann::json::array();
   for (const auto& f : uiFrames_)
-    if (f["rendering"].get<bool>()) busy.push_back(f);
+    if (!f["after_idle"].get<bool>()) {
+      drawn.push_back(f);
+      if (f["rendering"].get<bool>()) busy.push_back(f);
+    }
+  s["interface_frames_drawn"] = uiFrames_.size();
+  s["interface_frame_ms"] = summary(drawn, "ms");
+  s["interface_work_ms"] = summary(uiFrames_, "work_ms");
+  s["interface_redrawn_share"] = summary(uiFrames_, "redrawn");
   s["interface_frame_ms_while_rendering"] = summary(busy, "ms");
   auto byLevel = [&](const nlohmann::json& log, const char* level) {
     nlohmann::json l = nlohmann::json::array();

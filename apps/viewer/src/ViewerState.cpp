@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "slitview/gl/Methods.h"
 #include "slitview/renderer/Error.h"
 
 namespace slitview::viewer {
@@ -26,17 +27,16 @@ std::string stereoModeName(StereoMode m) {
 }
 
 bool viewerMethodSupported(const std::string& method) {
-  return method == "auto" || method == "cpu" || method == "reference";
+  if (method == "auto") return true;
+  for (const auto& m : gl::rendererNames())
+    if (m == method) return true;
+  return false;
 }
 
 std::string viewerMethodRefusal(const std::string& method) {
-  if (method == "raycast" || method == "slices2d" || method == "slices3d" || method == "splat")
-    return concat("method ", method,
-                  ": GL methods do not run in the viewer: it renders on worker threads, and the GL function "
-                  "table (GlApi.h) is process-wide and belongs to the window's context; use cpu (the default "
-                  "here, what --method auto picks on software GL) or reference, or `slitview render --method ",
-                  method, "` for batch images");
-  return concat("method '", method, "': expected auto, cpu or reference");
+  std::string list = "auto";
+  for (const auto& m : gl::rendererNames()) list += ", " + m;
+  return concat("method '", method, "': expected ", list);
 }
 
 namespace {
@@ -139,6 +139,34 @@ const std::map<std::string, Setting>& settings() {
       if (!(d > 0)) throw SettingsError(concat(k, ": must be > 0 (>= 1 disables it)"));
     });
     t["opacity-correction"] = boolSetting(&ViewerState::opacityCorrection);
+    // The GL methods' quality settings (as slitview render's --slices,
+    // --geometry, --shell-tessellation, --no-slice-interpolation,
+    // --splat-threshold, --splat-radius, --jitter).
+    t["slices"] = {[](ViewerState& s, const std::string& k, const std::string& v) {
+                     int n = parseInt(k, v);
+                     if (n < 0) throw SettingsError(concat(k, ": expected >= 0 (0 = one per half voxel spacing)"));
+                     s.slices = n;
+                   },
+                   [](const ViewerState& s) { return fmt(s.slices); }};
+    t["geometry"] = {[](ViewerState& s, const std::string& k, const std::string& v) {
+                       if (v != "planes" && v != "shells") throw SettingsError(concat(k, ": expected planes or shells"));
+                       s.sliceGeometry = v;
+                     },
+                     [](const ViewerState& s) { return s.sliceGeometry; }};
+    t["shell-tessellation"] = {[](ViewerState& s, const std::string& k, const std::string& v) {
+                                 int n = parseInt(k, v);
+                                 if (n < 1) throw SettingsError(concat(k, ": expected >= 1"));
+                                 s.shellTessellation = n;
+                               },
+                               [](const ViewerState& s) { return fmt(s.shellTessellation); }};
+    t["slice-interpolation"] = boolSetting(&ViewerState::sliceInterpolation);
+    t["splat-threshold"] = numberSetting(&ViewerState::splatThreshold, [](const std::string& k, double d) {
+      if (d < 0 || d >= 1) throw SettingsError(concat(k, ": expected [0, 1)"));
+    });
+    t["splat-radius"] = numberSetting(&ViewerState::splatRadiusVoxels, [](const std::string& k, double d) {
+      if (!(d > 0)) throw SettingsError(concat(k, ": expected > 0 voxels"));
+    });
+    t["jitter"] = boolSetting(&ViewerState::jitter);
     t["empty-space-skipping"] = boolSetting(&ViewerState::emptySpaceSkipping);
     t["shading"] = boolSetting(&ViewerState::shading);
     t["iso"] = numberSetting(&ViewerState::isoValue);
@@ -253,6 +281,12 @@ const std::map<std::string, Setting>& settings() {
                             s.coarsePixelFactor = f;
                           },
                           [](const ViewerState& s) { return fmt(s.coarsePixelFactor); }};
+    t["coarse-frames-pixels"] = {[](ViewerState& s, const std::string& k, const std::string& v) {
+                                   int f = parseInt(k, v);
+                                   if (f < 1 || f > 8) throw SettingsError(concat(k, ": expected 1 to 8"));
+                                   s.coarseFramesPixelFactor = f;
+                                 },
+                                 [](const ViewerState& s) { return fmt(s.coarseFramesPixelFactor); }};
     t["coarse-step"] = numberSetting(&ViewerState::coarseStepFactor, [](const std::string& k, double d) {
       if (d < 1 || d > 16) throw SettingsError(concat(k, ": expected 1 to 16"));
     });
@@ -295,11 +329,18 @@ RenderSettings ViewerState::renderSettings() const {
   s.emptySpaceSkipping = emptySpaceSkipping;
   s.shading = shading;
   s.isoValue = isoValue;
+  s.slices = slices;
+  s.sliceGeometry = sliceGeometry == "shells" ? SliceGeometry::Shells : SliceGeometry::Planes;
+  s.shellTessellation = shellTessellation;
+  s.sliceInterpolation = sliceInterpolation;
+  s.splatOpacityThreshold = splatThreshold;
+  s.splatRadiusVoxels = splatRadiusVoxels;
+  s.jitter = jitter;
   s.validate();
   return s;
 }
 
-std::string ViewerState::resolvedMethod() const { return method == "auto" ? "cpu" : method; }
+std::string ViewerState::resolvedMethod() const { return method == "auto" ? autoMethod : method; }
 
 TransferFunction ViewerState::resolvedTf() const {
   if (tf.normalized && volumeRange) return tf.resolved(volumeRange->first, volumeRange->second);
@@ -317,12 +358,13 @@ std::string ViewerState::framesKey() const {
   j["method"] = resolvedMethod();
   j["mode"] = mode;
   j["settings"] = {stepMm, earlyTermination, opacityCorrection, emptySpaceSkipping, shading, isoValue};
+  j["gl_settings"] = {slices, sliceGeometry, shellTessellation, sliceInterpolation, splatThreshold, splatRadiusVoxels, jitter};
   j["tf"] = tfJson(tf);
   j["display"] = multiview::displayGeometryJson(display);
   j["model"] = model;
   j["views"] = viewCount();
   j["placement"] = {orient, depthFrontMm, depthBackMm, rotateYDeg, rotateXDeg};
-  j["progressive"] = {progressive, coarsePixelFactor, coarseStepFactor};
+  j["progressive"] = {progressive, coarseFramesPixelFactor, coarseStepFactor};
   j["threads"] = threads;
   return j.dump();
 }
@@ -331,6 +373,7 @@ std::string ViewerState::sceneKey() const {
   nlohmann::json j;
   j["base"] = framesKey();
   j["scene"] = sceneModeName(sceneMode);
+  j["coarse"] = coarsePixelFactor;
   if (sceneMode == SceneMode::Orbit) {
     j["camera"] = {camera.azimuthDeg, camera.elevationDeg, camera.distanceMm, camera.fovDeg, camera.panMm.x, camera.panMm.y};
     j["size"] = {sceneWidth, sceneHeight};

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <malloc.h>
 #include <thread>
 
 #include <imgui.h>
@@ -12,6 +13,7 @@
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 
+#include "Redraw.h"
 #include "Textures.h"
 #include "Ui.h"
 #include "slitview/gl/GlApi.h"
@@ -45,7 +47,8 @@ void layout(ViewerCore& core, Ui& ui) {
   ImGui::SetNextWindowSize(io.DisplaySize);
   ImGui::Begin("slitview", nullptr,
                ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoMove |
-                   ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoScrollbar);
+                   ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoScrollbar |
+                   ImGuiWindowFlags_NoBackground);  // glClear paints it: no full-window blended quad
   const float controlsW = 370.0f;
   const float statusH = 22.0f;
   ImGui::BeginChild("controls", ImVec2(controlsW, io.DisplaySize.y - 2 * ImGui::GetStyle().WindowPadding.y - statusH), true);
@@ -83,6 +86,36 @@ void layout(ViewerCore& core, Ui& ui) {
   drawHelp(ui);
 }
 
+// Input since the last drawn frame: set by GLFW callbacks that Dear ImGui's
+// GLFW backend chains to (they are installed before it), so the window
+// redraws only when something happened.
+bool g_input = false;
+void markInput() { g_input = true; }
+
+void installActivityCallbacks(GLFWwindow* w) {
+  glfwSetCursorPosCallback(w, [](GLFWwindow*, double, double) { markInput(); });
+  glfwSetMouseButtonCallback(w, [](GLFWwindow*, int, int, int) { markInput(); });
+  glfwSetScrollCallback(w, [](GLFWwindow*, double, double) { markInput(); });
+  glfwSetKeyCallback(w, [](GLFWwindow*, int, int, int, int) { markInput(); });
+  glfwSetCharCallback(w, [](GLFWwindow*, unsigned) { markInput(); });
+  glfwSetWindowFocusCallback(w, [](GLFWwindow*, int) { markInput(); });
+  glfwSetCursorEnterCallback(w, [](GLFWwindow*, int) { markInput(); });
+  glfwSetFramebufferSizeCallback(w, [](GLFWwindow*, int, int) { markInput(); });
+  glfwSetWindowRefreshCallback(w, [](GLFWwindow*) { markInput(); });
+}
+
+// What the window shows, apart from input: when it is unchanged since the
+// last drawn frame (and there was no input), the frame is not drawn. Kept
+// cheap: serials, flags, the state's keys.
+std::string shownSignature(ViewerCore& core, const Ui& ui) {
+  auto serial = [](const auto& p) { return p ? p->serial : 0; };
+  return concat(serial(core.frames()), '/', serial(core.view()), '/', serial(core.scene()), '/', serial(core.eye()), '/',
+                core.framesBusy(), core.sceneBusy(), core.loadingVolume(), core.refined(), '/', core.error(), '/',
+                core.volumeError(), '/', ui.help, ui.message, core.secondsSinceStart() < ui.messageUntil, '/',
+                core.state.framesKey(), '/', core.state.sceneKey(), '/', core.state.viewKey(), '/', core.state.eyeKey(), '/',
+                core.state.rotateYDeg, ',', core.state.rotateXDeg);
+}
+
 std::vector<Command> startupCommands(const ViewerOptions& o) {
   std::vector<Command> cmds;
   if (!o.script.empty()) cmds = readScript(o.script);
@@ -111,6 +144,13 @@ std::vector<Command> startupCommands(const ViewerOptions& o) {
 }  // namespace
 
 int runViewer(const ViewerOptions& options, const Services& services) {
+#ifdef M_MMAP_THRESHOLD
+  // Keep freed image buffers (frames, eye views: several MB each, made many
+  // times a second while something is dragged) in the heap instead of
+  // giving them back to the kernel and faulting fresh pages in each time.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+#endif
   std::string why;
   if (!displayAvailable(&why)) {
     std::fprintf(stderr, "%s\n", noDisplayMessage(why).c_str());
@@ -129,11 +169,11 @@ int runViewer(const ViewerOptions& options, const Services& services) {
   glfwSetWindowTitle(window, "slitview view");
   glfwSwapInterval(0);  // frames are paced below; Xvfb has no vertical sync anyway
   auto glInfo = context->info();
-  std::fprintf(stderr, "slitview view: window on %s (%s); method %s%s\n", glInfo.renderer.c_str(), glInfo.version.c_str(),
-               options.state.resolvedMethod().c_str(),
-               options.state.method == "auto" ? " (auto: the viewer renders on worker threads with a CPU method)" : "");
 
   ViewerCore core(services, options.state);
+  std::fprintf(stderr, "slitview view: window on %s (%s); method %s%s\n", glInfo.renderer.c_str(), glInfo.version.c_str(),
+               core.state.resolvedMethod().c_str(),
+               core.state.method == "auto" ? (" (" + core.autoWhy() + ")").c_str() : "");
   Ui ui;
   ScriptRunner script(std::move(commands), core, [&](const std::filesystem::path& f) { ui.screenshotRequest = f.string(); });
   const bool scripted = !options.script.empty() || !options.screenshot.empty() || !options.record.empty();
@@ -142,6 +182,7 @@ int runViewer(const ViewerOptions& options, const Services& services) {
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini next to the user's files
   ImGui::StyleColorsDark();
+  installActivityCallbacks(window);
   ImGui_ImplGlfw_InitForOpenGL(window, true);
   if (!ImGui_ImplOpenGL3_Init("#version 330")) {
     std::fprintf(stderr, "slitview view: Dear ImGui's OpenGL 3 backend could not start on this context\n");
@@ -149,11 +190,22 @@ int runViewer(const ViewerOptions& options, const Services& services) {
   }
 
   int exitCode = 0;
+  PartialRedraw redraw;
+  {
+    int fbw = 0, fbh = 0;
+    glfwGetFramebufferSize(window, &fbw, &fbh);
+    redraw.drawDirectly(backBufferKept(fbw, fbh, [](void* w) { glfwSwapBuffers(static_cast<GLFWwindow*>(w)); }, window));
+  }
+  std::fprintf(stderr, "slitview view: redrawing what changed %s\n",
+               redraw.direct() ? "in the window's back buffer (it keeps its pixels)" : "in an offscreen copy");
   const double framePeriod = 1.0 / 60.0;
   auto last = Clock::now();
+  bool drewLast = false;
+  int extraFrames = 2;  // frames still drawn after a change (Dear ImGui settles input over a frame or two)
+  std::string shown;
   while (!glfwWindowShouldClose(window) && !ui.quit) {
-    glfwPollEvents();
     auto t0 = Clock::now();
+    glfwPollEvents();
     core.update();
     if (scripted) {
       auto st = script.step();
@@ -165,6 +217,21 @@ int runViewer(const ViewerOptions& options, const Services& services) {
       if (st == ScriptRunner::Status::Quit) ui.quit = true;
       core.update();  // what the script changed goes out this frame
     }
+    // Draw only when something changed: input, a new output of a worker, a
+    // state change (a script's), a message, a screenshot; otherwise the
+    // interface leaves the cores to the workers.
+    std::string now = shownSignature(core, ui);
+    bool changed = g_input || now != shown || !ui.screenshotRequest.empty() || (scripted && script.needsDrawnFrames());
+    g_input = false;
+    if (changed) extraFrames = 2;
+    if (!changed && extraFrames == 0) {
+      drewLast = false;
+      double left = framePeriod - std::chrono::duration<double>(Clock::now() - t0).count();
+      if (left > 0) std::this_thread::sleep_for(std::chrono::duration<double>(left));
+      continue;
+    }
+    if (!changed) --extraFrames;
+    shown = std::move(now);
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     ImGui::NewFrame();
@@ -173,10 +240,8 @@ int runViewer(const ViewerOptions& options, const Services& services) {
     ImGui::Render();
     int fbw = 0, fbh = 0;
     glfwGetFramebufferSize(window, &fbw, &fbh);
-    gl::glViewport(0, 0, fbw, fbh);
-    gl::glClearColor(0.1f, 0.1f, 0.12f, 1.0f);
-    gl::glClear(GL_COLOR_BUFFER_BIT);
-    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    // Only what changed, into the offscreen copy, then all of it to the window (Redraw.h).
+    redraw.render(ImGui::GetDrawData(), fbw, fbh, ImVec4(0.06f, 0.06f, 0.06f, 1.0f));  // the dark style's window background
     if (!ui.screenshotRequest.empty()) {
       try {
         std::filesystem::path f(ui.screenshotRequest);
@@ -194,7 +259,9 @@ int runViewer(const ViewerOptions& options, const Services& services) {
     ui.lastWorkMs = std::chrono::duration<double, std::milli>(t1 - t0).count();
     ui.lastFrameMs = std::chrono::duration<double, std::milli>(t1 - last).count();
     last = t1;
-    core.logInterfaceFrame(ui.lastFrameMs, ui.lastWorkMs);
+    // A frame after skipped ones: its interval is the idle time, not a frame time.
+    core.logInterfaceFrame(ui.lastFrameMs, ui.lastWorkMs, !drewLast, redraw.redrawnShare());
+    drewLast = true;
     double left = framePeriod - std::chrono::duration<double>(Clock::now() - t0).count();
     if (left > 0) std::this_thread::sleep_for(std::chrono::duration<double>(left));
   }

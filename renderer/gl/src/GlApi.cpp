@@ -14,12 +14,12 @@
 
 namespace slitview::gl {
 
-#define SLITVIEW_GL_DEFINE(type, name) type name = nullptr;
+#define SLITVIEW_GL_DEFINE(type, name) constinit thread_local type name = nullptr;
 SLITVIEW_GL_FUNCTIONS(SLITVIEW_GL_DEFINE)
 #undef SLITVIEW_GL_DEFINE
 
 namespace {
-const GlContext* g_owner = nullptr;
+constinit thread_local const GlContext* g_owner = nullptr;  // per thread, as the table
 }
 
 void loadGlApi(const GlContext& context) {

@@ -1,6 +1,8 @@
 // GlContext::create (dispatch to a backend), info() and probeBackends.
 #include "slitview/gl/GlContext.h"
 
+#include <algorithm>
+#include <cctype>
 #include <exception>
 
 #include "ContextBackends.h"
@@ -49,6 +51,15 @@ void detail::releaseCurrentExcept(Backend self) {
   if (self != Backend::OSMesa) detail::releaseCurrentOsMesa();
   if (self != Backend::EGL) detail::releaseCurrentEgl();
   if (self != Backend::GLFW) detail::releaseCurrentGlfw();
+}
+
+bool isSoftwareGl(const GlContext& c) {
+  if (c.backend() == Backend::OSMesa) return true;
+  std::string r = c.info().renderer;
+  std::transform(r.begin(), r.end(), r.begin(), [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  for (const char* s : {"llvmpipe", "softpipe", "swrast", "software", "lavapipe"})
+    if (r.find(s) != std::string::npos) return true;
+  return false;
 }
 
 std::vector<BackendProbe> probeBackends(bool includeGlfw) {

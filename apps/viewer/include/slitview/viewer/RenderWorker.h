@@ -1,10 +1,13 @@
 // Rendering off the interface thread, with progressive refinement.
 //
-// A RenderLane is one worker thread with its own renderer (a CPU method:
-// cpu or reference; GL methods are refused by ViewerState). The interface
+// A RenderLane is one worker thread with its own renderer (any method; a GL
+// method gets a headless GL context of its own on the lane's thread). The interface
 // submits snapshots of the state; the lane always works on the newest one
-// (older jobs are dropped, a render in flight is finished first: renderers
-// cannot be interrupted) and renders each of its outputs first coarse
+// (older jobs are dropped; a fine render in flight whose output the newer
+// job no longer wants is cancelled: renders run in a oneTBB task group whose
+// cancellation stops the renderer's parallel loops, and the partial image
+// is dropped; coarse renders are always finished, they are the feedback
+// while something is being dragged) and renders each of its outputs first coarse
 // (1 / coarsePixelFactor of the pixels per axis and coarseStepFactor times
 // the step) and then fine (exactly the settings asked for, so a refined
 // image equals `slitview render` with the same settings), skipping what is
@@ -29,6 +32,7 @@
 #include <thread>
 #include <vector>
 
+#include "slitview/gl/GlContext.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/renderer/Image.h"
 #include "slitview/renderer/Renderer.h"
@@ -63,6 +67,7 @@ struct RenderOutput {
   int level = 1;         // 0 coarse, 1 fine
   multiview::DisplayGeometry geometry;  // frames: the geometry at this level's pixel size
   std::vector<ImageRGBA> images;        // frames: R of them; scene / view: one
+  std::vector<ImageRGBA8> shown;        // the same as the panes show them (paneImage), made by the lane
   double seconds = 0.0;  // render time
   double samples = 0.0;
   double pixels = 0.0;
@@ -74,6 +79,12 @@ struct RenderOutput {
 // The orbit view of the scene pane, as `slitview render` sets it up
 // (distance 0: the bounding sphere fitted into the field of view).
 MatrixView orbitView(const Volume& volume, const OrbitCamera& camera, int width, int height);
+// What --method auto runs in the viewer, as in `slitview render`: raycast
+// on a hardware GL (the backend $SLITVIEW_GL names, else EGL), cpu on a
+// software one or without GL; `why` says which. Probed once, on a thread of
+// its own (a context made current on the interface thread would take the
+// window's place there).
+std::string viewerAutoMethod(std::string* why = nullptr);
 // Lowers the calling thread's scheduling priority (nice +5, Linux), so the
 // interface thread wins the cores from the workers (and from the oneTBB
 // threads a worker starts, which inherit it).
@@ -100,6 +111,9 @@ class RenderLane {
   // True when nothing is pending and every output of the last job is fine.
   bool refined() const;
   bool busy() const;  // a render in flight
+  // Fine renders a newer job did not want, cancelled while running or
+  // dropped before they started, so far.
+  std::uint64_t cancelledRenders() const;
   // The last error ("" when the last job rendered).
   std::string error() const;
   // Outputs made so far (for the stats log), taken and cleared.
@@ -107,14 +121,23 @@ class RenderLane {
 
  private:
   void run();
-  bool newerPending() const;  // caller holds mutex_
   void renderFramesJob(const RenderJob& job);
   void renderSceneJob(const RenderJob& job);
   void publish(std::shared_ptr<RenderOutput>& slot, RenderOutput out, const RenderJob& job);
   void prepare(const RenderJob& job);
+  // Runs render() in a cancellable task group; false when it was cancelled
+  // (or a newer job was already pending): the output is to be dropped.
+  bool runRender(bool fine, const std::string& key, const std::function<void()>& render);
+  // Whether `job` wants the output keyed `key` (a view of the frames lane when isView); caller holds mutex_.
+  bool wants(const RenderJob& job, bool isView, const std::string& key) const;
+  bool stillWanted(const RenderJob& job) const;  // wants the output rendering now
 
   Kind kind_;
   Services services_;
+  // GL methods: the lane's own headless context (gl::defaultBackend(), as
+  // `slitview render --method M`), made, current and destroyed on the lane's
+  // thread; GlApi.h's function table is per thread, so the window's stays.
+  std::unique_ptr<gl::GlContext> context_;
   std::unique_ptr<Renderer> renderer_;
   std::string rendererMethod_;
   std::shared_ptr<const Volume> volume_;
@@ -130,6 +153,11 @@ class RenderLane {
   std::shared_ptr<RenderOutput> frames_, view_, scene_;
   std::vector<std::shared_ptr<const RenderOutput>> log_;
   std::uint64_t serial_ = 0;
+  // The render in flight (under mutex_): its task group, fine or coarse, its key.
+  std::function<void()> cancelRunning_;  // empty when nothing is rendering
+  bool runningFine_ = false, runningIsView_ = false;
+  std::string runningKey_;
+  std::uint64_t cancelled_ = 0;  // fine renders cancelled or dropped so far
   // Fine keys already rendered (skip them).
   std::string fineFrames_, fineView_, fineScene_;
   std::thread thread_;

@@ -26,6 +26,10 @@ class ScriptRunner {
   Status status() const { return status_; }
   const std::string& message() const { return message_; }  // the failure
   int exitCode() const { return exitCode_; }                // 2 settings, 3 input
+  // The command now running counts drawn interface frames (`frames K`, the
+  // drags, `screenshot`): the window must draw every frame, not only those
+  // where something changed.
+  bool needsDrawnFrames() const;
   // Seconds a `wait` may take before the script fails (default 600).
   double waitTimeoutSeconds = 600.0;
 

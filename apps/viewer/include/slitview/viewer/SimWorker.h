@@ -23,25 +23,16 @@
 
 namespace slitview::viewer {
 
-// Where simulator::topView puts things (the same layout, computed here so
-// the eye can be dragged in the diagram): display x and distance z to
-// image pixels and back.
-struct TopLayout {
-  double margin = 12.0, xmin = 0.0, sx = 1.0, screenY = 0.0, sz = 1.0;
-  int width = 0, height = 0;
-  glm::dvec2 toPixel(double x, double z) const { return {margin + (x - xmin) * sx, screenY + z * sz}; }
-  double xAt(double px) const { return xmin + (px - margin) / sx; }
-  double zAt(double py) const { return (py - screenY) / sz; }
-};
-TopLayout topLayout(const multiview::DisplayGeometry& g, const std::vector<glm::dvec3>& eyes,
-                    const simulator::TopViewOptions& options);
-
 struct SimRequest {
   std::shared_ptr<const RenderOutput> frames;  // the frames lane's newest output
   std::vector<glm::dvec3> eyes;                // one, or left and right
   EyeProjection projection = EyeProjection::Ortho;
   StereoMode stereo = StereoMode::Mono;
   int topWidth = 600;
+  // The eye and top panes' sizes in screen pixels (0: unknown): the images
+  // they show are averaged down to fit (paneImage), so the interface
+  // uploads no more texels than it draws.
+  int eyePaneWidth = 0, eyePaneHeight = 0, topPaneWidth = 0, topPaneHeight = 0;
   std::string eyeKey;
   Clock::time_point submitted = Clock::now();
 };
@@ -59,7 +50,9 @@ struct EyeOutput {
   std::vector<simulator::EyeZone> zones;
   std::shared_ptr<const ImageRGBA> display;  // what the eye pane shows (projection, stereo combined)
   std::shared_ptr<const ImageRGBA> top;      // the top view (may be an earlier eye's while dragging; null at first)
-  TopLayout topLayout;
+  // display and top as their panes show them (8-bit, fitted to the pane; paneImage).
+  std::shared_ptr<const ImageRGBA8> displayShown, topShown;
+  simulator::TopViewLayout topLayout;        // where the top view puts things (the eye drag maps the mouse back)
   std::uint64_t displayId = 0, topId = 0;    // change when the image does (texture uploads)
   std::vector<simulator::TearingReport> tearing;  // per eye, once measured (empty before)
   double viewSeconds = 0.0, tearingSeconds = 0.0;

@@ -33,6 +33,9 @@ class ViewerCore {
   ~ViewerCore();
 
   ViewerState state;
+  // The eye and top panes' image areas in screen pixels, set by the window
+  // (0 without one): the simulator fits the images it makes for them.
+  int eyePaneWidth = 0, eyePaneHeight = 0, topPaneWidth = 0, topPaneHeight = 0;
 
   // Once per interface frame: picks up a volume that finished loading,
   // submits jobs for what changed, hands new frames to the simulator.
@@ -47,6 +50,8 @@ class ViewerCore {
   const Histogram& histogram() const { return histogram_; }
   bool loadingVolume() const { return loading_.valid(); }
   std::string volumeError() const { return volumeError_; }
+  // Why auto runs state.autoMethod ("auto: software GL (...)").
+  const std::string& autoWhy() const { return autoWhy_; }
 
   std::shared_ptr<const RenderOutput> frames() const { return framesLane_.frames(); }
   std::shared_ptr<const RenderOutput> view() const { return framesLane_.view(); }
@@ -69,7 +74,10 @@ class ViewerCore {
   void recordSweep(const std::filesystem::path& file, int positions) const;
 
   // --- stats (--stats FILE) --------------------------------------------------
-  void logInterfaceFrame(double ms, double workMs);
+  // ms: from the last drawn frame; afterIdle: frames were skipped before
+  // this one (nothing changed), so ms is idle time, left out of the frame-time summary.
+  // redrawn: share of the window's pixels drawn again (the rest was unchanged).
+  void logInterfaceFrame(double ms, double workMs, bool afterIdle = false, double redrawn = 1.0);
   void logMark(const std::string& what);  // e.g. "drag-eye start"
   nlohmann::json statsJson();
   double secondsSinceStart() const;
@@ -83,6 +91,7 @@ class ViewerCore {
   std::future<std::shared_ptr<const Volume>> loading_;
   std::string loadingSpec_;
   std::string volumeError_;
+  std::string autoWhy_;
   RenderLane framesLane_;
   RenderLane sceneLane_;
   SimWorker sim_;

@@ -43,15 +43,19 @@ struct OrbitCamera {
   glm::dvec2 panMm{0.0};    // target offset in the camera's right / up axes
 };
 
-// The methods the viewer's worker threads can run: the CPU ones. GL
-// methods are refused (ViewerState::set explains why); "auto" is cpu.
+// The methods the viewer can run: every method of `slitview render` and
+// auto (GL methods render on the lane's own headless context; the GL
+// function table is per thread, renderer/gl GlApi.h).
 bool viewerMethodSupported(const std::string& method);
 std::string viewerMethodRefusal(const std::string& method);  // the message for a refused method
 
 struct ViewerState {
   // --- volume and rendering ------------------------------------------------
   std::string volumeSpec = "default";
-  std::string method = "auto";  // as asked: auto, cpu or reference
+  std::string method = "auto";  // as asked: auto or a method name
+  // What auto runs: raycast on a hardware GL, cpu on a software one (as
+  // `slitview render --method auto`); ViewerCore sets it from a GL probe.
+  std::string autoMethod = "cpu";
   std::string mode = "composite";
   double stepMm = 0.0;          // 0 = the method's default
   double earlyTermination = 0.99;
@@ -59,6 +63,14 @@ struct ViewerState {
   bool emptySpaceSkipping = true;
   bool shading = false;
   double isoValue = 0.0;
+  // GL methods' quality settings (RenderSettings; ignored by cpu and reference).
+  int slices = 0;                    // slices2d / slices3d: 0 = one per half voxel spacing
+  std::string sliceGeometry = "planes";  // slices3d: planes or shells
+  int shellTessellation = 64;        // slices3d shells
+  bool sliceInterpolation = true;    // slices2d
+  double splatThreshold = 0.0;       // splat: skip voxels with opacity <= this
+  double splatRadiusVoxels = 1.5;    // splat footprint radius
+  bool jitter = false;               // raycast: jittered ray start
   TransferFunction tf = TransferFunction::preset("ct-skin-bone");
   std::string tfSource = "ct-skin-bone";  // preset name or file it came from
   // The volume's value range once it is loaded (normalized functions are
@@ -90,8 +102,13 @@ struct ViewerState {
 
   // --- progressive refinement ------------------------------------------------------
   bool progressive = true;
-  int coarsePixelFactor = 2;     // coarse frames: 1 / factor of the pixels per axis
-  double coarseStepFactor = 2.0; // coarse frames: step times this (of the method's default when 0)
+  int coarsePixelFactor = 2;     // coarse scene pane: 1 / factor of the pixels per axis
+  // Coarse shutter frames: 1 / factor of the pixels per axis. Coarser than
+  // the scene's: the R frames are R screens of rays (4 x 800 x 600 on
+  // desktop-48, 7 times the 512 x 512 scene), and their coarse level is what
+  // a transfer-function drag shows.
+  int coarseFramesPixelFactor = 4;
+  double coarseStepFactor = 2.0; // coarse images: step times this (of the method's default when 0)
   int threads = 0;               // 0 = all cores
 
   ViewerState();  // eye at the display's design eye
@@ -102,7 +119,7 @@ struct ViewerState {
   multiview::DepthRange depthBudget() const;
   // The settings (validated; SettingsError naming the setting otherwise).
   RenderSettings renderSettings() const;
-  // The method the workers run: "cpu" for auto.
+  // The method the workers run (autoMethod for auto).
   std::string resolvedMethod() const;
   // The transfer function in data values (resolved against volumeRange when normalized).
   TransferFunction resolvedTf() const;

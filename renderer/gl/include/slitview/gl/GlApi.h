@@ -8,8 +8,12 @@
 // `using namespace slitview::gl`, reads as plain GL. One X-macro list below
 // makes both the declarations and the loading.
 //
-// The table is process-wide and belongs to the context that loaded it last
-// (GlContext::makeCurrent reloads it); GL calls go to the current context.
+// The table is per thread, like GL's current context: each thread's table
+// belongs to the context that thread loaded it from last (GlContext::
+// makeCurrent reloads it), and GL calls go to the context current on the
+// calling thread. So a window on one thread and a headless context on a
+// worker thread (the viewer's render lanes) each keep their own table; a
+// thread that has made no context current has a table of null pointers.
 #pragma once
 
 // Types, enums and PFN typedefs only: no prototypes, no linking.
@@ -201,16 +205,19 @@ class GlContext;
   X(PFNGLCLIENTWAITSYNCPROC, glClientWaitSync)                                  \
   X(PFNGLDELETESYNCPROC, glDeleteSync)
 
-#define SLITVIEW_GL_DECLARE(type, name) extern type name;
+// constinit: no dynamic initialisation, so other files read the
+// thread-local pointers directly (no TLS wrapper call).
+#define SLITVIEW_GL_DECLARE(type, name) extern constinit thread_local type name;
 SLITVIEW_GL_FUNCTIONS(SLITVIEW_GL_DECLARE)
 #undef SLITVIEW_GL_DECLARE
 
-// Fill the table from `context` (which must be current). Throws
+// Fill the calling thread's table from `context` (which must be current on it). Throws
 // SettingsError naming the backend and the missing entry points.
 void loadGlApi(const GlContext& context);
-// Reset every pointer to null (done when the owning context is destroyed).
+// Reset every pointer of the calling thread's table to null (done when the
+// owning context is destroyed).
 void unloadGlApi();
-// The context that loaded the table last, or null.
+// The context that loaded the calling thread's table last, or null.
 const GlContext* glApiOwner();
 
 // "GL_INVALID_ENUM" etc.

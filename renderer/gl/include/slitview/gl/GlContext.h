@@ -60,6 +60,11 @@ class GlContext {
                                            bool visible = false);
 };
 
+// Whether `context` (current on the calling thread) is a software GL:
+// OSMesa, or a renderer named llvmpipe, softpipe, swrast, software or
+// lavapipe (what --method auto avoids).
+bool isSoftwareGl(const GlContext& context);
+
 // Which headless backends work on this machine, with their info or the
 // reason they fail (for `slitview info --gl`).
 struct BackendProbe {
