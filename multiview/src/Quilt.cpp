@@ -1,5 +1,6 @@
 #include "slitview/multiview/Quilt.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -23,9 +24,12 @@ QuiltLayout quiltLayout(int views) {
 }
 
 std::string formatQuiltAspect(double aspect) {
-  if (!(std::isfinite(aspect) && aspect > 0.0))
-    throw SettingsError(concat("quilt: aspect ", aspect, " must be positive"));
-  int decimals = 2;
+  if (!(std::isfinite(aspect) && aspect >= kMinQuiltAspect && aspect <= kMaxQuiltAspect))
+    throw SettingsError(concat("quilt: aspect ", aspect, " must be in [", kMinQuiltAspect, ", ", kMaxQuiltAspect, "]"));
+  // Exact with up to 4 decimals when that is exact; otherwise 2 decimals, or
+  // as many as keep 3 significant digits for aspects under 0.1 (0.001234 ->
+  // 0.00123: 2 decimals would write 0.00, which no name may hold).
+  int decimals = aspect < 0.1 ? 2 - static_cast<int>(std::floor(std::log10(aspect))) : 2;
   for (int d = 0; d <= 4; ++d) {
     double scale = std::pow(10.0, d);
     if (std::abs(std::round(aspect * scale) / scale - aspect) < 1e-9 * std::max(1.0, aspect)) {
@@ -67,11 +71,16 @@ std::optional<QuiltName> parseQuiltTagAt(const std::string& s, std::size_t pos) 
     while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
   }
   a = s.substr(aStart, i - aStart);
+  // The tag ends the stem: only the extension may follow it
+  // ("x_qs4x4a0.75.png"; not "x_qs4x4a0.75junk.png").
+  const std::string rest = s.substr(i);
+  if (!rest.empty() && rest != std::filesystem::path(s).extension().string()) return std::nullopt;
   QuiltName q;
   q.layout.cols = std::stoi(c);
   q.layout.rows = std::stoi(r);
   q.aspect = std::strtod(a.c_str(), nullptr);
-  if (q.layout.cols < 1 || q.layout.rows < 1 || !(q.aspect > 0.0) || !std::isfinite(q.aspect)) return std::nullopt;
+  if (q.layout.cols < 1 || q.layout.rows < 1 || !(q.aspect >= kMinQuiltAspect && q.aspect <= kMaxQuiltAspect))
+    return std::nullopt;
   return q;
 }
 

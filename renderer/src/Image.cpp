@@ -4,6 +4,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -94,6 +95,13 @@ void writeImage(const fs::path& file, const ImageGray& image) {
   writeChannels(file, image.width, image.height, 1, image.pixels.data());
 }
 
+namespace {
+std::atomic<std::size_t> gImageMemoryLimit{std::size_t(4096) << 20};
+}  // namespace
+
+std::size_t imageMemoryLimitBytes() { return gImageMemoryLimit.load(); }
+void setImageMemoryLimitBytes(std::size_t bytes) { gImageMemoryLimit.store(bytes); }
+
 ImageRGBA readImage(const fs::path& file) {
   if (!fs::exists(file)) throw InputError(concat(file.string(), ": no such file"));
   auto in = OIIO::ImageInput::open(file.string());
@@ -101,14 +109,21 @@ ImageRGBA readImage(const fs::path& file) {
   const OIIO::ImageSpec& spec = in->spec();
   int w = spec.width, h = spec.height, nc = spec.nchannels;
   if (w <= 0 || h <= 0 || nc <= 0) throw InputError(concat(file.string(), ": image has no pixels"));
-  if (static_cast<long long>(w) * h > (1LL << 28)) throw InputError(concat(file.string(), ": image of ", w, "x", h, " is too large"));
-  std::vector<float> data(static_cast<std::size_t>(w) * h * nc);
-  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, data.data()))
+  // The header's size is checked before anything is decoded: the channels
+  // read (at most 4) as float, then the RGBA float image.
+  const int used = std::min(nc, 4);
+  const long double bytes = static_cast<long double>(w) * h * (sizeof(glm::vec4) + sizeof(float) * used);
+  if (bytes > static_cast<long double>(imageMemoryLimitBytes()))
+    throw InputError(concat(file.string(), ": image of ", w, "x", h, " would need ",
+                            static_cast<double>(bytes / (1024.0L * 1024.0L)), " MiB to read, over the limit of ",
+                            imageMemoryLimitBytes() / (1024 * 1024), " MiB (--max-memory-mb raises it)"));
+  std::vector<float> data(static_cast<std::size_t>(w) * h * used);
+  if (!in->read_image(0, 0, 0, used, OIIO::TypeDesc::FLOAT, data.data()))
     throw InputError(concat(file.string(), ": read failed: ", in->geterror()));
   bool eightBit = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
   ImageRGBA img(w, h);
   for (std::size_t i = 0; i < img.pixels.size(); ++i) {
-    const float* s = &data[i * nc];
+    const float* s = &data[i * used];
     glm::vec4 p;
     if (nc == 1) p = glm::vec4(s[0], s[0], s[0], 1.0f);
     else if (nc == 2) p = glm::vec4(s[0], s[0], s[0], s[1]);

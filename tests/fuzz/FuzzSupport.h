@@ -12,6 +12,7 @@
 #include <fstream>
 #include <string>
 
+#include "slitview/renderer/Image.h"
 #include "slitview/renderer/Volume.h"
 
 namespace slitview::fuzz {
@@ -38,9 +39,12 @@ inline std::filesystem::path writeInput(const std::string& name, const std::uint
   return p;
 }
 
-// 64 MiB of float voxels at most: with the readers' own caps (twice that for
+// 64 MiB of float voxels (and of a decoded image) at most: with the readers' own caps (twice that for
 // compressed or 64-bit data, plus headers) every input stays far below the
 // 1 GiB that scripts/fuzz.sh gives each run.
-inline void limitMemory() { setVolumeMemoryLimitBytes(std::size_t(64) << 20); }
+inline void limitMemory() {
+  setVolumeMemoryLimitBytes(std::size_t(64) << 20);
+  setImageMemoryLimitBytes(std::size_t(64) << 20);
+}
 
 }  // namespace slitview::fuzz

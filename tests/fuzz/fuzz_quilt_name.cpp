@@ -13,10 +13,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   auto q = multiview::parseQuiltName(name);
   if (!q) return 0;
   if (q->layout.cols < 1 || q->layout.rows < 1 || !(q->aspect > 0.0) || !std::isfinite(q->aspect)) std::abort();
-  // Known (reported, multiview/Quilt.cpp): formatQuiltAspect writes an
-  // aspect under 0.005 as "0.00", which no longer parses; such aspects are
-  // not checked until that is settled.
-  if (q->aspect < 0.005) return 0;
   const std::string written = multiview::quiltFileName("fuzz", q->layout, q->aspect);
   auto back = multiview::parseQuiltName(written);
   if (!back || !(back->layout == q->layout)) std::abort();

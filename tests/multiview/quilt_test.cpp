@@ -75,6 +75,40 @@ TEST(Quilt, FileNameFollowsTheLookingGlassConvention) {
   EXPECT_DOUBLE_EQ(q->aspect, 1.33);
 }
 
+// Regression (issue 14): aspects under 0.005 were written as "0.00", which
+// parseQuiltName refuses; they keep 3 significant digits and parse back.
+TEST(Quilt, SmallAspectsKeepThreeSignificantDigitsAndParseBack) {
+  EXPECT_EQ(formatQuiltAspect(0.001234), "0.00123");
+  EXPECT_EQ(formatQuiltAspect(1.0 / 300.0), "0.00333");
+  EXPECT_EQ(formatQuiltAspect(0.0123456), "0.0123");
+  EXPECT_EQ(formatQuiltAspect(0.05), "0.05");         // exact stays exact
+  EXPECT_EQ(formatQuiltAspect(800.0 / 600.0), "1.33");  // unchanged at and above 0.1
+  EXPECT_EQ(formatQuiltAspect(0.123456), "0.12");
+  for (double aspect : {1e-6, 3.7e-6, 1.0 / 4096.0, 0.0049, 0.001, 0.09999, 1e6}) {
+    auto q = parseQuiltName(quiltFileName("q", {4, 2}, aspect));
+    ASSERT_TRUE(q.has_value()) << aspect << " -> " << quiltFileName("q", {4, 2}, aspect);
+    EXPECT_EQ(q->layout, (QuiltLayout{4, 2}));
+    EXPECT_NEAR(q->aspect, aspect, 0.005 * aspect) << quiltFileName("q", {4, 2}, aspect);
+  }
+  EXPECT_THROW(formatQuiltAspect(1e-7), SettingsError);
+  EXPECT_THROW(formatQuiltAspect(2e6), SettingsError);
+  EXPECT_THROW(formatQuiltAspect(0.0), SettingsError);
+}
+
+// Regression (issue 14): text after the tag was accepted
+// ("x_qs4x4a0.75junk.png"); only the extension may follow it.
+TEST(Quilt, NamesWithTextAfterTheTagAreRefused) {
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a0.75junk.png").has_value());
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a0.75_copy.png").has_value());
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a1.5.5.png").has_value());
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a1x.png").has_value());
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a0.75.tar.png").has_value());
+  EXPECT_FALSE(parseQuiltName("x_qs4x4a0.0000001.png").has_value());  // under kMinQuiltAspect
+  EXPECT_TRUE(parseQuiltName("x_qs4x4a0.75.png").has_value());
+  EXPECT_TRUE(parseQuiltName("x_qs4x4a0.75").has_value());
+  EXPECT_TRUE(parseQuiltName("x_qs4x4a2.PNG").has_value());
+}
+
 TEST(Quilt, ViewZeroIsAtTheBottomLeft) {
   const int w = 6, h = 4;
   QuiltLayout l{4, 3};

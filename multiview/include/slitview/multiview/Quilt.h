@@ -27,8 +27,13 @@ struct QuiltLayout {
 // SettingsError for N < 1.
 QuiltLayout quiltLayout(int views);
 
+// Aspects (tile width / height) quilt names hold: a tile of one pixel row
+// and 1e6 columns, or the reverse, at most.
+inline constexpr double kMinQuiltAspect = 1e-6, kMaxQuiltAspect = 1e6;
 // The aspect as quilt names write it: exact with up to 4 decimals when that
-// is exact (0.75, 0.5625, 1.6, 1), else 2 decimals (4/3 -> 1.33, 16/9 -> 1.78).
+// is exact (0.75, 0.5625, 1.6, 1), else 2 decimals (4/3 -> 1.33, 16/9 ->
+// 1.78), or 3 significant digits under 0.1 (0.001234 -> 0.00123).
+// SettingsError outside [kMinQuiltAspect, kMaxQuiltAspect].
 std::string formatQuiltAspect(double aspect);
 std::string quiltFileName(const std::string& name, const QuiltLayout& layout, double aspect,
                           const std::string& extension = ".png");
@@ -37,8 +42,9 @@ struct QuiltName {
   QuiltLayout layout;
   double aspect = 0.0;
 };
-// Parses the last "_qs{c}x{r}a{aspect}" of a file name (stem); nullopt when
-// there is none or it is malformed (c, r >= 1, aspect > 0).
+// Parses the "_qs{c}x{r}a{aspect}" that ends a file name's stem (only the
+// extension may follow it); nullopt when there is none or it is malformed
+// (c, r >= 1, aspect in [kMinQuiltAspect, kMaxQuiltAspect]).
 std::optional<QuiltName> parseQuiltName(const std::string& fileName);
 
 // Tiles views (all the same size) into one image, and back.

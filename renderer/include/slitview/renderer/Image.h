@@ -52,8 +52,15 @@ void writeImage(const std::filesystem::path& file, const ImageRGBA& image);
 void writeImage(const std::filesystem::path& file, const ImageGray& image);
 void writeImage(const std::filesystem::path& file, const ImageRGBA8& image);
 // Read any format OpenImageIO reads; 1-4 channels become RGBA (grey to
-// RGB, missing alpha = 1). Throws InputError naming the file.
+// RGB, missing alpha = 1; channels past the fourth are not read). Throws
+// InputError naming the file, also when reading it would take more than
+// imageMemoryLimitBytes() (the float RGBA image and the channels decoded
+// into it; checked from the header, before anything is decoded).
 ImageRGBA readImage(const std::filesystem::path& file);
+// The limit readImage holds to: 4 GiB by default (about 180 megapixels
+// of RGBA), set with the volume limit by slitview --max-memory-mb.
+std::size_t imageMemoryLimitBytes();
+void setImageMemoryLimitBytes(std::size_t bytes);
 
 // Composite over an opaque background colour (for display).
 ImageRGBA overBackground(const ImageRGBA& image, glm::vec3 background);

@@ -1,0 +1,80 @@
+// readImage's bound on what one image file may make it allocate: the size
+// in the header is checked before anything is decoded, and the refusal
+// names the file (issue 14: a 60 KB PNG could ask for ~4 GB).
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "TestSupport.h"
+#include "slitview/renderer/Error.h"
+#include "slitview/renderer/Image.h"
+
+using namespace slitview;
+
+namespace {
+
+void put32(std::string& s, std::uint32_t v) {
+  for (int shift = 24; shift >= 0; shift -= 8) s.push_back(static_cast<char>((v >> shift) & 0xff));
+}
+
+void chunk(std::string& png, const char* type, const std::string& body) {
+  put32(png, static_cast<std::uint32_t>(body.size()));
+  std::string typed = std::string(type, 4) + body;
+  png += typed;
+  put32(png, static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(typed.data()), typed.size())));
+}
+
+// A PNG whose header says w x h RGBA 8-bit, with one tiny (wrong) IDAT:
+// what a hostile file looks like before its pixels are decoded.
+std::string hostilePng(std::uint32_t w, std::uint32_t h) {
+  std::string png("\x89PNG\r\n\x1a\n", 8);
+  std::string ihdr;
+  put32(ihdr, w);
+  put32(ihdr, h);
+  ihdr += std::string("\x08\x06\x00\x00\x00", 5);  // 8 bits, RGBA, deflate, no filter, no interlace
+  chunk(png, "IHDR", ihdr);
+  chunk(png, "IDAT", std::string("\x78\x9c\x03\x00\x00\x00\x00\x01", 8));
+  chunk(png, "IEND", "");
+  return png;
+}
+
+struct LimitGuard {
+  std::size_t saved = imageMemoryLimitBytes();
+  ~LimitGuard() { setImageMemoryLimitBytes(saved); }
+};
+
+}  // namespace
+
+TEST(ImageIo, AHugeImageHeaderIsRefusedBeforeDecodingAndNamesTheFile) {
+  auto dir = test::outputDir("renderer_image_io");
+  auto file = dir / "hostile_60000x60000.png";
+  std::ofstream(file, std::ios::binary) << hostilePng(60000, 60000);
+  try {
+    readImage(file);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find(file.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("60000x60000"), std::string::npos) << m;
+    EXPECT_NE(m.find("over the limit"), std::string::npos) << m;
+  }
+}
+
+TEST(ImageIo, TheLimitCountsTheFloatImageAndTheDecodedChannels) {
+  LimitGuard guard;
+  auto dir = test::outputDir("renderer_image_io");
+  auto file = dir / "small_64x32.png";
+  writeImage(file, ImageRGBA(64, 32, glm::vec4(0.5f, 0.25f, 1.0f, 1.0f)));
+  // 64 x 32 pixels x (16 bytes RGBA float + 4 channels x 4 bytes) = 64 KiB.
+  setImageMemoryLimitBytes(64 * 32 * 32);
+  ImageRGBA im = readImage(file);
+  EXPECT_EQ(im.width, 64);
+  EXPECT_EQ(im.height, 32);
+  EXPECT_NEAR(im.at(3, 4).g, 0.25f, 1.0f / 255.0f);
+  setImageMemoryLimitBytes(64 * 32 * 32 - 1);
+  EXPECT_THROW(readImage(file), InputError);
+}
