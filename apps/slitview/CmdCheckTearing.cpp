@@ -39,6 +39,7 @@ struct CheckArgs {
   sim::TearingOptions tearing;
   double minCoverage = 0.5;
   double pupilMm = 0.0;
+  std::set<std::string> given;  // givenOptions
 };
 
 std::string num(double v, const char* f = "%.3f") {
@@ -49,6 +50,9 @@ std::string num(double v, const char* f = "%.3f") {
 
 int runCheck(const CheckArgs& a) {
   if (a.report.empty() && a.out.empty()) throw SettingsError("check-tearing: give --report FILE or --out DIR for the JSON report");
+  if (!a.report.empty()) refuseGiven(a.given, {"--out"}, "with --report (the report goes to --report FILE; give one of the two)");
+  refuseUnusedInputOptions(a.given, a.input, !a.ideal.empty());
+  if (a.sweep == 0) refuseGiven(a.given, {"--sweep-zones"}, "without --sweep (it sets the span of the eye sweep)");
   if (!(a.maxJumpPx >= 0.0) || !std::isfinite(a.maxJumpPx))
     throw SettingsError("--max-jump-px: the bound on the seam offset must be a number >= 0");
   bool hasRmse = a.maxRmse >= 0.0, hasIdealJump = a.maxIdealJumpPx >= 0.0;
@@ -172,12 +176,8 @@ int runCheck(const CheckArgs& a) {
   j["warnings"] = in.warnings;
 
   fs::path report = !a.report.empty() ? fs::path(a.report) : fs::path(a.out) / "tearing.json";
-  if (report.has_parent_path()) fs::create_directories(report.parent_path());
-  {
-    std::ofstream f(report);
-    f << j.dump(2) << "\n";
-    if (!f) throw InputError(concat(report.string(), ": cannot write the report"));
-  }
+  if (report.has_parent_path()) prepareOutputDir(report.parent_path().string(), a.report.empty() ? "--out" : "--report");
+  writeTextFile(report, j.dump(2) + "\n");
   std::printf("check-tearing %s, %zu frames %dx%d (%s), %zu eye position%s\n", g.name.c_str(), in.frames.size(),
               g.screenWidthPx, g.screenHeightPx, in.kind.c_str(), eyes.size(), eyes.size() == 1 ? "" : "s");
   std::printf("  display from %s\n", in.displaySource.c_str());
@@ -234,7 +234,10 @@ void addCheckTearingCommand(CLI::App& app, Action& action) {
   cmd->add_option("--report", a->report, "write the JSON report to this file")->group(o);
   cmd->add_option("--out", a->out, "or into this folder as tearing.json")->group(o);
   addTearingOptions(*cmd, a->tearing);
-  cmd->callback([a, &action] { action = [a] { return runCheck(*a); }; });
+  cmd->callback([a, &action, cmd] {
+    a->given = givenOptions(*cmd);
+    action = [a] { return runCheck(*a); };
+  });
 }
 
 }  // namespace slitview::app

@@ -100,6 +100,12 @@ void addInfoCommand(CLI::App& app, Action& action) {
   cmd->callback([args, &action, cmd] {
     if (args->volume.spec.empty() && !args->gl)
       throw CLI::RequiredError("VOLUME (or --gl)");
+    args->volume.given = givenOptions(*cmd);
+    if (args->volume.spec.empty())
+      for (const char* o : {"--raw-dims", "--raw-type", "--raw-spacing", "--raw-big-endian", "--raw-header-bytes"})
+        if (args->volume.given.count(o))
+          throw CLI::ValidationError(o, "has no effect without VOLUME (it describes a raw volume file)");
+    if (args->glfw && !args->gl) throw CLI::ValidationError("--glfw", "has no effect without --gl (it adds a GLFW window to the GL probe)");
     action = [args] {
       nlohmann::json out;
       if (!args->volume.spec.empty()) {

@@ -53,8 +53,7 @@ struct RenderCmdArgs {
 // Refuses options that would have no effect in this kind of render, naming
 // what would make them apply (an option is never silently ignored).
 void refuseUnused(const RenderCmdArgs& a, std::initializer_list<const char*> options, const std::string& why) {
-  for (const char* o : options)
-    if (a.given.count(o)) throw SettingsError(concat(o, ": has no effect ", why));
+  refuseGiven(a.given, options, why);
 }
 
 void refuseRemoved(const RenderCmdArgs& a) {
@@ -104,7 +103,12 @@ int runDisplayRender(const RenderCmdArgs& a) {
   refuseRemoved(a);
   refuseUnused(a, {"--size", "--azimuth", "--elevation", "--distance", "--fov"},
                "with --display or --eye (the display sets the image size and the cameras)");
-  if (!a.eye.empty()) refuseUnused(a, {"--model", "--views", "--output"}, "with --eye (it renders the one ideal view)");
+  if (!a.eye.empty())
+    refuseUnused(a, {"--model", "--views", "--output", "--memory-limit"},
+                 "with --eye (it renders the one ideal view; --memory-limit bounds a display's frames, views and quilt)");
+  if (!a.eye.empty())
+    refuseUnused(a, {"--antialias"},
+                 "with --eye (the ideal view has no adjacent views to filter against; it applies to --display renders)");
   RenderSettings settings = renderSettingsFromArgs(a.render);
   multiview::DisplayGeometry g = multiview::loadDisplayGeometry(a.display);
   for (const auto& w : multiview::geometryWarnings(g)) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
@@ -130,6 +134,8 @@ int runDisplayRender(const RenderCmdArgs& a) {
   multiview::DepthRange clipRange = multiview::defaultDepthRange(g);
 
   ChosenRenderer chosen = createRendererFor(a.render);
+  refuseRenderOptionsWithoutEffect(a.render, chosen.method);
+  fs::path out = prepareOutputDir(a.out, "--out");
   auto& context = chosen.context;
   auto& renderer = chosen.renderer;
   const std::string& methodName = chosen.method;
@@ -141,8 +147,6 @@ int runDisplayRender(const RenderCmdArgs& a) {
   renderer->setVolume(volume);
   renderer->setTransferFunction(tf);
 
-  fs::path out(a.out);
-  fs::create_directories(out);
   nlohmann::json j;
   j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
                  {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
@@ -165,7 +169,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
     if (a.exr) writeImage(out / "ideal.exr", r.image);
     j["ideal"] = {{"eye_mm", {eye->x, eye->y, eye->z}}, {"matrix", matrixJson(*view.matrix())},
                   {"seconds", r.stats.seconds}, {"pixels", r.stats.pixels}};
-    std::ofstream(out / "ideal.json") << j.dump(2) << "\n";
+    writeTextFile(out / "ideal.json", j.dump(2) + "\n");
     std::printf("ideal view from (%g, %g, %g) mm: %.3f s -> %s\n", eye->x, eye->y, eye->z, r.stats.seconds,
                 (out / "ideal.png").c_str());
     return kOk;
@@ -233,7 +237,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["pixel_share"] = st.pixelsRendered / pixelsFull;
   j["image_bytes"] = st.peakImageBytes;
   j["peak_memory_mib"] = peakMemoryMiB();
-  std::ofstream(out / "render.json") << j.dump(2) << "\n";
+  writeTextFile(out / "render.json", j.dump(2) + "\n");
   std::printf("%s %s, %d %s views on %s, %s: %.2f s (frames %.2f s, views %.2f s), %.1f%% of the full views' pixels -> %s\n",
               methodName.c_str(), a.render.mode.c_str(), views, a.model.c_str(), g.name.c_str(),
               outputs.list().c_str(), st.seconds, st.framesSeconds, st.viewsSeconds,
@@ -244,14 +248,19 @@ int runDisplayRender(const RenderCmdArgs& a) {
 int runRender(const RenderCmdArgs& a) {
   if (!a.display.empty() || !a.eye.empty()) return runDisplayRender(a);
   refuseRemoved(a);
-  refuseUnused(a, {"--model", "--views", "--output", "--depth-front", "--depth-back", "--rotate-y", "--rotate-x"},
-               "without --display (they set up a display's views; this renders one orbit view)");
+  refuseUnused(a, {"--model", "--views", "--output", "--depth-front", "--depth-back", "--rotate-y", "--rotate-x",
+                  "--memory-limit"},
+               "without --display (they set up a display's views and bound its images; this renders one orbit view)");
+  refuseUnused(a, {"--antialias"},
+               "without --display (it filters over the spacing of a display's views; an orbit view has none)");
   RenderSettings settings = renderSettingsFromArgs(a.render);
   auto [w, h] = parseSize(a.size, "--size");
   auto bg = parseNumbers(a.background, 3, "--background");
   if (a.fovDeg <= 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179)");
   if (a.distanceMm < 0) throw SettingsError("--distance: must be >= 0 (0 = automatic)");
   ChosenRenderer chosen = createRendererFor(a.render);
+  refuseRenderOptionsWithoutEffect(a.render, chosen.method);
+  fs::path out = prepareOutputDir(a.out, "--out");
   auto& context = chosen.context;
   auto& renderer = chosen.renderer;
   const std::string& methodName = chosen.method;
@@ -277,8 +286,6 @@ int runRender(const RenderCmdArgs& a) {
   RenderResult result = renderer->render(view, scene, settings);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  fs::path out(a.out);
-  fs::create_directories(out);
   writeImage(out / "render.png", overBackground(result.image, glm::vec3(bg[0], bg[1], bg[2])));
   if (a.exr) writeImage(out / "render.exr", result.image);
   nlohmann::json j;
@@ -297,7 +304,7 @@ int runRender(const RenderCmdArgs& a) {
   j["samples"] = result.stats.samples;
   j["pixels"] = result.stats.pixels;
   j["outputs"] = a.exr ? nlohmann::json({"render.png", "render.exr"}) : nlohmann::json({"render.png"});
-  std::ofstream(out / "render.json") << j.dump(2) << "\n";
+  writeTextFile(out / "render.json", j.dump(2) + "\n");
   std::printf("%s %s %dx%d: %.3f s, %.3g samples -> %s\n", methodName.c_str(), a.render.mode.c_str(), w, h,
               seconds, result.stats.samples, (out / "render.png").c_str());
   return kOk;
@@ -372,8 +379,9 @@ void addRenderCommand(CLI::App& app, Action& action) {
   cmd->add_flag("--no-quilt", a->noQuilt, "(removed: the quilt is written only when --output names it)")->group("");
   cmd->add_option("--out", a->out, "output folder")->required();
   cmd->callback([a, &action, cmd] {
-    for (const CLI::Option* o : cmd->get_options())
-      if (o->count() > 0 && !o->get_lnames().empty()) a->given.insert("--" + o->get_lnames().front());
+    a->given = givenOptions(*cmd);
+    a->render.given = a->given;
+    a->volume.given = a->given;
     action = [a] { return runRender(*a); };
   });
 }

@@ -58,6 +58,15 @@ void addSimulatorInputOptions(CLI::App& cmd, sim::InputSpec& spec) {
       ->group(g);
 }
 
+void refuseUnusedInputOptions(const std::set<std::string>& given, const sim::InputSpec& spec, bool ideal) {
+  if (spec.quilt.empty()) refuseGiven(given, {"--quilt-views"}, "without --quilt (it says how many tiles hold views)");
+  if (spec.quilt.empty() && spec.views.empty())
+    refuseGiven(given, {"--model"}, "without --views or --quilt (shutter frames are already composed; the model says "
+                                    "how views make frames)");
+  if (!ideal)
+    refuseGiven(given, {"--ideal-threshold"}, "without --ideal (it counts pixels that differ from the ideal view)");
+}
+
 void addTearingOptions(CLI::App& cmd, sim::TearingOptions& o) {
   const char* t = "Tearing metrics";
   cmd.add_option("--seam-window", o.windowPx, "columns each side of a seam correlated (0 = max(32, max shift + 16))")
@@ -154,9 +163,18 @@ struct SimulateArgs {
   std::string out;
   sim::TearingOptions tearing;
   double pupilMm = 0.0;
+  std::set<std::string> given;  // givenOptions
 };
 
 int runSimulate(const SimulateArgs& a) {
+  refuseUnusedInputOptions(a.given, a.input, !a.ideal.empty());
+  if (a.sweep == 0) refuseGiven(a.given, {"--sweep-zones", "--sweep-fps"}, "without --sweep (they shape the eye sweep)");
+  if (a.view != "perspective" && a.view != "all")
+    refuseGiven(a.given, {"--fov", "--size"}, concat("with --view ", a.view, " (they shape the perspective view: --view "
+                                                     "perspective or all)"));
+  if (a.view != "top" && a.view != "all")
+    refuseGiven(a.given, {"--top-width"}, concat("with --view ", a.view, " (it sizes the top view: --view top or all)"));
+  if (a.ideal.empty()) refuseGiven(a.given, {"--diff-gain"}, "without --ideal (it scales difference.png against the ideal view)");
   if (a.view != "ortho" && a.view != "perspective" && a.view != "top" && a.view != "all")
     throw SettingsError(concat("--view: expected ortho, perspective, top or all, got '", a.view, "'"));
   if (a.fovDeg < 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179), or 0 to fit the screen");
@@ -170,6 +188,7 @@ int runSimulate(const SimulateArgs& a) {
   const multiview::DisplayGeometry& g = in.geometry;
   const glm::dvec3 centre = loaded.centre;
   const sim::FrameDepth* depth = in.depth.known() ? &in.depth : nullptr;
+  const fs::path out = prepareOutputDir(a.out, "--out");
 
   std::vector<std::pair<std::string, glm::dvec3>> eyes;
   if (a.ipdMm > 0.0) {
@@ -192,8 +211,7 @@ int runSimulate(const SimulateArgs& a) {
   ImageRGBA ideal;
   if (!a.ideal.empty()) ideal = sim::readScreenImage(a.ideal, g.screenWidthPx, g.screenHeightPx, "the ideal view");
 
-  fs::path out(a.out);
-  fs::create_directories(out);
+
   std::vector<std::string> outputs;
   auto write = [&](const std::string& name, const ImageRGBA& im) {
     writeImage(out / name, im);
@@ -301,11 +319,7 @@ int runSimulate(const SimulateArgs& a) {
   j["warnings"] = in.warnings;
   outputs.push_back("simulate.json");
   j["outputs"] = outputs;
-  {
-    std::ofstream f(out / "simulate.json");
-    f << j.dump(2) << "\n";
-    if (!f) throw InputError(concat((out / "simulate.json").string(), ": cannot write the report"));
-  }
+  writeTextFile(out / "simulate.json", j.dump(2) + "\n");
   std::printf("%s, %zu frames %dx%d (%s); display from %s\n%s-> %s\n", g.name.c_str(), in.frames.size(),
               g.screenWidthPx, g.screenHeightPx, in.kind.c_str(), in.displaySource.c_str(), summary.c_str(), out.c_str());
   return kOk;
@@ -345,7 +359,10 @@ void addSimulateCommand(CLI::App& app, Action& action) {
   cmd->footer("Writes ortho.png, perspective.png, top.png and simulate.json into --out (with --ipd: ortho_left/right, "
               "perspective_left/right, stereo.png, anaglyph.png; with --ideal: ideal.png, difference.png; with "
               "--sweep: sweep/sweep_NNN.png, sweep.gif, sweep_contact.png). See docs/simulator.md.");
-  cmd->callback([a, &action] { action = [a] { return runSimulate(*a); }; });
+  cmd->callback([a, &action, cmd] {
+    a->given = givenOptions(*cmd);
+    action = [a] { return runSimulate(*a); };
+  });
 }
 
 }  // namespace slitview::app

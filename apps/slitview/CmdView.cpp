@@ -34,11 +34,26 @@ int runView(const ViewCmdArgs& a) {
   viewer::ViewerState& s = o.state;
   // The render options the viewer honours, through the same checks as the
   // interface and scripts; the others are refused rather than ignored.
-  if (!a.render.gl.empty()) throw SettingsError("--gl: the viewer's window is GLFW; its methods run on the CPU");
-  if (a.render.slices || a.render.noSliceInterpolation || a.render.emissionOnly || a.render.jitter || a.render.ray8bit ||
-      a.render.splatThreshold != 0.0 || a.render.splatRadius != 1.5 || a.render.geometry != "planes" ||
-      a.render.shellTessellation != 64 || !a.render.clip.empty() || !a.render.crop.empty())
-    throw SettingsError("view: GL-method options, --clip and --crop have no effect in the viewer (it runs cpu or reference)");
+  // The viewer renders with cpu or reference (GL methods are refused: the
+  // window owns the process's GL), has no clip planes, crop box, row sharing
+  // or image budget; the table of RenderOptions.cpp says the rest, for the
+  // method it starts with (auto: cpu).
+  refuseGiven(a.render.given, {"--gl"}, "in the viewer (its window is GLFW; its methods run on the CPU)");
+  for (const RenderOptionUse& u : renderOptionUses()) {
+    bool cpuMethod = u.methods.empty();
+    for (const auto& m : u.methods) cpuMethod = cpuMethod || m == "cpu" || m == "reference";
+    if (!cpuMethod)
+      refuseGiven(a.render.given, {u.flag.c_str()},
+                  "in the viewer (it renders with cpu or reference); it applies to slitview render --method " +
+                      [&] {
+                        std::string l;
+                        for (const auto& m : u.methods) l += (l.empty() ? "" : ", ") + m;
+                        return l;
+                      }());
+  }
+  refuseGiven(a.render.given, {"--clip", "--crop", "--no-row-sharing", "--memory-limit"},
+              "in the viewer (it has no clip planes, crop box, row sharing or image budget; slitview render has)");
+  refuseRenderOptionsWithoutEffect(a.render, a.render.method == "auto" ? "cpu" : a.render.method);
   s.set("method", a.render.method);
   s.set("mode", a.render.mode);
   s.set("tf", a.render.tf);
@@ -82,7 +97,15 @@ int runView(const ViewCmdArgs& a) {
   o.afterFrames = a.afterFrames;
   o.record = a.record;
   o.stats = a.stats;
-  if (!a.script.empty()) viewer::readScript(a.script);  // a bad script fails before any window opens
+  // A bad script fails before any window opens; it is a bad file (exit 3),
+  // and the message names it and the line.
+  if (!a.script.empty()) {
+    try {
+      viewer::readScript(a.script);
+    } catch (const SettingsError& e) {
+      throw InputError(e.what());
+    }
+  }
 
   viewer::Services services;
   VolumeArgs va = a.volume;
@@ -133,7 +156,11 @@ void addViewCommand(CLI::App& app, Action& action) {
   cmd->add_option("--record", a->record, "once refined, write an eye sweep across one zone as an animated GIF")->group(s);
   cmd->add_option("--stats", a->stats, "write per-frame times (interface, renders, eye updates) as JSON at exit")->group(s);
   cmd->add_option("--window", a->window, "window size WxH")->group(s)->capture_default_str();
-  cmd->callback([a, &action] { action = [a] { return runView(*a); }; });
+  cmd->callback([a, &action, cmd] {
+    a->render.given = givenOptions(*cmd);
+    a->volume.given = a->render.given;
+    action = [a] { return runView(*a); };
+  });
 }
 
 }  // namespace slitview::app

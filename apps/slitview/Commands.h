@@ -2,7 +2,10 @@
 // options on the CLI11 app and returns the action to run after parsing.
 #pragma once
 
+#include <filesystem>
 #include <functional>
+#include <initializer_list>
+#include <set>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -37,10 +40,21 @@ struct VolumeArgs {
   std::string rawDims, rawType, rawSpacing = "1,1,1";
   bool rawBigEndian = false;
   std::size_t rawHeaderBytes = 0;
+  std::set<std::string> given;  // the options on the command line, by long name (givenOptions)
 };
 void addVolumeOptions(CLI::App& cmd, VolumeArgs& args, bool required = true);
-// Throws InputError / SettingsError with the file or option named.
+// Throws InputError / SettingsError with the file or option named. The raw
+// options are refused (SettingsError) unless the volume is read as raw (a
+// file that is not a phantom, 'default', a folder or a file with a header).
 Volume loadVolumeFromArgs(const VolumeArgs& args);
+
+// The long names ("--slices") of the options given on cmd's command line
+// (call it in the subcommand's callback, after parsing).
+std::set<std::string> givenOptions(const CLI::App& cmd);
+// Throws SettingsError "FLAG: has no effect WHY" for the first of `options`
+// in `given` (an option is never silently ignored).
+void refuseGiven(const std::set<std::string>& given, std::initializer_list<const char*> options,
+                 const std::string& why);
 
 // The scene transform for a volume: "patient" turns LPS-like axes so the face
 // looks at the viewer, head up; "volume" keeps the volume axes. Both centre
@@ -59,6 +73,13 @@ Scene displayScene(const Volume& volume, const std::string& orient, const multiv
 std::pair<int, int> parseSize(const std::string& text, const std::string& option);
 // Parse "X,Y,Z" numbers; throws SettingsError naming the option.
 std::vector<double> parseNumbers(const std::string& text, std::size_t count, const std::string& option);
+
+// The output folder `dir` (given as `flag`, e.g. "--out"), created if
+// needed; InputError naming it when it cannot be (exit 3). Commands call it
+// before any work, so that an unwritable --out fails at once.
+std::filesystem::path prepareOutputDir(const std::string& dir, const std::string& flag);
+// Writes `text` to `file`; InputError naming the file when it cannot.
+void writeTextFile(const std::filesystem::path& file, const std::string& text);
 
 // This process's peak resident memory so far in MiB (VmHWM of
 // /proc/self/status: the memory of this program image, not inherited from

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -52,7 +54,48 @@ void addVolumeOptions(CLI::App& cmd, VolumeArgs& args, bool required) {
   cmd.add_option("--raw-header-bytes", args.rawHeaderBytes, "raw files: bytes to skip at the start")->group("Raw files");
 }
 
+std::set<std::string> givenOptions(const CLI::App& cmd) {
+  std::set<std::string> given;
+  for (const CLI::Option* o : cmd.get_options())
+    if (o->count() > 0 && !o->get_lnames().empty()) given.insert("--" + o->get_lnames().front());
+  return given;
+}
+
+void refuseGiven(const std::set<std::string>& given, std::initializer_list<const char*> options,
+                 const std::string& why) {
+  for (const char* o : options)
+    if (given.count(o)) throw SettingsError(concat(o, ": has no effect ", why));
+}
+
+namespace {
+
+// Whether loadVolume reads `spec` as a raw file (VolumeIO.cpp's dispatch):
+// not a phantom, not 'default', not a folder, not a format with a header.
+bool readAsRaw(const std::string& spec) {
+  if (spec == "default" || spec.rfind("phantom:", 0) == 0) return false;
+  std::error_code ec;
+  if (std::filesystem::is_directory(spec, ec)) return false;
+  std::string name = std::filesystem::path(spec).filename().string();
+  for (auto& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* ext : {".nii", ".nii.gz", ".nrrd", ".nhdr", ".mha", ".mhd", ".hdr", ".img", ".dcm"})
+    if (name.size() >= std::strlen(ext) && name.compare(name.size() - std::strlen(ext), std::string::npos, ext) == 0)
+      return false;
+  return true;
+}
+
+}  // namespace
+
 Volume loadVolumeFromArgs(const VolumeArgs& args) {
+  const auto rawOptions = {"--raw-dims", "--raw-type", "--raw-spacing", "--raw-big-endian", "--raw-header-bytes"};
+  if (!readAsRaw(args.spec))
+    refuseGiven(args.given, rawOptions, concat("for '", args.spec, "' (its format has its own header; the raw options "
+                                               "describe headerless .raw files)"));
+  else if (args.rawDims.empty() != args.rawType.empty() ||
+           (args.rawDims.empty() && (args.given.count("--raw-spacing") || args.given.count("--raw-big-endian") ||
+                                     args.given.count("--raw-header-bytes"))))
+    throw SettingsError(concat(args.rawDims.empty() ? "--raw-dims" : "--raw-type",
+                               ": needed with the other raw options (a raw file's layout is --raw-dims and --raw-type, "
+                               "with --raw-spacing, --raw-big-endian and --raw-header-bytes as needed)"));
   LoadOptions options;
   if (!args.rawDims.empty() || !args.rawType.empty()) {
     RawOptions raw;
@@ -94,6 +137,23 @@ void Progress::step(int done) {
 
 Progress::~Progress() {
   if (tty_) std::fprintf(stderr, "\r%s done%*s\n", label_.c_str(), 10, "");
+}
+
+std::filesystem::path prepareOutputDir(const std::string& dir, const std::string& flag) {
+  std::filesystem::path p(dir);
+  std::error_code ec;
+  std::filesystem::create_directories(p, ec);
+  if (ec || !std::filesystem::is_directory(p))
+    throw InputError(concat(dir, ": cannot create the output folder (", flag, "): ",
+                            ec ? ec.message() : std::string("not a folder")));
+  return p;
+}
+
+void writeTextFile(const std::filesystem::path& file, const std::string& text) {
+  std::ofstream f(file, std::ios::binary);
+  f << text;
+  f.close();
+  if (!f) throw InputError(concat(file.string(), ": cannot write"));
 }
 
 double peakMemoryMiB() {

@@ -44,11 +44,54 @@ void addRenderOptions(CLI::App& cmd, RenderArgs& a) {
   q->add_flag("--emission-only", a.emissionOnly, "splat: emission-only compositing")->group(g);
   q->add_option("--splat-threshold", a.splatThreshold, "splat: skip voxels with opacity <= this")->group(g);
   q->add_option("--splat-radius", a.splatRadius, "splat: footprint radius in voxels")->group(g)->capture_default_str();
+  q->add_option("--pre-integration", a.preIntegration,
+                "cpu, raycast (composite): on = classify each step segment from its two ends through a "
+                "pre-integration table, off = one sample per segment (default: the method's, off)")
+      ->group(g)->check(CLI::IsMember({"on", "off"}));
+  q->add_option("--reference-tolerance", a.referenceTolerance,
+                "reference: absolute error per premultiplied channel the converged integrator reaches")
+      ->group(g)->capture_default_str();
+  q->add_flag("--reference-fixed-step", a.referenceFixedStep,
+              "reference: the fixed-step midpoint integrator (honours --step, --early-termination) instead of the "
+              "converged one")->group(g);
   q->add_flag("--shading", a.shading, "composite: gradient-based Phong shading");
+  q->add_option("--antialias", a.antialias,
+                "reference, cpu, composite, with --display: interperspective anti-aliasing strength S (0 = off, 1 = "
+                "each sample averaged over the footprint between adjacent views, S dc |z| / P_h mm of x)")
+      ->group(g);
   q->add_option("--iso", a.iso, "iso mode: the data value of the surface");
   q->add_option("--clip", a.clip, "clip plane NX,NY,NZ,D in world mm, keeps dot(n,p)+d >= 0 (repeat, at most 6)");
   q->add_option("--crop", a.crop, "crop box X0,Y0,Z0,X1,Y1,Z1 in the volume's mm frame");
 }
+
+namespace {
+
+// RenderSettings::validate names settings as the library does ("step: ...",
+// "splat-opacity-threshold: ..."); the command line says the flag instead.
+std::string withFlagName(const std::string& message) {
+  static const std::pair<const char*, const char*> names[] = {
+      {"step", "--step"},
+      {"early-termination", "--early-termination"},
+      {"slices", "--slices"},
+      {"shell-tessellation", "--shell-tessellation"},
+      {"splat-opacity-threshold", "--splat-threshold"},
+      {"splat-radius", "--splat-radius"},
+      {"iso-value", "--iso"},
+      {"clip-planes", "--clip"},
+      {"crop-box", "--crop"},
+      {"mode", "--mode"},
+      {"antialias", "--antialias"},
+      {"reference-tolerance", "--reference-tolerance"},
+      {"pre-integration", "--pre-integration"},
+  };
+  for (const auto& [name, flag] : names) {
+    std::string prefix = std::string(name) + ":";
+    if (message.rfind(prefix, 0) == 0) return flag + message.substr(std::string(name).size());
+  }
+  return message;
+}
+
+}  // namespace
 
 RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
   RenderSettings s;
@@ -62,7 +105,7 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
   s.opacityCorrection = !a.noOpacityCorrection;
   s.earlyTermination = a.earlyTermination;
   s.emptySpaceSkipping = !a.noEmptySpaceSkipping;
-  s.shareRowPlanes = RenderSettings{}.shareRowPlanes && !a.noRowSharing;  // the default stays the library's (off for now)
+  s.shareRowPlanes = RenderSettings{}.shareRowPlanes && !a.noRowSharing;  // the library's default (on)
   s.jitter = a.jitter;
   s.quantizeRaySetup8bit = a.ray8bit;
   s.sliceInterpolation = !a.noSliceInterpolation;
@@ -71,6 +114,10 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
   s.splatRadiusVoxels = a.splatRadius;
   s.shading = a.shading;
   s.isoValue = a.iso;
+  if (!a.preIntegration.empty()) s.preIntegration = a.preIntegration == "on";
+  s.referenceTolerance = a.referenceTolerance;
+  s.referenceFixedStep = a.referenceFixedStep;
+  s.antialias = a.antialias;
   for (const auto& c : a.clip) {
     auto v = parseNumbers(c, 4, "--clip");
     glm::dvec3 n(v[0], v[1], v[2]);
@@ -81,7 +128,11 @@ RenderSettings renderSettingsFromArgs(const RenderArgs& a) {
     auto v = parseNumbers(a.crop, 6, "--crop");
     s.cropBoxMm = std::make_pair(glm::dvec3(v[0], v[1], v[2]), glm::dvec3(v[3], v[4], v[5]));
   }
-  s.validate();
+  try {
+    s.validate();
+  } catch (const SettingsError& e) {
+    throw SettingsError(withFlagName(e.what()));
+  }
   return s;
 }
 
@@ -106,12 +157,88 @@ nlohmann::json renderSettingsJson(const RenderArgs& a, const RenderSettings& s) 
   j["splat_radius_voxels"] = s.splatRadiusVoxels;
   j["shading"] = s.shading;
   j["iso_value"] = s.isoValue;
+  j["pre_integration"] = s.preIntegration ? nlohmann::json(*s.preIntegration) : nlohmann::json("default");
+  j["reference_tolerance"] = s.referenceTolerance;
+  j["reference_fixed_step"] = s.referenceFixedStep;
+  j["antialias"] = s.antialias;
   j["clip_planes"] = nlohmann::json::array();
   for (const auto& p : s.clipPlanes) j["clip_planes"].push_back({p.x, p.y, p.z, p.w});
   if (s.cropBoxMm)
     j["crop_box_mm"] = {s.cropBoxMm->first.x, s.cropBoxMm->first.y, s.cropBoxMm->first.z,
                         s.cropBoxMm->second.x, s.cropBoxMm->second.y, s.cropBoxMm->second.z};
   return j;
+}
+
+const std::vector<RenderOptionUse>& renderOptionUses() {
+  using M = RenderMode;
+  static const std::vector<RenderOptionUse> table = {
+      // Ray steps: the converged reference and the slicing / splatting methods take none.
+      {"--step", {"cpu", "raycast", "reference"}, {},
+       [](const RenderArgs& a) { return a.method != "reference" || a.referenceFixedStep; },
+       "(the reference: with --reference-fixed-step)"},
+      {"--early-termination", {"cpu", "raycast", "reference"}, {M::Composite},
+       [](const RenderArgs& a) { return a.method != "reference" || a.referenceFixedStep; },
+       "(the reference: with --reference-fixed-step)"},
+      {"--pre-integration", {"cpu", "raycast"}, {M::Composite}},
+      {"--reference-fixed-step", {"reference"}, {}},
+      {"--reference-tolerance", {"reference"}, {}, [](const RenderArgs& a) { return !a.referenceFixedStep; },
+       "without --reference-fixed-step (the fixed-step integrator has no tolerance)"},
+      // cpu and the converged reference always correct opacity for the step.
+      {"--no-opacity-correction", {"raycast", "slices2d", "slices3d", "splat"}, {M::Composite}},
+      {"--no-empty-space-skipping", {"cpu", "raycast"}, {M::Composite, M::Isosurface}},
+      {"--no-row-sharing", {"cpu"}, {}},
+      // Interperspective anti-aliasing: the CPU methods' composite samples (display renders only: CmdRender.cpp).
+      {"--antialias", {"reference", "cpu"}, {M::Composite}},
+      {"--jitter", {"raycast"}, {M::Composite}},
+      {"--ray-setup-8bit", {"raycast"}, {}},
+      {"--slices", {"slices2d", "slices3d"}, {}},
+      {"--no-slice-interpolation", {"slices2d"}, {}},
+      {"--geometry", {"slices3d"}, {}},
+      {"--shell-tessellation", {"slices3d"}, {}, [](const RenderArgs& a) { return a.geometry == "shells"; },
+       "with --geometry shells"},
+      {"--emission-only", {"splat"}, {M::Composite}},
+      {"--splat-threshold", {"splat"}, {}},
+      {"--splat-radius", {"splat"}, {}},
+      // iso is always shaded; mip, minip and average are grey.
+      {"--shading", {}, {M::Composite}},
+      {"--iso", {}, {M::Isosurface}},
+      // mip, minip and average map the volume's range to grey, not through a transfer function.
+      {"--tf", {}, {M::Composite, M::Isosurface}},
+      {"--gl", {}, {}, [](const RenderArgs& a) { return a.method == "auto" || gl::rendererNeedsGl(a.method); },
+       "with --method auto or a GL method (raycast, slices2d, slices3d, splat)"},
+  };
+  return table;
+}
+
+namespace {
+
+std::string joined(const std::vector<std::string>& items) {
+  std::string s;
+  for (const auto& i : items) s += (s.empty() ? "" : ", ") + i;
+  return s;
+}
+
+}  // namespace
+
+void refuseRenderOptionsWithoutEffect(const RenderArgs& a, const std::string& method) {
+  RenderMode mode = parseRenderMode(a.mode);
+  for (const RenderOptionUse& u : renderOptionUses()) {
+    if (!a.given.count(u.flag)) continue;
+    bool methodOk = u.methods.empty() || std::find(u.methods.begin(), u.methods.end(), method) != u.methods.end();
+    bool modeOk = u.modes.empty() || std::find(u.modes.begin(), u.modes.end(), mode) != u.modes.end();
+    bool whenOk = !u.when || u.when(a);
+    if (methodOk && modeOk && whenOk) continue;
+    std::string here = a.method == "auto" ? concat("--method auto (which chose ", method, " here)") : "--method " + method;
+    here += " --mode " + a.mode;
+    std::vector<std::string> modes, where;
+    for (RenderMode m : u.modes) modes.push_back(renderModeName(m));
+    if (!u.methods.empty()) where.push_back("to --method " + joined(u.methods));
+    if (!u.modes.empty()) where.push_back("in --mode " + joined(modes));
+    if (!u.whenText.empty()) where.push_back(u.whenText);
+    std::string applies;
+    for (const auto& w : where) applies += (applies.empty() ? "" : " ") + w;
+    throw SettingsError(concat(u.flag, ": has no effect with ", here, "; it applies ", applies));
+  }
 }
 
 namespace {

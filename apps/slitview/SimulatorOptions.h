@@ -3,6 +3,7 @@
 // input record, warnings.
 #pragma once
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,10 @@
 namespace slitview::app {
 
 void addSimulatorInputOptions(CLI::App& cmd, simulator::InputSpec& spec);
+// Refuses input and tearing options that the input given does not use
+// (--quilt-views without --quilt, --model with frames, --ideal-threshold
+// without --ideal); `given` is givenOptions of the command.
+void refuseUnusedInputOptions(const std::set<std::string>& given, const simulator::InputSpec& spec, bool ideal);
 nlohmann::json simulatorInputJson(const simulator::LoadedInput& in);
 // --eye X,Y,Z, or the display's design eye when empty; SettingsError for an
 // eye at or behind the shutter.

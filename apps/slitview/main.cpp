@@ -3,12 +3,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "Commands.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Image.h"
 #include "slitview/renderer/Volume.h"
 
 using namespace slitview;
@@ -21,7 +23,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("slitview 0.1.0"));
   double maxMemoryMb = 0.0;
   app.add_option("--max-memory-mb", maxMemoryMb,
-                 "largest volume to allocate, in MiB of float voxels (default 4096)")
+                 "largest volume or image to read, in MiB as float (default 4096)")
       ->check(CLI::PositiveNumber);
   app.footer("Exit codes: 0 success, 1 a check failed, 2 usage error, 3 bad input, 4 internal error.\n"
              "VOLUME is a path (DICOM folder or files, .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .raw),\n"
@@ -47,7 +49,10 @@ int main(int argc, char** argv) {
     app.exit(e);
     return app::kUsage;
   }
-  if (maxMemoryMb > 0) setVolumeMemoryLimitBytes(static_cast<std::size_t>(maxMemoryMb * 1024.0 * 1024.0));
+  if (maxMemoryMb > 0) {
+    setVolumeMemoryLimitBytes(static_cast<std::size_t>(maxMemoryMb * 1024.0 * 1024.0));
+    setImageMemoryLimitBytes(static_cast<std::size_t>(maxMemoryMb * 1024.0 * 1024.0));
+  }
   try {
     return action ? action() : app::kUsage;
   } catch (const InputError& e) {
@@ -56,6 +61,10 @@ int main(int argc, char** argv) {
   } catch (const SettingsError& e) {
     std::fprintf(stderr, "slitview: error: %s\n", e.what());
     return app::kUsage;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A file or folder that cannot be read or written: bad input, with the path.
+    std::fprintf(stderr, "slitview: error: %s: %s\n", e.path1().c_str(), e.code().message().c_str());
+    return app::kBadInput;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "slitview: error: out of memory\n");
     return app::kBadInput;
