@@ -79,6 +79,15 @@ int eyeViewFor(const DisplayGeometry& g, int slit, double screenXmm, int views) 
   return static_cast<int>(v);
 }
 
+double viewSpacing(const DisplayGeometry& g, ProjectionModel model, int view, int views) {
+  checkViewCount(g, model, views);
+  if (views < 2) return 0.0;
+  auto c = [&](int v) { return viewCentreX(g, model, v, views); };
+  if (view <= 0) return c(1) - c(0);
+  if (view >= views - 1) return c(views - 1) - c(views - 2);
+  return 0.5 * (c(view + 1) - c(view - 1));
+}
+
 // --- views ----------------------------------------------------------------------------
 
 namespace {
@@ -139,6 +148,7 @@ std::optional<PoleRays> HybridView::poleRays() const {
   p.y0 = 0.5 * H_;
   p.dx = W_ / widthPx_;
   p.dy = H_ / heightPx_;
+  p.viewSpacing = spacing_;
   return p;
 }
 
@@ -177,10 +187,23 @@ std::unique_ptr<View> makeView(const DisplayGeometry& g, ProjectionModel model, 
   checkViewCount(g, model, views);
   if (view < 0 || view >= views)
     throw SettingsError(concat("view index ", view, " is outside [0, ", views, ")"));
+  const double spacing = viewSpacing(g, model, view, views);
   switch (model) {
-    case ProjectionModel::Slit: return std::make_unique<SlitView>(g, viewCentreX(g, model, view, views), depth);
-    case ProjectionModel::Hybrid: return std::make_unique<HybridView>(g, viewCentreX(g, model, view, views));
-    case ProjectionModel::Eye: return std::make_unique<EyeView>(g, eyePosition(g, view, views), depth);
+    case ProjectionModel::Slit: {
+      auto v = std::make_unique<SlitView>(g, viewCentreX(g, model, view, views), depth);
+      v->setViewSpacing(spacing);
+      return v;
+    }
+    case ProjectionModel::Hybrid: {
+      auto v = std::make_unique<HybridView>(g, viewCentreX(g, model, view, views));
+      v->setViewSpacing(spacing);
+      return v;
+    }
+    case ProjectionModel::Eye: {
+      auto v = std::make_unique<EyeView>(g, eyePosition(g, view, views), depth);
+      v->setViewSpacing(spacing);
+      return v;
+    }
   }
   throw SettingsError("unknown projection model");
 }

@@ -88,6 +88,14 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   double minWorldSpacing = 2.0 * defaultStepMm(vol, scene);
   s.gradientEpsilon = 1e-9 * std::max(s.valueRange, 1e-30) / minWorldSpacing;
 
+  // Interperspective anti-aliasing: taps one fixed step apart (a quarter
+  // voxel unless settings.stepMm says otherwise), in both integrators.
+  s.aa = antialiasWindow(view, settings, scene, s.boxLo, s.boxHi);
+  s.aaTapMm = s.stepMm;
+  s.rayLo = s.boxLo;
+  s.rayHi = s.boxHi;
+  s.aa.grow(s.rayLo, s.rayHi);
+
   const bool converged = !settings.referenceFixedStep;
   if (converged && !tables_) tables_ = reference::buildConvergedTables(vol, s.tf);
 

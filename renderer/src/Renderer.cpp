@@ -65,6 +65,14 @@ void RenderSettings::validate() const {
   if (!std::isfinite(isoValue)) throw SettingsError("iso-value: must be finite");
   if (!(std::isfinite(referenceTolerance) && referenceTolerance > 0.0))
     throw SettingsError(concat("reference-tolerance: ", referenceTolerance, " must be a finite number > 0"));
+  if (!(std::isfinite(antialias) && antialias >= 0.0))
+    throw SettingsError(concat("antialias: ", antialias, " must be a finite number >= 0 (0 = off)"));
+  if (antialias > 0.0 && mode != RenderMode::Composite)
+    throw SettingsError(concat("antialias: filters the optical properties of composite mode; mode ",
+                               renderModeName(mode), " has none (use mode composite or leave antialias at 0)"));
+  if (antialias > 0.0 && preIntegration.value_or(false))
+    throw SettingsError("antialias: filtered samples are classified one by one, not pre-integrated (leave "
+                        "pre-integration off with antialias)");
   if (!finite3(lightDirection)) throw SettingsError("light-direction: must be finite");
   if ((shading || mode == RenderMode::Isosurface) && glm::length(lightDirection) == 0.0)
     throw SettingsError("light-direction: must not be the zero vector when shading");

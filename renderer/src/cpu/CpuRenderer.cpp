@@ -11,8 +11,10 @@
 #include <vector>
 
 #include "cpu/CpuVolume.h"
+#include "cpu/FilteredRays.h"
 #include "cpu/RayKernel.h"
 #include "cpu/RowKernel.h"
+#include "../Antialias.h"
 #include "../RayInterval.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
@@ -93,6 +95,12 @@ struct Setup {
   // Empty-space skipping: samples outside this box (volume frame) lie in
   // skipped bricks, so rays start and end at its faces.
   std::optional<cpu::CpuVolume::Box> occupied;
+  // Interperspective anti-aliasing (settings.antialias > 0 on views with
+  // poles): the widest window over the render's views, the box its rays
+  // are cut to, and the filtered march's parameters (FilteredRays.h).
+  AntialiasWindow aa;
+  glm::dvec3 rayLo{0.0}, rayHi{0.0};
+  cpu::FilterParams filter;
 };
 
 // One ray's interval and segments, kept for the finishing work.
@@ -102,6 +110,10 @@ struct RayRecord {
   int n = 0;  // segments
   glm::dvec3 viewDir{0.0, 0.0, 1.0};
   int slot = 0;  // output pixel
+  // Anti-aliased rays (RowTracer::addFiltered): window mm per mm of |z|,
+  // and the world ray.
+  double aaPerZ = 0.0;
+  Ray world;
 };
 
 // Rays of a few rows: set up, marched, finished into output pixels.
@@ -112,6 +124,10 @@ class RowTracer {
   // Adds a pixel's ray; rays that miss the (cropped, clipped) box leave
   // their pixel at transparent black and depth inf.
   void add(const Ray& w, int slot);
+  // Adds an anti-aliased ray (composite): its samples average their
+  // windows of width mmPerZ |z| (FilteredRays.h). The tracer then marches
+  // every ray it holds filtered (a ray with mmPerZ 0 samples as add's).
+  void addFiltered(const Ray& w, int slot, double mmPerZ);
   // Marches the added rays and writes them (pixel `slot` of rgba and
   // depth); returns the samples taken.
   double run(glm::vec4* rgba, float* depth);
@@ -135,12 +151,15 @@ class RowTracer {
   // Both return the samples they take.
   double finishExtremum(const RayRecord& r, int lane, double sign, glm::vec4& rgba, float& depth) const;
   double finishIso(const RayRecord& r, int lane, glm::vec4& rgba, float& depth) const;
+  void marchFiltered();
 
   const Setup& s_;
   const KernelParams& k_;
   std::vector<RayRecord> rays_;
   std::vector<float> store_;
   RayBatch batch_;
+  bool filtered_ = false;
+  std::vector<float> filterStore_;
 };
 
 // Cuts [t0, t1] to the (cropped) volume box (o, d: the ray in the volume
@@ -167,6 +186,41 @@ void RowTracer::add(const Ray& w, int slot) {
   r.dt = (t1 - t0) / r.n;
   r.viewDir = -w.direction / mmPerT;
   r.slot = slot;
+  rays_.push_back(r);
+}
+
+void RowTracer::addFiltered(const Ray& w, int slot, double mmPerZ) {
+  filtered_ = true;
+  double mmPerT = glm::length(w.direction);
+  if (!(mmPerT > 0.0) || !std::isfinite(mmPerT) || s_.boxEmpty) return;
+  RayRecord r;
+  r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(w.origin, 1.0));
+  r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(w.direction, 0.0));
+  double t0 = 0.0, t1 = kInf;
+  // Cut to the box grown by the widest half window: a ray beside the box
+  // still gathers what its windows reach inside.
+  if (!cutToBoxAndPlanes(s_.rayLo, s_.rayHi, s_.settings.clipPlanes, r.o, r.d, w, t0, t1)) return;
+  r.mmPerT = mmPerT;
+  double b0 = 0.0, b1 = kInf;
+  if (clipInterval(r.o, r.d, w, b0, b1)) {
+    // Where the ray meets the box itself: its segments, extended by whole
+    // segments over the grown box, so that samples inside the box sit where
+    // they would without the filter.
+    const int nb = std::max(static_cast<int>(std::ceil((b1 - b0) * mmPerT / s_.stepMm - 1e-9)), 1);
+    r.dt = (b1 - b0) / nb;
+    const int before = std::max(0, static_cast<int>(std::floor((b0 - t0) / r.dt + 1e-9)));
+    const int after = std::max(0, static_cast<int>(std::floor((t1 - b1) / r.dt + 1e-9)));
+    r.t0 = b0 - before * r.dt;
+    r.n = nb + before + after;
+  } else {
+    r.t0 = t0;
+    r.n = std::max(static_cast<int>(std::ceil((t1 - t0) * mmPerT / s_.stepMm - 1e-9)), 1);
+    r.dt = (t1 - t0) / r.n;
+  }
+  r.viewDir = -w.direction / mmPerT;
+  r.slot = slot;
+  r.aaPerZ = mmPerZ;
+  r.world = w;
   rays_.push_back(r);
 }
 
@@ -228,7 +282,7 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
     b.baseX[i] = static_cast<float>(base.x), b.baseY[i] = static_cast<float>(base.y), b.baseZ[i] = static_cast<float>(base.z);
     b.stepX[i] = static_cast<float>(step.x), b.stepY[i] = static_cast<float>(step.y), b.stepZ[i] = static_cast<float>(step.z);
     const int samples = midpoints ? r.n : r.n + 1;
-    auto [firstK, endK] = occupiedSamples(r, first, samples);
+    auto [firstK, endK] = filtered_ ? std::pair{0, samples} : occupiedSamples(r, first, samples);
     b.first[i] = static_cast<float>(firstK);
     b.samples[i] = static_cast<float>(endK);
     b.stepMm[i] = static_cast<float>(r.dt * r.mmPerT);
@@ -239,7 +293,10 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
     b.viewX[i] = static_cast<float>(r.viewDir.x), b.viewY[i] = static_cast<float>(r.viewDir.y), b.viewZ[i] = static_cast<float>(r.viewDir.z);
     b.halfX[i] = static_cast<float>(h.x), b.halfY[i] = static_cast<float>(h.y), b.halfZ[i] = static_cast<float>(h.z);
   }
-  cpu::marchRays(k_, b);
+  if (filtered_)
+    marchFiltered();
+  else
+    cpu::marchRays(k_, b);
   double taken = 0.0;
   for (std::size_t i = 0; i < rays_.size(); ++i) {
     const RayRecord& r = rays_[i];
@@ -265,6 +322,28 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
   }
   rays_.clear();
   return taken;
+}
+
+// The anti-aliased march of the batch (composite; FilteredRays.h): the
+// rays' world positions per sample and their windows, then the march.
+void RowTracer::marchFiltered() {
+  const int count = batch_.count;
+  filterStore_.assign(static_cast<std::size_t>(count) * 7, 0.0f);
+  float* p = filterStore_.data();
+  cpu::FilterRays f;
+  f.worldX = p, f.worldY = p + count, f.worldZ = p + 2 * count;
+  f.worldStepX = p + 3 * count, f.worldStepY = p + 4 * count, f.worldStepZ = p + 5 * count;
+  f.mmPerZ = p + 6 * count;
+  for (std::size_t i = 0; i < rays_.size(); ++i) {
+    const RayRecord& r = rays_[i];
+    const double first = r.t0 + 0.5 * r.dt;  // composite samples segment midpoints
+    const glm::dvec3 w0 = r.world.origin + first * r.world.direction, ws = r.dt * r.world.direction;
+    f.worldX[i] = static_cast<float>(w0.x), f.worldY[i] = static_cast<float>(w0.y), f.worldZ[i] = static_cast<float>(w0.z);
+    f.worldStepX[i] = static_cast<float>(ws.x), f.worldStepY[i] = static_cast<float>(ws.y);
+    f.worldStepZ[i] = static_cast<float>(ws.z);
+    f.mmPerZ[i] = static_cast<float>(r.aaPerZ);
+  }
+  cpu::marchRaysFiltered(k_, batch_, s_.filter, f);
 }
 
 // The reference's golden-section refinement around the best sample.
@@ -763,6 +842,10 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   }
 
   Setup& s = setup_;
+  // Interperspective anti-aliasing for the views of one render (after
+  // prepare): each view's window width per mm of |z| (all 0: off, and
+  // false is returned); the setup's grown box and filter parameters.
+  bool prepareAntialias(const std::vector<const View*>& views, const Scene& scene, std::vector<double>& mmPerZ);
   s.vol = &vol;
   s.tf = &resolved_;
   s.settings = settings;
@@ -847,9 +930,40 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   RenderResult result;
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
-  if (settings.shareRowPlanes && !setup_.preIntegrated) {
+  std::vector<double> aaPerZ;
+  const bool antialiased = prepareAntialias(plan.views, scene, aaPerZ);
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
     if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
       std::vector<RowColumn> columns(static_cast<std::size_t>(w));
+bool CpuRenderer::prepareAntialias(const std::vector<const View*>& views, const Scene& scene,
+                                   std::vector<double>& mmPerZ) {
+  Setup& s = setup_;
+  mmPerZ.assign(views.size(), 0.0);
+  s.aa = AntialiasWindow{};
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    AntialiasWindow w = antialiasWindow(*views[v], s.settings, scene, s.boxLo, s.boxHi);
+    mmPerZ[v] = w.mmPerZ;
+    if (w.mmPerZ > s.aa.mmPerZ) s.aa = w;
+  }
+  if (!s.aa.active() || s.boxEmpty) return false;
+  s.rayLo = s.boxLo;
+  s.rayHi = s.boxHi;
+  s.aa.grow(s.rayLo, s.rayHi);
+  cpu::FilterParams& f = s.filter;
+  f = cpu::FilterParams{};
+  const glm::dvec3 dir = s.aa.dirVolume * s.invSpacing;
+  f.dirX = static_cast<float>(dir.x), f.dirY = static_cast<float>(dir.y), f.dirZ = static_cast<float>(dir.z);
+  f.tapMm = static_cast<float>(s.stepMm);
+  for (int a = 0; a < 3; ++a) {
+    f.boxLo[a] = static_cast<float>(s.boxLo[a] * s.invSpacing[a] - 0.5);
+    f.boxHi[a] = static_cast<float>(s.boxHi[a] * s.invSpacing[a] - 0.5);
+  }
+  f.planes = static_cast<int>(s.settings.clipPlanes.size());
+  for (int p = 0; p < f.planes; ++p)
+    for (int c = 0; c < 4; ++c) f.plane[p][c] = static_cast<float>(s.settings.clipPlanes[p][c]);
+  return true;
+}
+
       for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
       RowTarget target;
       target.rgba = {result.image.pixels.data()};
@@ -874,7 +988,10 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
       for (int y = block * kRowsPerBatch; y < std::min(h, (block + 1) * kRowsPerBatch); ++y)
         for (int x = 0; x < w; ++x) {
           if (!mask.contains(x, y)) continue;
-          tracer.add(view.ray(x + 0.5, y + 0.5), y * w + x);
+          if (antialiased)
+            tracer.addFiltered(view.ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[0]);
+          else
+            tracer.add(view.ray(x + 0.5, y + 0.5), y * w + x);
           pixels[block] += 1.0;
         }
       samples[block] = tracer.run(result.image.pixels.data(), result.depth->pixels.data());
@@ -904,7 +1021,10 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
       out.depth[k] = ImageGray(w, h, std::numeric_limits<float>::infinity());
     }
   });
-  if (settings.shareRowPlanes && !setup_.preIntegrated) {
+  // Anti-aliased rays always take the per-ray path (FilteredRays.h).
+  std::vector<double> aaPerZ;
+  const bool antialiased = prepareAntialias({&view}, scene, aaPerZ);
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
     if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
       // Each (view, column) once, in view order, with the images that show it.
       const int views = static_cast<int>(plan.views.size());
@@ -941,7 +1061,13 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
       const int image = block / blocksPerImage, yBegin = (block % blocksPerImage) * kRowsPerBatch;
       for (int y = yBegin; y < std::min(h, yBegin + kRowsPerBatch); ++y)
         for (int x = 0; x < w; ++x)
-          if (int v = plan.viewAt(image, x); v >= 0) tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x);
+          if (int v = plan.viewAt(image, x); v < 0) {
+            continue;
+          } else if (antialiased) {
+            tracer.addFiltered(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[v]);
+          } else {
+            tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x);
+          }
       samples[block] = tracer.run(out.images[image].pixels.data(), out.depth[image].pixels.data());
     }
   });

@@ -11,6 +11,7 @@
 
 #include <glm/glm.hpp>
 
+#include "../Antialias.h"
 #include "../RayInterval.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
@@ -35,6 +36,13 @@ struct Setup {
   double valueLo = 0.0, valueRange = 0.0;  // volume min and max - min
   glm::dvec3 light{0.0, 0.0, 1.0};
   double gradientEpsilon = 0.0;  // gradients below this count as zero (no shading)
+  // Interperspective anti-aliasing (Antialias.h): the view's window, taps
+  // at most aaTapMm apart (the fixed step: a quarter voxel by default), and
+  // the box rays are cut to while it is active (grown by the widest half
+  // window along world x).
+  AntialiasWindow aa;
+  double aaTapMm = 1.0;
+  glm::dvec3 rayLo{0.0}, rayHi{0.0};
 };
 
 struct PixelResult {
@@ -50,6 +58,13 @@ struct RaySpan {
   double t0 = 0.0, t1 = 0.0;
   double mmPerT = 1.0;
   glm::dvec3 viewDir{0.0, 0.0, 1.0};  // world, unit, towards the eye
+  Ray world;                          // the ray in the world frame (same t)
+  // Anti-aliased rays (Setup::aa active): [t0, t1] is the cut to the grown
+  // box; boxT0, boxT1 the cut to the box itself where the ray meets it
+  // (hitsBox), so that samples inside the box can sit where they would
+  // without the filter.
+  bool hitsBox = false;
+  double boxT0 = 0.0, boxT1 = 0.0;
 };
 
 // Takes the world ray to the volume frame and cuts it to t >= 0, the box
@@ -60,8 +75,15 @@ inline bool cutRay(const Setup& s, const Ray& w, RaySpan& r) {
   r.mmPerT = glm::length(w.direction);
   if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s.boxEmpty) return false;
   r.viewDir = -w.direction / r.mmPerT;
+  r.world = w;
   double t0 = 0.0, t1 = kInf;
-  bool any = cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1);
+  bool any = s.aa.active() ? cutToBoxAndPlanes(s.rayLo, s.rayHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1)
+                           : cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1);
+  if (any && s.aa.active()) {
+    double b0 = 0.0, b1 = kInf;
+    r.hitsBox = cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, b0, b1);
+    r.boxT0 = b0, r.boxT1 = b1;
+  }
   r.t0 = t0;
   r.t1 = t1;
   return any;
@@ -109,6 +131,38 @@ inline glm::dvec3 shadeWithGradient(const Setup& s, const glm::dvec3& rgb, const
 
 inline glm::dvec3 shade(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& pVolume, const glm::dvec3& viewDir) {
   return shadeWithGradient(s, rgb, gradient(*s.vol, pVolume), viewDir);
+}
+
+// Interperspective anti-aliasing (Antialias.h): extinction (per mm) and
+// emission tau C (shaded where settings.shading) at ray parameter t,
+// averaged over the sample's window along world x; `taps` counts them.
+struct FilteredSample {
+  double tau = 0.0;
+  glm::dvec3 emission{0.0};
+  int taps = 0;
+};
+inline FilteredSample filteredSample(const Setup& s, const RaySpan& r, double t) {
+  FilteredSample f;
+  const glm::dvec3 q = r.o + t * r.d;
+  const glm::dvec3 pw = r.world.origin + t * r.world.direction;
+  const double w = s.aa.width(pw.z);
+  const int k = AntialiasWindow::taps(w, s.aaTapMm);
+  f.taps = k;
+  for (int i = 0; i < k; ++i) {
+    const double off = AntialiasWindow::offset(i, k, w);
+    const glm::dvec3 qi = q + off * s.aa.dirVolume;
+    if (!insideBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, qi, pw + glm::dvec3(off, 0.0, 0.0))) continue;
+    const glm::dvec4 c = s.tf.evaluate(s.vol->sampleTrilinear(qi));
+    const double tau = opacityToExtinction(c.a, s.tf.referenceStepMm);
+    if (!(tau > 0.0)) continue;
+    glm::dvec3 rgb(c);
+    if (s.settings.shading) rgb = shade(s, rgb, qi, r.viewDir);
+    f.tau += tau;
+    f.emission += tau * rgb;
+  }
+  f.tau /= k;
+  f.emission /= static_cast<double>(k);
+  return f;
 }
 
 // The fixed-step midpoint integrator (settings.referenceFixedStep; FixedStep.cpp).

@@ -51,6 +51,19 @@
 // term's kink), and, found from the nodes, where a shaded channel reaches
 // the clamp at 1 (a kink; Illinois regula falsi). The rest is smooth.
 //
+// Anti-aliased (settings.antialias): the integrand at each node is the
+// sample's window average of tau and tau C along world x (Common.h
+// filteredSample: the midpoint rule on taps at most one fixed step apart,
+// a quarter voxel by default). Rays are cut to the box grown by the widest
+// half window, walked cell by cell without skipping, and each cell's
+// stretch is one adaptive piece (no key or critical-point cuts: the
+// filtered integrand's kinks lie where a window's edge crosses a cell face
+// or a key, anywhere along the ray). The tolerance then bounds the
+// quadrature along the ray of that window-averaged integrand (as far as
+// the Kronrod-Gauss estimate bounds an integrand with kinks between its
+// nodes); the window's own midpoint rule (second order in the tap
+// spacing) is not in the estimate.
+//
 // Depth: where T = 0.5, solved inside the accepted piece by safeguarded
 // Newton on the Kronrod optical depth.
 //
@@ -448,6 +461,11 @@ class Converged {
   // The integrand at u of the current piece: tau (per mm) and rgb; shaded,
   // over gets the channels whose shaded colour exceeds 1 (clamped).
   void integrand(double u, double& tau, glm::dvec3& rgb, int& over) {
+    if (s_.aa.active()) {
+      filteredIntegrand(u, tau, rgb);
+      over = 0;
+      return;
+    }
     samples_ += 1.0;
     double v = f_->operator()(u);
     tau = tauOf(v);
@@ -460,6 +478,15 @@ class Converged {
         if (raw[c] > 1.0) over |= 1 << c;
       rgb = glm::clamp(raw, 0.0, 1.0);
     }
+  }
+
+  // Anti-aliased (Antialias.h): the window's mean extinction, and mean
+  // emission / mean extinction as the colour, at u of the current piece.
+  void filteredIntegrand(double u, double& tau, glm::dvec3& rgb) {
+    FilteredSample f = filteredSample(s_, r_, r_.t0 + (sA_ + u) / r_.mmPerT);
+    samples_ += f.taps * (s_.settings.shading ? 7.0 : 1.0);
+    tau = f.tau;
+    rgb = tau > 0.0 ? f.emission / tau : glm::dvec3(0.0);
   }
 
   int overMask(double u) {
@@ -504,7 +531,7 @@ class Converged {
     int over[kNodes];
     for (int j = 0; j < kNodes; ++j) integrand(mid + half * kX[j], tau[j], rgb[j], over[j]);
     GkResult r;
-    if (s_.settings.shading) {
+    if (s_.settings.shading && !s_.aa.active()) {
       // The clamp's state at the ends and the nodes, in order: a change brackets a kink.
       int prev = overMask(a);
       double prevU = a;
@@ -575,7 +602,15 @@ class Converged {
     return half * d;
   }
 
-  double tauAt(double u) { return tauOf(f_->operator()(u)); }
+  double tauAt(double u) {
+    if (s_.aa.active()) {
+      double tau;
+      glm::dvec3 rgb;
+      filteredIntegrand(u, tau, rgb);
+      return tau;
+    }
+    return tauOf(f_->operator()(u));
+  }
 
   // Where, in [a, b] of the current piece, the optical depth from a reaches target.
   double solveDepth(double a, double b, double target) {
@@ -741,9 +776,31 @@ class Converged {
     }
   }
 
+  // Anti-aliased composite: the filtered integrand has no pieces of its own
+  // (a window's edge crossing a cell face or a key makes a kink anywhere),
+  // so the ray is walked cell by cell, nothing skipped (a window reaches
+  // cells beside the ray), and each cell's stretch is integrated
+  // adaptively as one piece.
+  void filteredComposite(Accum& acc) {
+    walk(c0_, dc_, 0.0, lengthMm_, -1.0, 1.0, t_.cells, [&](const glm::ivec3&, double a, double e) {
+      if (!(e > a)) return true;
+      sA_ = a;
+      adapt(0.0, e - a, 0, gk(0.0, e - a), acc);
+      return !acc.done;
+    });
+  }
+
   void composite(PixelResult& out) {
     Accum acc;
     tolPerMm_ = 0.98 * tol_ / lengthMm_;
+    if (s_.aa.active()) {
+      filteredComposite(acc);
+      if (acc.done) acc.err += acc.T;
+      out.rgba = glm::dvec4(acc.colour, 1.0 - acc.T);
+      out.depthMm = acc.depthMm;
+      out.errorEstimate = acc.err;
+      return;
+    }
     const double B = ConvergedTables::kBrick;
     CellPiece cp;
     walk(c0_, dc_, 0.0, lengthMm_, -1.0, B, t_.bricks, [&](const glm::ivec3& b, double s0, double s1) {

@@ -10,6 +10,9 @@
 //    local error O(h^3), global O(h^2). Segments fit the interval exactly.
 //    Opacity correction is implicit (always on). Early termination is
 //    honoured (settings.earlyTermination).
+//    Anti-aliased (settings.antialias, Antialias.h): tau and tau C at the
+//    midpoint are the means over the sample's window along world x (taps
+//    at most one step apart); the segment's colour is mean tau C / mean tau.
 //  - depth: the exact position inside the crossing segment where the
 //    accumulated opacity reaches 0.5.
 //  - mip / minip: samples at the N + 1 segment ends, then a golden-section
@@ -32,6 +35,7 @@ class FixedStep {
     PixelResult out;
     RaySpan r;
     if (!cutRay(s_, worldRay, r)) return out;
+    span_ = r;
     o_ = r.o;
     d_ = r.d;
     mmPerT_ = r.mmPerT;
@@ -40,6 +44,19 @@ class FixedStep {
     double lengthMm = (t1 - t0) * mmPerT_;
     int n = static_cast<int>(std::ceil(lengthMm / s_.stepMm - 1e-9));
     n = std::max(n, 1);
+    if (r.hitsBox) {
+      // Anti-aliased: the segments of the cut to the box itself, extended by
+      // whole segments over the grown box, so that samples inside the box
+      // sit where they would without the filter.
+      double boxMm = (r.boxT1 - r.boxT0) * mmPerT_;
+      int nb = std::max(static_cast<int>(std::ceil(boxMm / s_.stepMm - 1e-9)), 1);
+      double dt = (r.boxT1 - r.boxT0) / nb;
+      int before = std::max(0, static_cast<int>(std::floor((r.boxT0 - t0) / dt + 1e-9)));
+      int after = std::max(0, static_cast<int>(std::floor((t1 - r.boxT1) / dt + 1e-9)));
+      t0 = r.boxT0 - before * dt;
+      n = nb + before + after;
+      t1 = t0 + n * dt;
+    }
     switch (s_.settings.mode) {
       case RenderMode::Composite: composite(t0, t1, n, out); break;
       case RenderMode::MaximumIntensity: extremum(t0, t1, n, +1.0, out); break;
@@ -62,6 +79,15 @@ class FixedStep {
     return shade(s_, rgb, p, viewDir_);
   }
 
+  // Anti-aliased: the window's mean extinction and mean emission / mean
+  // extinction as the segment's colour (Common.h filteredSample).
+  void filtered(double t, double& tau, glm::dvec3& rgb) {
+    FilteredSample f = filteredSample(s_, span_, t);
+    samples_ += f.taps * (s_.settings.shading ? 7.0 : 1.0);
+    tau = f.tau;
+    rgb = tau > 0.0 ? f.emission / tau : glm::dvec3(0.0);
+  }
+
   void composite(double t0, double t1, int n, PixelResult& out) {
     double dt = (t1 - t0) / n;
     double h = dt * mmPerT_;
@@ -71,13 +97,19 @@ class FixedStep {
     double alpha = 0.0;
     for (int k = 0; k < n; ++k) {
       double tm = t0 + (k + 0.5) * dt;
-      double v = sample(tm);
-      glm::dvec4 c = s_.tf.evaluate(v);
-      double tau = opacityToExtinction(c.a, ref);
+      double tau = 0.0;
+      glm::dvec3 rgb(0.0);
+      if (s_.aa.active()) {
+        filtered(tm, tau, rgb);
+      } else {
+        double v = sample(tm);
+        glm::dvec4 c = s_.tf.evaluate(v);
+        tau = opacityToExtinction(c.a, ref);
+        rgb = glm::dvec3(c);
+      }
       if (!(tau > 0.0)) continue;
       double a = -std::expm1(-tau * h);
-      glm::dvec3 rgb(c);
-      if (s_.settings.shading) rgb = shaded(rgb, o_ + tm * d_);
+      if (s_.settings.shading && !s_.aa.active()) rgb = shaded(rgb, o_ + tm * d_);
       double trans = 1.0 - alpha;
       if (std::isinf(out.depthMm) && alpha + trans * a >= 0.5) {
         double u = std::log(trans / 0.5) / tau;  // mm into the segment
@@ -172,6 +204,7 @@ class FixedStep {
 
   const Setup& s_;
   const Volume& v_;
+  RaySpan span_;
   glm::dvec3 o_{0.0}, d_{0.0}, viewDir_{0.0, 0.0, 1.0};
   double mmPerT_ = 1.0;
   double samples_ = 0.0;

@@ -64,6 +64,11 @@ glm::dvec3 eyePosition(const DisplayGeometry& g, int view, int views);
 // The eye-model view seen at screen x through slit i: the eye nearest to
 // (s_i V - x (V - D)) / D, clamped to [0, N).
 int eyeViewFor(const DisplayGeometry& g, int slit, double screenXmm, int views);
+// dc of view v of N (PoleRays::viewSpacing): the mean of the gaps between
+// its centre (viewCentreX) and its left and right neighbours' (one-sided at
+// the ends; 0 for N = 1). slit, hybrid: (n / N) p where N divides n (p for
+// N = n); eye: Z / N (Z = R p V / D, the zone period).
+double viewSpacing(const DisplayGeometry& g, ProjectionModel model, int view, int views);
 
 // --- views ---------------------------------------------------------------------------
 // A pinhole through the screen rectangle: a MatrixView (Kooima's off-axis
@@ -75,6 +80,8 @@ class ScreenPinholeView : public MatrixView {
   glm::dvec3 centreOfProjection() const override { return eye_; }  // exact, not recovered from the matrix
   // Poles at the eye's z (horizontal and vertical), centre (eye.x, eye.y).
   std::optional<PoleRays> poleRays() const override { return poles_; }
+  // PoleRays::viewSpacing (makeView sets it; 0 by default: a lone pinhole).
+  void setViewSpacing(double mm) { poles_.viewSpacing = mm; }
 
  private:
   glm::dvec3 eye_;
@@ -110,6 +117,8 @@ class HybridView : public View {
   glm::dvec3 centreOfProjection() const override { return {s_, ye_, D_}; }
   // Horizontal pole D, vertical pole V, centre (s, y_e).
   std::optional<PoleRays> poleRays() const override;
+  // PoleRays::viewSpacing (makeView sets it; 0 by default).
+  void setViewSpacing(double mm) { spacing_ = mm; }
   double slitX() const { return s_; }
   // The affine map of the plane z = Z to pixels: (px, py) = A (X, Y) + t,
   // as a 3x3 homogeneous matrix (column-major, GLM): exact for slices
@@ -118,6 +127,7 @@ class HybridView : public View {
 
  private:
   double s_, ye_, D_, V_, W_, H_;
+  double spacing_ = 0.0;
   int widthPx_, heightPx_;
 };
 

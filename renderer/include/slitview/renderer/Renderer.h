@@ -99,6 +99,16 @@ struct RenderSettings {
   // Throws SettingsError naming the setting when a value cannot be honoured.
   void validate() const;
 };
+  // Interperspective anti-aliasing (Zwicker et al., EGSR 2006; docs/
+  // multiview.md): strength S >= 0, 0 = off. In composite mode every sample
+  // at world depth Z takes its extinction tau and emission tau C averaged
+  // over a window of world x (the row plane's layer line) of width
+  // S * viewSpacing * |Z| / poleH mm centred on the sample (PoleRays), so
+  // S = 1 is the footprint between adjacent views; 0 on the screen plane.
+  // Views without poleRays() or with viewSpacing 0 are unfiltered.
+  // Implemented by reference (both integrators) and cpu (per-ray path);
+  // composite mode only (validate() refuses it elsewhere).
+  double antialias = 0.0;
 
 struct Scene {
   glm::dmat4 volumeToWorld{1.0};

@@ -41,6 +41,14 @@ struct PoleRays {
   double poleH = 1.0, poleV = 1.0;      // P_h, P_v, mm, > 0
   double x0 = 0.0, y0 = 0.0;            // screen point of pixel position (0, 0)
   double dx = 1.0, dy = 1.0;            // mm per pixel across and down
+  // dc: how far apart, in mm of x on the pole plane z = poleH, this view's
+  // horizontal centre lies from its neighbours' in the display's set of
+  // views (the mean of the gaps to the left and right neighbour; one-sided
+  // at the ends); 0 where the view has no neighbours (one view, the ideal
+  // view, a lone pinhole). Adjacent views' rays through one screen pixel
+  // are viewSpacing |Z| / poleH apart at depth Z (the interperspective
+  // anti-aliasing window, RenderSettings::antialias).
+  double viewSpacing = 0.0;
   double screenX(double px) const { return x0 + px * dx; }
   double screenY(double py) const { return y0 - py * dy; }
   // The ray through pixel position (px, py), as View::ray gives it.
