@@ -11,8 +11,13 @@
 # (copy it to tests/data/fuzz/<reader>/, tests/renderer/io_robustness_test.cpp
 # reads them all).
 #   scripts/fuzz.sh [SECONDS] [HARNESS...]    e.g. scripts/fuzz.sh 600 nrrd dicom
-#   SLITVIEW_FUZZ_BUILD  build folder (default build-fuzz)
-#   SLITVIEW_FUZZ_JOBS   build jobs (default nproc)
+#   SLITVIEW_FUZZ_BUILD     build folder (default build-fuzz)
+#   SLITVIEW_FUZZ_JOBS      build jobs (default nproc)
+#   SLITVIEW_FUZZ_RUNS=N    stop each harness after N executions instead
+#                           (SECONDS is then only a cap), e.g. the campaign
+#                           of docs/architecture.md: SLITVIEW_FUZZ_RUNS=1000000
+#   SLITVIEW_FUZZ_NO_BUILD=1  use the harnesses already built (the CI's
+#                           robustness tests build them once)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds="${1:-20}"
@@ -22,10 +27,14 @@ harnesses=("$@")
 ((${#harnesses[@]})) || harnesses=("${all[@]}")
 build="${SLITVIEW_FUZZ_BUILD:-$root/build-fuzz}"
 
-command -v clang++ >/dev/null || { echo "fuzz: clang++ is missing (scripts/setup.sh installs it)"; exit 1; }
-CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSLITVIEW_FUZZ=ON \
-  -DSLITVIEW_WITH_BENCHMARKS=OFF >/dev/null
-cmake --build "$build" -j"${SLITVIEW_FUZZ_JOBS:-$(nproc)}" --target slitview_fuzzers
+if [ -z "${SLITVIEW_FUZZ_NO_BUILD:-}" ]; then
+  command -v clang++ >/dev/null || { echo "fuzz: clang++ is missing (scripts/setup.sh installs it)"; exit 1; }
+  CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSLITVIEW_FUZZ=ON \
+    -DSLITVIEW_WITH_BENCHMARKS=OFF -DSLITVIEW_CI_ROBUSTNESS=OFF >/dev/null
+  cmake --build "$build" -j"${SLITVIEW_FUZZ_JOBS:-$(nproc)}" --target slitview_fuzzers
+fi
+runs=()
+[ -n "${SLITVIEW_FUZZ_RUNS:-}" ] && runs=(-runs="$SLITVIEW_FUZZ_RUNS")
 
 out="$build/fuzz"
 seeds="$out/seeds"
@@ -68,7 +77,7 @@ for h in "${harnesses[@]}"; do
   log="$out/$h.log"
   echo "fuzz: $h for ${seconds}s"
   set +e
-  nice -n 10 "$exe" -max_total_time="$seconds" -rss_limit_mb=1024 -malloc_limit_mb=1024 -timeout=10 \
+  nice -n 10 "$exe" "${runs[@]}" -max_total_time="$seconds" -rss_limit_mb=1024 -malloc_limit_mb=1024 -timeout=10 \
     -max_len="$(max_len "$h")" -print_final_stats=1 -artifact_prefix="$artifacts" \
     "$corpus" "$seeds/$h" >"$log" 2>&1
   rc=$?

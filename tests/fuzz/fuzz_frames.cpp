@@ -1,6 +1,6 @@
 // The simulator's frame loader (simulator/src/Inputs.cpp): the input is
 // written as a PNG frame and read through readSameSize and loadInput (with
-// the default display); anything but images or an InputError / SettingsError
+// a small display); anything but images or an InputError / SettingsError
 // is a bug.
 #include <string>
 
@@ -10,8 +10,21 @@
 
 using namespace slitview;
 
+namespace {
+std::string gDisplay;  // a small display (16 slits, 4 frames), written once
+}  // namespace
+
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   fuzz::limitMemory();
+  // Frames of at most 128K pixels (4 MiB as read): the loader's work per
+  // pixel is the same at any size, and large frames only cost memset time
+  // (50 executions/s at 64 MiB).
+  setImageMemoryLimitBytes(std::size_t(4) << 20);
+  const std::string json = R"({"name": "fuzz", "screen_width_mm": 200, "screen_height_mm": 150,
+    "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
+    "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,
+    "zone_centre_mm": 0, "eye_height_mm": 0})";
+  gDisplay = fuzz::writeInput("display.json", reinterpret_cast<const std::uint8_t*>(json.data()), json.size()).string();
   return 0;
 }
 
@@ -22,6 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (images.size() != 1) std::abort();
     simulator::InputSpec spec;
     spec.frames = {path.string()};
+    spec.display = gDisplay;
     (void)simulator::loadInput(spec);
   } catch (const InputError&) {
   } catch (const SettingsError&) {
