@@ -197,6 +197,10 @@ void sweepFrames(SweepContext& c);
 // The orders part (BenchOrders.cpp): the step refined by 2 per method and
 // setting, the observed order of convergence against the converged reference.
 void sweepOrders(SweepContext& c);
+// The antialias part (BenchAntialias.cpp): interperspective anti-aliasing by
+// depth and strength, measured by the simulator (RMSE against the ideal
+// view, the step across seams, the change on the screen plane).
+void sweepAntialias(SweepContext& c);
 
 // --- the peer (BenchPeer.cpp) ---------------------------------------------------
 struct PeerRequest {

@@ -382,7 +382,7 @@ int runBench(const BenchArgs& a) {
   auto start = std::chrono::steady_clock::now();
   Plan plan = makePlan(a.quick);
   if (a.size > 0) plan.frameSize = plan.vtkFrameSize = a.size;
-  std::set<std::string> parts{"main", "frames", "orders", "angle", "tf", "distance", "slits", "vtk", "charts"};
+  std::set<std::string> parts{"main", "frames", "orders", "antialias", "angle", "tf", "distance", "slits", "vtk", "charts"};
   if (!a.only.empty()) {
     std::set<std::string> chosen;
     std::stringstream ss(a.only);
@@ -390,7 +390,7 @@ int runBench(const BenchArgs& a) {
     while (std::getline(ss, item, ',')) {
       if (!parts.count(item))
         throw SettingsError(
-            concat("--only: unknown part '", item, "' (main, frames, orders, angle, tf, distance, slits, vtk, charts)"));
+            concat("--only: unknown part '", item, "' (main, frames, orders, antialias, angle, tf, distance, slits, vtk, charts)"));
       chosen.insert(item);
     }
     parts = chosen;
@@ -622,6 +622,13 @@ int runBench(const BenchArgs& a) {
     record["timings_s"]["orders"] = since(t0);
     writeRecord();
   }
+  if (parts.count("antialias")) {
+    auto t0 = std::chrono::steady_clock::now();
+    say("antialias: what interperspective anti-aliasing buys, by depth and strength");
+    sweepAntialias(ctx);
+    record["timings_s"]["antialias"] = since(t0);
+    writeRecord();
+  }
   if (parts.count("angle")) {
     auto t0 = std::chrono::steady_clock::now();
     say("stability: view angle");
@@ -714,7 +721,7 @@ void addBenchCommand(CLI::App& app, Action& action) {
   cmd->add_flag("--vtk", a->vtk, "run the VTK peer (the default when python3-vtk9 is installed)");
   cmd->add_flag("--no-vtk", a->noVtk, "leave the VTK peer out");
   cmd->add_option("--only", a->only,
-                  "comma-separated parts: main, frames, orders, angle, tf, distance, slits, vtk, charts");
+                  "comma-separated parts: main, frames, orders, antialias, angle, tf, distance, slits, vtk, charts");
   cmd->add_option("--methods", a->methods, "main sweep: only these methods (comma-separated; default all)");
   cmd->add_option("--scenes", a->scenes, "main sweep: only these scenes, ct-head and/or phantom (default both)");
   cmd->add_option("--reference-cache", a->referenceCache,
