@@ -5,6 +5,7 @@
 #include "RenderOptions.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/viewer/RenderWorker.h"
 #include "slitview/viewer/Script.h"
 #include "slitview/viewer/Viewer.h"
 
@@ -34,26 +35,27 @@ int runView(const ViewCmdArgs& a) {
   viewer::ViewerState& s = o.state;
   // The render options the viewer honours, through the same checks as the
   // interface and scripts; the others are refused rather than ignored.
-  // The viewer renders with cpu or reference (GL methods are refused: the
-  // window owns the process's GL), has no clip planes, crop box, row sharing
-  // or image budget; the table of RenderOptions.cpp says the rest, for the
-  // method it starts with (auto: cpu).
-  refuseGiven(a.render.given, {"--gl"}, "in the viewer (its window is GLFW; its methods run on the CPU)");
-  for (const RenderOptionUse& u : renderOptionUses()) {
-    bool cpuMethod = u.methods.empty();
-    for (const auto& m : u.methods) cpuMethod = cpuMethod || m == "cpu" || m == "reference";
-    if (!cpuMethod)
-      refuseGiven(a.render.given, {u.flag.c_str()},
-                  "in the viewer (it renders with cpu or reference); it applies to slitview render --method " +
-                      [&] {
-                        std::string l;
-                        for (const auto& m : u.methods) l += (l.empty() ? "" : ", ") + m;
-                        return l;
-                      }());
-  }
+  // Every method runs in the viewer (GL ones on the render lanes' own
+  // headless contexts); the table of RenderOptions.cpp refuses the options
+  // without effect for the method it starts with (auto: what the viewer's
+  // auto picks); the viewer has no clip planes, crop box, row sharing, image
+  // budget, pre-integration, reference tolerance, anti-aliasing, emission-
+  // only splats or 8-bit ray setup.
+  refuseGiven(a.render.given, {"--gl"},
+              "in the viewer (its render lanes make their own headless GL contexts: osmesa, or the backend "
+              "$SLITVIEW_GL names)");
   refuseGiven(a.render.given, {"--clip", "--crop", "--no-row-sharing", "--memory-limit"},
               "in the viewer (it has no clip planes, crop box, row sharing or image budget; slitview render has)");
-  refuseRenderOptionsWithoutEffect(a.render, a.render.method == "auto" ? "cpu" : a.render.method);
+  refuseGiven(a.render.given,
+              {"--pre-integration", "--reference-tolerance", "--reference-fixed-step", "--antialias", "--emission-only",
+               "--ray-setup-8bit"},
+              "in the viewer (it has no such setting; slitview render has)");
+  const std::string startMethod = a.render.method == "auto" ? viewer::viewerAutoMethod() : a.render.method;
+  try {
+    refuseRenderOptionsWithoutEffect(a.render, startMethod);
+  } catch (const SettingsError& e) {
+    throw SettingsError(concat(e.what(), " (in the viewer, which starts with --method ", startMethod, ")"));
+  }
   s.set("method", a.render.method);
   s.set("mode", a.render.mode);
   s.set("tf", a.render.tf);
@@ -63,6 +65,13 @@ int runView(const ViewCmdArgs& a) {
   s.set("empty-space-skipping", a.render.noEmptySpaceSkipping ? "off" : "on");
   s.set("shading", a.render.shading ? "on" : "off");
   s.set("iso", concat(a.render.iso));
+  s.set("slices", concat(a.render.slices));
+  s.set("geometry", a.render.geometry);
+  s.set("shell-tessellation", concat(a.render.shellTessellation));
+  s.set("slice-interpolation", a.render.noSliceInterpolation ? "off" : "on");
+  s.set("splat-threshold", concat(a.render.splatThreshold));
+  s.set("splat-radius", concat(a.render.splatRadius));
+  s.set("jitter", a.render.jitter ? "on" : "off");
   if (a.render.threads != RenderArgs::kAllCores) {
     if (a.render.threads < 1)
       throw SettingsError(concat("--threads: ", a.render.threads, " must be >= 1 (leave it out for all cores)"));

@@ -241,20 +241,6 @@ void refuseRenderOptionsWithoutEffect(const RenderArgs& a, const std::string& me
   }
 }
 
-namespace {
-
-bool softwareGl(const gl::GlContext& c) {
-  auto info = c.info();
-  if (c.backend() == gl::Backend::OSMesa) return true;
-  std::string r = info.renderer;
-  std::transform(r.begin(), r.end(), r.begin(), [](unsigned char ch) { return std::tolower(ch); });
-  for (const char* s : {"llvmpipe", "softpipe", "swrast", "software", "lavapipe"})
-    if (r.find(s) != std::string::npos) return true;
-  return false;
-}
-
-}  // namespace
-
 ChosenRenderer createRendererFor(const RenderArgs& a) {
   if (a.threads != RenderArgs::kAllCores && a.threads < 1)
     throw SettingsError(concat("--threads: ", a.threads, " must be >= 1 (leave it out for all cores)"));
@@ -280,7 +266,7 @@ ChosenRenderer createRendererFor(const RenderArgs& a) {
   } catch (const std::exception& e) {
     glWhy = concat("no ", gl::backendName(b), " context (", e.what(), ")");
   }
-  if (context && !softwareGl(*context)) {
+  if (context && !gl::isSoftwareGl(*context)) {  // the viewer's auto uses the same test
     c.context = std::move(context);
     c.renderer = gl::createRenderer("raycast", c.context.get());
     c.method = "raycast";

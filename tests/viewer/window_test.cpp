@@ -119,11 +119,29 @@ TEST(ViewerWindow, WithoutADisplayExitsTwoWithAMessage) {
   EXPECT_NE(r.err.find("xvfb-run"), std::string::npos) << r.err;
 }
 
-TEST(ViewerWindow, BadScriptIsAUsageErrorBeforeAnyWindow) {
+TEST(ViewerWindow, GlMethodOptionsApplyToTheirMethods) {
+  // The GL methods' options are taken with their methods (the run gets as
+  // far as the missing display) and refused with the others, naming the flag.
+  EnvGuard d("DISPLAY"), w("WAYLAND_DISPLAY");
+  unsetenv("DISPLAY");
+  unsetenv("WAYLAND_DISPLAY");
+  auto ok = test::runSlitview({"view", "phantom:shepp-logan:16", "--method", "slices3d", "--slices", "64", "--geometry",
+                               "shells", "--screenshot", "/tmp/never.png"});
+  EXPECT_EQ(ok.exitCode, 2) << ok.err;
+  EXPECT_NE(ok.err.find("no display"), std::string::npos) << ok.err;
+  auto bad = test::runSlitview({"view", "phantom:shepp-logan:16", "--method", "raycast", "--slices", "64"});
+  EXPECT_EQ(bad.exitCode, 2) << bad.err;
+  EXPECT_NE(bad.err.find("--slices: "), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("in the viewer"), std::string::npos) << bad.err;
+}
+
+TEST(ViewerWindow, BadScriptIsABadFileBeforeAnyWindow) {
+  // A bad line is reported before the window opens: a bad file, exit 3
+  // (docs/architecture.md's exit codes), naming the file and the line.
   auto out = test::outputDir("viewer_bad_script");
   test::writeText(out / "bad.txt", "wait\nfly away\n");
   auto r = test::runSlitview({"view", "phantom:shepp-logan:16", "--script", (out / "bad.txt").string()});
-  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_EQ(r.exitCode, 3) << r.err;
   EXPECT_NE(r.err.find("bad.txt:2"), std::string::npos) << r.err;
 }
 

@@ -240,7 +240,7 @@ int runViewer(const ViewerOptions& options, const Services& services) {
     ImGui::Render();
     int fbw = 0, fbh = 0;
     glfwGetFramebufferSize(window, &fbw, &fbh);
-    // Only what changed, into the offscreen copy, then all of it to the window (Redraw.h).
+    // Only what changed, into the back buffer or the offscreen copy (Redraw.h).
     redraw.render(ImGui::GetDrawData(), fbw, fbh, ImVec4(0.06f, 0.06f, 0.06f, 1.0f));  // the dark style's window background
     if (!ui.screenshotRequest.empty()) {
       try {
