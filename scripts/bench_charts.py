@@ -12,6 +12,9 @@ into OUT_DIR/charts/:
                         order per method
     orders.png          the orders part: RMSE against the step (in voxels) per
                         method and setting, log-log, with the fitted order
+    antialias.png       the antialias part: RMSE of the perceived eye view
+                        against the ideal view and the step across seams,
+                        against strength per depth (bars) and the CT head
     sweep_angle.png     error against the volume's rotation about the vertical axis
     sweep_tf.png        error against the width of a narrowing opacity peak
     sweep_distance.png  error against camera distance
@@ -205,6 +208,45 @@ def orders(record, out):
         ax.grid(True, which="both", alpha=0.25)
         ax.legend(fontsize=7)
     save(fig, out, "orders.png")
+
+
+def antialias(record, out):
+    rows = record.get("antialias", [])
+    bars = [r for r in rows if r["scene"] == "bars"]
+    if not bars:
+        return
+    depths = sorted({r["depth_mm"] for r in bars})
+    fig, axes = plt.subplots(1, 3, figsize=(16.0, 4.6))
+    cmap = plt.get_cmap("coolwarm")
+    for i, z in enumerate(depths):
+        pts = sorted([r for r in bars if r["depth_mm"] == z], key=lambda r: r["strength"])
+        c = cmap(i / max(1, len(depths) - 1))
+        s = [r["strength"] for r in pts]
+        axes[0].plot(s, [r["rmse_ratio"] for r in pts], "o-", c=c, label="z = %g mm" % z)
+        axes[1].plot(s, [r["seam_step"] for r in pts], "o-", c=c, label="z = %g mm" % z)
+    axes[0].axhline(1.0 / math.sqrt(2.0), c="#555555", ls=":", lw=1, label="1/sqrt(2): bound for content far above the cut-off")
+    axes[0].axhline(0.7, c="#aa0000", ls="--", lw=1, label="target: 30% lower")
+    axes[0].set_xlabel("strength S (1 = the footprint between adjacent views)")
+    axes[0].set_ylabel("RMSE against the ideal view / RMSE at S = 0")
+    axes[0].set_title("Bars in a 2 mm slab at depth z: perceived view against the ideal view", fontsize=9)
+    axes[1].set_xlabel("strength S")
+    axes[1].set_ylabel("luminance step across seams (RMS over rows, mean over seams)")
+    axes[1].set_title("Bars: the break at seams", fontsize=9)
+    at1 = sorted([r for r in bars if r["strength"] == 1.0], key=lambda r: r["depth_mm"])
+    at0 = sorted([r for r in bars if r["strength"] == 0.0], key=lambda r: r["depth_mm"])
+    axes[2].plot([r["depth_mm"] for r in at0], [r["rmse"] for r in at0], "o-", c="#444444", label="bars, S = 0")
+    axes[2].plot([r["depth_mm"] for r in at1], [r["rmse"] for r in at1], "o-", c="#1f77b4", label="bars, S = 1")
+    head = [r for r in rows if r["scene"] == "ct-head"]
+    for r in head:
+        axes[2].plot([r["depth_mm"]], [r["rmse"]], "s", c="#d62728" if r["strength"] > 0 else "#444444", mfc="none",
+                     ms=9, label="CT head 100 mm behind, S = %g" % r["strength"])
+    axes[2].set_xlabel("depth z, mm (< 0 behind the screen)")
+    axes[2].set_ylabel("RMSE against the ideal view")
+    axes[2].set_title("RMSE against depth", fontsize=9)
+    for ax in axes:
+        ax.grid(True, alpha=0.25)
+        ax.legend(fontsize=7)
+    save(fig, out, "antialias.png")
 
 
 def sweep_chart(record, out, key, xkey, xlabel, title, name, logx=False, invert=False):
@@ -470,6 +512,7 @@ def main():
     time_vs_error(record, out)
     convergence(record, out)
     orders(record, out)
+    antialias(record, out)
     sweep_chart(record, out, "angle", "angle_deg", "rotation of the volume about the vertical axis, degrees",
                 "Error against view angle: CT head, one pinhole view from the design eye", "sweep_angle.png")
     sweep_chart(record, out, "tf", "peak_width_hu",

@@ -15,7 +15,9 @@
 // the luminance step across seams (SeamSteps.h) and the ideal view's step
 // at the same columns; the seam offset (Tearing.h, which the filter leaves
 // as it is); and for each S the largest change of the frames against S = 0.
-// Writes antialias.csv and bench.json's "antialias" section.
+// Writes antialias.csv, bench.json's "antialias" section and, for the bars
+// 100 mm behind the screen and the CT head, the perceived views at S = 0
+// and 1, the ideal view and shutter frame 0 (antialias/*.png).
 #include <cmath>
 #include <random>
 
@@ -89,6 +91,13 @@ void sweepAntialias(SweepContext& c) {
       ImagePlanResult frames = renderer->renderPlan(plan, scene, s);
       if (S == 0.0) plain = frames.images;
       ImageRGBA perceived = simulator::orthoView(frames.images, map);
+      if ((depthMm == -100.0) && (S == 0.0 || S == 1.0)) {
+        fs::create_directories(c.out / "antialias");
+        std::string tag = concat(id, "_S", S == 0.0 ? "0" : "1");
+        writeImage(c.out / "antialias" / (tag + "_perceived.png"), perceived);
+        writeImage(c.out / "antialias" / (tag + "_frame0.png"), frames.images[0]);
+        if (S == 0.0) writeImage(c.out / "antialias" / (id + "_ideal.png"), idealImage);
+      }
       simulator::IdealComparison cmp = simulator::compareToIdeal(perceived, idealImage);
       if (S == 0.0) rmse0 = cmp.rmse;
       simulator::SeamStepReport steps = simulator::seamSteps(map, g, perceived, &idealImage);
