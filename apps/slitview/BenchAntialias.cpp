@@ -135,7 +135,12 @@ void sweepAntialias(SweepContext& c) {
     Scene scene = multiview::SceneTransform{glm::dvec3(0.0, 0.0, z), 1.0, 0.0, 0.0}.scene(bars->extentMm());
     run("bars", scene, z, strengths);
   }
-  // The CT head, 80 mm across, centred 100 mm behind the screen.
+  // The CT head, 80 mm across, centred 100 mm behind the screen (not in
+  // --quick: its filtered frames take about a minute).
+  if (c.plan.quick) {
+    c.record["antialias"] = section;
+    return;
+  }
   BenchScene head = loadScene("ct-head", c.plan.phantomVoxels, g);
   renderer->setVolume(head.volume);
   renderer->setTransferFunction(head.tf);
