@@ -21,6 +21,7 @@
 #include "slitview/multiview/RenderFrame.h"
 #include "slitview/renderer/CpuRenderer.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Phantom.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
 
@@ -367,3 +368,45 @@ TEST(Antialias, CommandLineRefusals) {
 }
 
 
+
+TEST(Antialias, CpuAgreesWithTheFixedStepReferenceShadedAndClipped) {
+  // The Shepp-Logan phantom 60 mm behind the screen in a display view
+  // (hybrid, N = 48, S = 1.5), composite with shading and a clip plane: cpu
+  // and the fixed-step reference take the same samples and taps at the same
+  // explicit step, so they differ by float against double and cpu's table.
+  DisplayGeometry g = shortDesktop();
+  auto volume = std::make_shared<const Volume>(makeSheppLogan(48, 60.0));
+  Scene scene = SceneTransform{glm::dvec3(0.0, 0.0, -60.0), 1.0, 20.0, 0.0}.scene(volume->extentMm());
+  TransferFunction tf = TransferFunction::load("phantom-steps");
+  auto cpu = createCpuRenderer();
+  auto ref = createReferenceRenderer();
+  for (Renderer* r : {cpu.get(), ref.get()}) {
+    r->setVolume(volume);
+    r->setTransferFunction(tf);
+  }
+  auto view = makeView(g, ProjectionModel::Hybrid, 40, 48);
+  RenderSettings s;
+  s.antialias = 1.5;
+  s.stepMm = 0.25;
+  s.shading = true;
+  s.earlyTermination = 2.0;
+  s.clipPlanes.push_back(glm::dvec4(1.0, 0.0, 0.0, 5.0));  // keep x >= -5 mm
+  RenderSettings r = s;
+  r.referenceFixedStep = true;
+  ImageRGBA a = cpu->render(*view, scene, s).image, b = ref->render(*view, scene, r).image;
+  double worst = 0.0, sum = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 4; ++c) {
+      double d = std::abs(a.pixels[i][c] - b.pixels[i][c]);
+      worst = std::max(worst, d);
+      sum += d;
+    }
+  std::printf("[ cpu vs reference ] largest %.3f/255, mean %.4f/255\n", worst * 255.0, sum / (4.0 * a.pixels.size()) * 255.0);
+  EXPECT_LT(worst, 2.0 / 255.0);
+  RenderSettings off = r;
+  off.antialias = 0.0;
+  ImageRGBA plain = ref->render(*view, scene, off).image;
+  double changed = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) changed = std::max(changed, static_cast<double>(std::abs(plain.pixels[i].r - b.pixels[i].r)));
+  EXPECT_GT(changed, 10.0 / 255.0);  // the filter acts here
+}
