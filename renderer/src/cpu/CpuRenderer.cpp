@@ -810,6 +810,10 @@ class CpuRenderer final : public Renderer {
   // The pre-integration table for this render's step (kept while the
   // volume, transfer function and step stay), into the kernel parameters.
   void preparePreIntegration(const RenderSettings& settings);
+  // Interperspective anti-aliasing for the views of one render (after
+  // prepare): each view's window width per mm of |z| (all 0: off, and
+  // false is returned); the setup's grown box and filter parameters.
+  bool prepareAntialias(const std::vector<const View*>& views, const Scene& scene, std::vector<double>& mmPerZ);
   // The shared path (RowSharer) over rows [0, height) of the columns;
   // returns the samples taken.
   double renderRows(const Scene& scene, const RowGeometry& geo, int height, const std::vector<RowColumn>& columns,
@@ -842,10 +846,6 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   }
 
   Setup& s = setup_;
-  // Interperspective anti-aliasing for the views of one render (after
-  // prepare): each view's window width per mm of |z| (all 0: off, and
-  // false is returned); the setup's grown box and filter parameters.
-  bool prepareAntialias(const std::vector<const View*>& views, const Scene& scene, std::vector<double>& mmPerZ);
   s.vol = &vol;
   s.tf = &resolved_;
   s.settings = settings;
@@ -901,40 +901,6 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   }
 }
 
-void CpuRenderer::preparePreIntegration(const RenderSettings& settings) {
-  Setup& s = setup_;
-  s.preIntegrated = settings.mode == RenderMode::Composite && settings.preIntegration.value_or(kPreIntegrationDefault);
-  if (!s.preIntegrated) return;
-  // Pre-integrated rays take the per-ray path (its segments' end samples;
-  // the shared path samples layer midpoints).
-  const Volume& vol = *volume_;
-  if (!preTable_ || preTable_->segmentMm() != s.stepMm)
-    preTable_.emplace(resolved_, vol.minValue, vol.maxValue, kPreTableNodes, s.stepMm);
-  cpu::KernelPreTable& t = kernel_.pre;
-  t.entries = &preTable_->floatEntries()[0].x;
-  t.lo = static_cast<float>(preTable_->lo());
-  t.scale = static_cast<float>((preTable_->size() - 1) / (preTable_->hi() - preTable_->lo()));
-  t.size = preTable_->size();
-}
-
-RenderResult CpuRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
-                                 const PixelMask& mask) {
-  auto start = std::chrono::steady_clock::now();
-  int w = view.width(), h = view.height();
-  if (w <= 0 || h <= 0) throw SettingsError(concat("view size ", w, "x", h, ": must be positive"));
-  if (!mask.empty() && (mask.width != w || mask.height != h ||
-                        mask.inside.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h)))
-    throw SettingsError(concat("pixel mask: ", mask.width, "x", mask.height, " does not match the view's ", w, "x", h));
-  prepare(scene, settings);
-
-  RenderResult result;
-  result.image = ImageRGBA(w, h);
-  result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
-  std::vector<double> aaPerZ;
-  const bool antialiased = prepareAntialias(plan.views, scene, aaPerZ);
-  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
-    if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
-      std::vector<RowColumn> columns(static_cast<std::size_t>(w));
 bool CpuRenderer::prepareAntialias(const std::vector<const View*>& views, const Scene& scene,
                                    std::vector<double>& mmPerZ) {
   Setup& s = setup_;
@@ -964,6 +930,41 @@ bool CpuRenderer::prepareAntialias(const std::vector<const View*>& views, const 
   return true;
 }
 
+void CpuRenderer::preparePreIntegration(const RenderSettings& settings) {
+  Setup& s = setup_;
+  s.preIntegrated = settings.mode == RenderMode::Composite && settings.preIntegration.value_or(kPreIntegrationDefault);
+  if (!s.preIntegrated) return;
+  // Pre-integrated rays take the per-ray path (its segments' end samples;
+  // the shared path samples layer midpoints).
+  const Volume& vol = *volume_;
+  if (!preTable_ || preTable_->segmentMm() != s.stepMm)
+    preTable_.emplace(resolved_, vol.minValue, vol.maxValue, kPreTableNodes, s.stepMm);
+  cpu::KernelPreTable& t = kernel_.pre;
+  t.entries = &preTable_->floatEntries()[0].x;
+  t.lo = static_cast<float>(preTable_->lo());
+  t.scale = static_cast<float>((preTable_->size() - 1) / (preTable_->hi() - preTable_->lo()));
+  t.size = preTable_->size();
+}
+
+RenderResult CpuRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
+                                 const PixelMask& mask) {
+  auto start = std::chrono::steady_clock::now();
+  int w = view.width(), h = view.height();
+  if (w <= 0 || h <= 0) throw SettingsError(concat("view size ", w, "x", h, ": must be positive"));
+  if (!mask.empty() && (mask.width != w || mask.height != h ||
+                        mask.inside.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h)))
+    throw SettingsError(concat("pixel mask: ", mask.width, "x", mask.height, " does not match the view's ", w, "x", h));
+  prepare(scene, settings);
+
+  RenderResult result;
+  result.image = ImageRGBA(w, h);
+  result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
+  // Anti-aliased rays always take the per-ray path (FilteredRays.h).
+  std::vector<double> aaPerZ;
+  const bool antialiased = prepareAntialias({&view}, scene, aaPerZ);
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
+    if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
+      std::vector<RowColumn> columns(static_cast<std::size_t>(w));
       for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
       RowTarget target;
       target.rgba = {result.image.pixels.data()};
@@ -1021,9 +1022,8 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
       out.depth[k] = ImageGray(w, h, std::numeric_limits<float>::infinity());
     }
   });
-  // Anti-aliased rays always take the per-ray path (FilteredRays.h).
   std::vector<double> aaPerZ;
-  const bool antialiased = prepareAntialias({&view}, scene, aaPerZ);
+  const bool antialiased = prepareAntialias(plan.views, scene, aaPerZ);
   if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
     if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
       // Each (view, column) once, in view order, with the images that show it.

@@ -96,9 +96,6 @@ struct RenderSettings {
   // The reference, slices2d, slices3d and splat refuse true (SettingsError
   // naming pre-integration); the other modes ignore it.
   std::optional<bool> preIntegration;
-  // Throws SettingsError naming the setting when a value cannot be honoured.
-  void validate() const;
-};
   // Interperspective anti-aliasing (Zwicker et al., EGSR 2006; docs/
   // multiview.md): strength S >= 0, 0 = off. In composite mode every sample
   // at world depth Z takes its extinction tau and emission tau C averaged
@@ -109,6 +106,9 @@ struct RenderSettings {
   // Implemented by reference (both integrators) and cpu (per-ray path);
   // composite mode only (validate() refuses it elsewhere).
   double antialias = 0.0;
+  // Throws SettingsError naming the setting when a value cannot be honoured.
+  void validate() const;
+};
 
 struct Scene {
   glm::dmat4 volumeToWorld{1.0};
