@@ -7,6 +7,13 @@ if(SLITVIEW_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
+# The CI's robustness tests (tests/fuzz/CiTests.cmake): a sanitized subset
+# and each fuzz harness, from one instrumented build in <build>/robustness.
+option(SLITVIEW_CI_ROBUSTNESS "Add the robustness tests (sanitized subset, fuzz harnesses) to this build's ctest" ON)
+if(SLITVIEW_CI_ROBUSTNESS AND NOT SLITVIEW_FUZZ AND NOT SLITVIEW_SANITIZE)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CiTests.cmake)
+endif()
+
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
