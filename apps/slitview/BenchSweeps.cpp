@@ -71,6 +71,7 @@ void sweepAngle(SweepContext& c) {
   const int few = c.plan.quick ? 16 : 64;
   std::vector<Probe> probes{
       probe("raycast", "default"),
+      probe("cpu", "default"),
       probe("slices2d", "default"),
       probe("slices2d", concat(few, " slices"), [few](RenderSettings& r) { r.slices = few; }),
       probe("slices2d", concat(few, " slices, no opacity correction"), [few](RenderSettings& r) {
@@ -121,6 +122,8 @@ void sweepTransferFunction(SweepContext& c) {
   std::vector<Probe> probes{
       probe("raycast", "default"),
       probe("raycast", "step x4", [&](RenderSettings& r) { r.stepMm = 4.0 * 0.5 * defaultStepMm(*s.volume, s.scene); }),
+      probe("cpu", "default"),
+      probe("cpu", "step x4", [&](RenderSettings& r) { r.stepMm = 4.0 * 0.5 * defaultStepMm(*s.volume, s.scene); }),
       probe("slices2d", "default"),
       probe("slices3d", "planes"),
       splatProbe(c.plan),
@@ -172,6 +175,7 @@ void sweepDistance(SweepContext& c) {
   double radius = 0.5 * glm::length(diag);
   std::vector<Probe> probes{
       probe("raycast", "default"),
+      probe("cpu", "default"),
       probe("slices2d", "default"),
       probe("slices3d", "planes"),
       probe("slices3d", "shells", [](RenderSettings& r) { r.sliceGeometry = SliceGeometry::Shells; }),
@@ -235,9 +239,9 @@ void sweepSlitGeometry(SweepContext& c) {
                    std::find(c.plan.slitCounts.begin(), c.plan.slitCounts.end(), nD) != c.plan.slitCounts.end();
     if (!inFirst) geos.push_back({"shutter_distance", nD, d});  // (n, D = 100) is in the first series
   }
-  // The reference and raycast only: the rasterising methods' geometry is
-  // per view, and N = n views (up to 96) of them do not fit the run's time.
-  std::vector<Probe> probes{probe("reference", "reference"), probe("raycast", "default")};
+  // The reference, raycast and cpu only: the rasterising methods' geometry
+  // is per view, and N = n views (up to 96) of them do not fit the run's time.
+  std::vector<Probe> probes{probe("reference", "reference"), probe("raycast", "default"), probe("cpu", "default")};
   probes[0].settings = referenceSettings();
   BenchScene s = loadScene("ct-head", c.plan.phantomVoxels, base);
   Csv csv(c.out / "sweep_slits.csv",

@@ -414,7 +414,8 @@ TEST(Cpu, RowSharingOnAndOffAgree) {
       // makes single pixels differ a lot. On the CT head with its steep
       // presets, and with oblique lines (a rotated volume: lines resampled
       // at half a voxel, then interpolated again), the difference is printed,
-      // not bounded: a known miss, the reason sharing is off by default.
+      // not bounded (against the converged reference instead:
+      // RowSharingIsAsAccurateAsPerRayAgainstTheConvergedReference).
       if (!c.ct && !c.rotated) {
         EXPECT_LE(rmse, kIssueBound) << c.name << " " << m.name;
       }
@@ -453,6 +454,87 @@ TEST(Cpu, RowSharingSkippingLeavesTheImageUnchanged) {
         EXPECT_LE(a.stats.samples, b.stats.samples * 1.3);
     }
   }
+}
+
+// Sharing is on by default: on the default display's frames of the full CT
+// head it is about as accurate against the converged reference as per-ray
+// steps at the same step (RMSE 0.26 vs 0.25/255) and 1.4x cheaper
+// (renderer/bench/cpu_bench.cpp, CpuShutterFrames). On this test's coarse
+// head (every second voxel) and small display the layers cost more: RMSE
+// 3.7 vs 2.3/255 on hybrid frames, 3.9 vs 3.4 on slit frames. Bound: the
+// shared path's RMSE against the converged reference within 1.75x the
+// per-ray path's.
+TEST(Cpu, RowSharingIsAsAccurateAsPerRayAgainstTheConvergedReference) {
+  multiview::DisplayGeometry g = smallDisplay();
+  auto vol = ctHead();
+  const TransferFunction tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  for (auto model : {multiview::ProjectionModel::Hybrid, multiview::ProjectionModel::Slit}) {
+    Scene scene = displayScene(*vol, g, false, true);
+    auto owners = multiview::makeViews(g, model, 8);
+    ImagePlan plan = framesPlan(g, model, owners);
+    auto ref = createReferenceRenderer();
+    ref->setVolume(vol);
+    ref->setTransferFunction(tf);
+    ImagePlanResult exact = ref->renderPlan(plan, scene, RenderSettings{});
+    auto r = cpuFor(vol, tf);
+    RenderSettings on;
+    on.earlyTermination = 1.0;
+    RenderSettings off = on;
+    off.shareRowPlanes = false;
+    EXPECT_TRUE(RenderSettings{}.shareRowPlanes);
+    double rmseOn = 0.0, rmseOff = 0.0;
+    const double maxOn = planDifference(r->renderPlan(plan, scene, on), exact, &rmseOn);
+    const double maxOff = planDifference(r->renderPlan(plan, scene, off), exact, &rmseOff);
+    std::printf("[cpu] against the converged reference (%s frames): shared rmse %.4f/255 max %.2f/255, per ray rmse "
+                "%.4f/255 max %.2f/255\n",
+                model == multiview::ProjectionModel::Hybrid ? "hybrid" : "slit", rmseOn * 255.0, maxOn * 255.0,
+                rmseOff * 255.0, maxOff * 255.0);
+    EXPECT_LE(rmseOn, 1.75 * rmseOff);
+  }
+}
+
+// Rays along which a layer step would stretch past 1.25 steps (the outer
+// columns of full slit views) march on their own: there the shared path
+// returns the per-ray path's pixels (to float rounding of the two ray
+// setups), and elsewhere it does not (it is in use).
+TEST(Cpu, RowSharingLeavesVeryObliqueRaysToThePerRayPath) {
+  multiview::DisplayGeometry g = smallDisplay();
+  auto vol = ctHead();
+  Scene scene = displayScene(*vol, g, false, true);
+  auto owners = multiview::makeViews(g, multiview::ProjectionModel::Slit, 4);
+  std::vector<const View*> views;
+  for (const auto& v : owners) views.push_back(v.get());
+  ImagePlan plan = fullViewsPlan(views);
+  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
+  RenderSettings on = sameSamples(*vol, scene);
+  RenderSettings off = on;
+  off.shareRowPlanes = false;
+  ImagePlanResult a = r->renderPlan(plan, scene, on), b = r->renderPlan(plan, scene, off);
+  int oblique = 0, differing = 0, compared = 0;
+  double worstOblique = 0.0;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    std::optional<PoleRays> p = views[v]->poleRays();
+    ASSERT_TRUE(p.has_value());
+    for (int y = 0; y < plan.height; ++y)
+      for (int x = 0; x < plan.width; ++x) {
+        const Ray w = p->ray(x + 0.5, y + 0.5);
+        const double stretch = glm::length(w.direction) / std::abs(w.direction.z);
+        const glm::vec4 d = glm::abs(a.images[v].at(x, y) - b.images[v].at(x, y));
+        const double diff = std::max({d.r, d.g, d.b, d.a});
+        if (stretch > 1.25 * (1.0 + 1e-9)) {
+          ++oblique;
+          worstOblique = std::max(worstOblique, diff);
+        } else if (stretch < 1.25 * (1.0 - 1e-9) && b.images[v].at(x, y).a > 0.01f) {
+          ++compared;
+          differing += diff > 0.0 ? 1 : 0;
+        }
+      }
+  }
+  std::printf("[cpu] full slit views: %d very oblique pixels, worst difference %.2e; %d of %d others differ\n", oblique,
+              worstOblique, differing, compared);
+  EXPECT_GT(oblique, 1000);
+  EXPECT_LE(worstOblique, 1e-5);
+  EXPECT_GT(differing, compared / 10);
 }
 
 // ---------------------------------------------------------------------------

@@ -406,6 +406,11 @@ glm::dvec3 RowTracer::shade(const glm::dvec3& rgb, const glm::dvec3& p, const gl
 // are resampled this much finer than the voxels, and rays interpolate
 // linearly between line points.
 constexpr double kObliqueLinePointsPerVoxel = 2.0;
+// Rays whose length between two layers exceeds this many layer spacings
+// (the outer columns of full display views, (c - x) / P_h up to 4 on
+// desktop-48) march on their own at the render's step: in layers they would
+// be sampled that much more coarsely than the step asks.
+constexpr double kMaxLayerStretch = 1.25;
 // Line buffers index with exact float integers.
 constexpr double kMaxLinePoints = 1 << 23;
 
@@ -552,6 +557,7 @@ class RowSharer {
   std::vector<float>& origins_;
   std::vector<glm::vec4> rowRgba_;
   std::vector<float> rowDepth_;
+  std::vector<std::uint8_t> layerSkip_;
   cpu::RowRays rays_;
 };
 
@@ -605,8 +611,9 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
     const double zHi = geo_.z0 - t0, zLo = geo_.z0 - t1;
     const int jFirst = static_cast<int>(std::ceil((grid_.zRef - zHi) / dZ - 0.5));
     const int jLast = static_cast<int>(std::floor((grid_.zRef - zLo) / dZ - 0.5));
-    if (jFirst > jLast) {
-      // Shorter than a layer and between two: on its own.
+    if (jFirst > jLast || mmPerT > kMaxLayerStretch) {
+      // Shorter than a layer and between two, or so oblique that layers
+      // would sample it too coarsely: on its own.
       fallback_.add(w, i);
       continue;
     }
@@ -704,10 +711,35 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
       for (int a = 0; a < 3; ++a) origins_[3 * static_cast<std::size_t>(i) + a] = static_cast<float>(o[a]);
     }
     lines.layerOrigin = origins_.data();
-    lines_.resize(static_cast<std::size_t>(lines.layers) * lines.stride + cpu::kMaxLanes);
+    lines_.resize(static_cast<std::size_t>(lines.layers) * lines.stride + 2 * cpu::kMaxLanes + 1);
     lines.values = lines_.data();
     cpu::fillLines(k_.volume, lines);
-    if (grid_.aligned) {
+    if (mode == RenderMode::Composite && !k_.shading.enabled) {
+      if (grid_.aligned && k_.bricks.skip != nullptr) {
+        // The bricks along each layer's line: its other two voxel
+        // coordinates are the layer's (Skipper's clamp and floor).
+        const cpu::KernelBricks& kb = k_.bricks;
+        const glm::ivec3 count(kb.countX, kb.countY, kb.countZ);
+        const int along = count[grid_.axis];
+        layerSkip_.assign(static_cast<std::size_t>(lines.layers) * along, 0);
+        for (int i = 0; i < lines.layers; ++i) {
+          glm::ivec3 brick(0);
+          for (int a = 0; a < 3; ++a) {
+            const float u = std::max(origins_[3 * static_cast<std::size_t>(i) + a], 0.0f);
+            brick[a] = std::min(static_cast<int>(std::floor(u / kb.size)), count[a] - 1);
+          }
+          for (int q = 0; q < along; ++q) {
+            brick[grid_.axis] = q;
+            layerSkip_[static_cast<std::size_t>(i) * along + q] =
+                kb.skip[brick.x + kb.countX * (brick.y + kb.countY * brick.z)] != 0 ? 1 : 0;
+          }
+        }
+        lines.skip = layerSkip_.data();
+        lines.skipBricks = along;
+        lines.skipSize = kb.size;
+      }
+      cpu::marchRowPackets(k_, lines, b);
+    } else if (grid_.aligned) {
       cpu::marchRowRays(k_, lines, b);
     } else {
       // Oblique lines interpolate line points from neighbouring bricks:

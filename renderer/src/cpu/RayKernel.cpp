@@ -31,6 +31,7 @@
 
 #include "cpu/RayKernel.h"
 #include "cpu/RowKernel.h"
+#include "cpu/Composite-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace slitview::cpu {
@@ -44,6 +45,15 @@ using DI = hn::RebindToSigned<DF>;
 using VF = hn::Vec<DF>;
 using VI = hn::Vec<DI>;
 using MF = hn::Mask<DF>;
+
+// Composite-inl.h's segment on a kernel's separate state vectors.
+HWY_INLINE void addSegment(MF emits, VF tau, VF len, VF startMm, VF cr, VF cg, VF cb, VF& r, VF& g, VF& b, VF& alpha,
+                           VF& depth) {
+  composite::Accumulated acc;
+  acc.r = r, acc.g = g, acc.b = b, acc.alpha = alpha, acc.depth = depth;
+  composite::addSegment(emits, tau, len, startMm, cr, cg, cb, acc);
+  r = acc.r, g = acc.g, b = acc.b, alpha = acc.alpha, depth = acc.depth;
+}
 
 // Trilinear reconstruction at voxel coordinates (x, y, z), clamped to the
 // volume (Volume::sampleTrilinear in float).
@@ -205,6 +215,29 @@ void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, VF v
   r = apply(r), g = apply(g), bl = apply(bl);
 }
 
+// The per-lane rays of the persistent-lane batch kernels: lanes that take a
+// new ray (fresh) load it from the batch at index j (shading's vectors only
+// where shading is on).
+struct RayLanes {
+  VF baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples, h, start, vx, vy, vz, hx, hy, hz;
+  RayLanes() {
+    const DF df;
+    baseX = baseY = baseZ = stepX = stepY = stepZ = first = samples = hn::Zero(df);
+    h = start = vx = vy = vz = hx = hy = hz = hn::Zero(df);
+  }
+  void load(const RayBatch& b, MF fresh, VI j, bool shading) {
+    const DF df;
+    auto one = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, j), v); };
+    one(baseX, b.baseX), one(baseY, b.baseY), one(baseZ, b.baseZ);
+    one(stepX, b.stepX), one(stepY, b.stepY), one(stepZ, b.stepZ);
+    one(first, b.first), one(samples, b.samples), one(h, b.stepMm), one(start, b.startMm);
+    if (shading) {
+      one(vx, b.viewX), one(vy, b.viewY), one(vz, b.viewZ);
+      one(hx, b.halfX), one(hy, b.halfY), one(hz, b.halfZ);
+    }
+  }
+};
+
 // Front-to-back emission-absorption of every ray of the batch. Lanes are
 // persistent: a lane whose ray ends writes it out and takes the batch's
 // next ray, so that a packet stays full while its rays differ in length
@@ -214,9 +247,7 @@ void shade(const KernelShading& s, const Sampler& sample, VF x, VF y, VF z, VF v
 void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skipper& skipper, const RayBatch& b) {
   const DF df;
   const DI di;
-  constexpr int kMax = kMaxLanes;
-  const int lanes = static_cast<int>(hn::Lanes(df));
-  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df);
   const VF stopAt = hn::Set(df, prm.earlyTermination);
   const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
   const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
@@ -226,45 +257,21 @@ void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skippe
   const VF shadingExtra = hn::Set(df, 6.0f);  // gradient samples per shaded sample
 
   // Per-lane ray state.
-  VF baseX = zero, baseY = zero, baseZ = zero, stepX = zero, stepY = zero, stepZ = zero, first = zero, samples = zero;
-  VF h = zero, start = zero, vx = zero, vy = zero, vz = zero, hx = zero, hy = zero, hz = zero;
+  RayLanes lanesOf;
+  auto& [baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples, h, start, vx, vy, vz, hx, hy, hz] = lanesOf;
   VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero;
   VI ray = hn::Set(di, -1);
   MF active = hn::FirstN(df, 0);
   int next = 0;
-  alignas(64) std::int32_t rayOf[kMax];
-  alignas(64) float out[6][kMax];
   for (;;) {
     // Lanes without a ray, or whose ray just ended: write out and refill.
     const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
     const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
     if (refill) {
-      hn::Store(ray, di, rayOf);
-      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
-      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
-      alignas(64) float wasActive[kMax];
-      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
-      for (int i = 0; i < lanes; ++i) {
-        if (wasActive[i] != 0.0f) continue;
-        if (const int j = rayOf[i]; j >= 0) {
-          b.r[j] = out[0][i], b.g[j] = out[1][i], b.b[j] = out[2][i];
-          b.a[j] = out[3][i], b.depth[j] = out[4][i], b.taken[j] = out[5][i];
-        }
-        rayOf[i] = next < b.count ? next++ : -1;
-      }
-      const VI newRay = hn::Load(di, rayOf);
-      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
-      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
-      ray = newRay;
-      const VI j = hn::Max(ray, hn::Zero(di));
-      auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, j), v); };
-      load(baseX, b.baseX), load(baseY, b.baseY), load(baseZ, b.baseZ);
-      load(stepX, b.stepX), load(stepY, b.stepY), load(stepZ, b.stepZ);
-      load(first, b.first), load(samples, b.samples), load(h, b.stepMm), load(start, b.startMm);
-      if (shading) {
-        load(vx, b.viewX), load(vy, b.viewY), load(vz, b.viewZ);
-        load(hx, b.halfX), load(hy, b.halfY), load(hz, b.halfZ);
-      }
+      bool done = false;
+      const MF fresh = composite::writeAndRefill(b, active, ray, next, r, g, bl, alpha, depth, taken, done);
+      if (done) break;
+      lanesOf.load(b, fresh, hn::Max(ray, hn::Zero(di)), shading);
       r = hn::IfThenElseZero(hn::Not(fresh), r), g = hn::IfThenElseZero(hn::Not(fresh), g);
       bl = hn::IfThenElseZero(hn::Not(fresh), bl), alpha = hn::IfThenElseZero(hn::Not(fresh), alpha);
       taken = hn::IfThenElseZero(hn::Not(fresh), taken), k = hn::IfThenElse(fresh, first, k);
@@ -295,18 +302,7 @@ void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skippe
         shade(prm.shading, sample, x, y, z, vx, vy, vz, hx, hy, hz, cr, cg, cb);
         taken = hn::Add(taken, hn::IfThenElseZero(emits, shadingExtra));
       }
-      const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, h)))));
-      const VF trans = hn::Sub(one, alpha);
-      const VF w = hn::Mul(trans, a);
-      const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
-      if (!hn::AllFalse(df, crosses)) {
-        // Where inside the segment the opacity reaches 0.5: trans exp(-tau u) = 0.5.
-        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
-                             hn::IfThenElse(crosses, tau, one));
-        depth = hn::IfThenElse(crosses, hn::Add(hn::MulAdd(k, h, start), hn::Min(hn::Max(u, zero), h)), depth);
-      }
-      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
-      alpha = hn::Add(alpha, w);
+      addSegment(emits, tau, h, hn::MulAdd(k, h, start), cr, cg, cb, r, g, bl, alpha, depth);
     }
     k = hn::Add(k, one);
     active = hn::And(active, hn::And(hn::Lt(k, samples), hn::Lt(alpha, stopAt)));
@@ -363,22 +359,18 @@ void compositeBatchPreIntegrated(const KernelParams& prm, const Sampler& sample,
                                  const RayBatch& b) {
   const DF df;
   const DI di;
-  constexpr int kMax = kMaxLanes;
-  const int lanes = static_cast<int>(hn::Lanes(df));
   const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
   const VF stopAt = hn::Set(df, prm.earlyTermination);
   const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
   const bool shading = prm.shading.enabled;
   const VF shadingExtra = hn::Set(df, 6.0f);
 
-  VF baseX = zero, baseY = zero, baseZ = zero, stepX = zero, stepY = zero, stepZ = zero, first = zero, samples = zero;
-  VF h = zero, start = zero, vx = zero, vy = zero, vz = zero, hx = zero, hy = zero, hz = zero;
+  RayLanes lanesOf;
+  auto& [baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples, h, start, vx, vy, vz, hx, hy, hz] = lanesOf;
   VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero, front = zero;
   VI ray = hn::Set(di, -1);
   MF active = hn::FirstN(df, 0);
   int next = 0;
-  alignas(64) std::int32_t rayOf[kMax];
-  alignas(64) float out[6][kMax];
   auto at = [&](VF kk, VF& x, VF& y, VF& z) {
     x = hn::MulAdd(kk, stepX, baseX), y = hn::MulAdd(kk, stepY, baseY), z = hn::MulAdd(kk, stepZ, baseZ);
   };
@@ -386,32 +378,10 @@ void compositeBatchPreIntegrated(const KernelParams& prm, const Sampler& sample,
     const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
     const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
     if (refill) {
-      hn::Store(ray, di, rayOf);
-      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
-      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
-      alignas(64) float wasActive[kMax];
-      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
-      for (int i = 0; i < lanes; ++i) {
-        if (wasActive[i] != 0.0f) continue;
-        if (const int j = rayOf[i]; j >= 0) {
-          b.r[j] = out[0][i], b.g[j] = out[1][i], b.b[j] = out[2][i];
-          b.a[j] = out[3][i], b.depth[j] = out[4][i], b.taken[j] = out[5][i];
-        }
-        rayOf[i] = next < b.count ? next++ : -1;
-      }
-      const VI newRay = hn::Load(di, rayOf);
-      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
-      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
-      ray = newRay;
-      const VI j = hn::Max(ray, hn::Zero(di));
-      auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, j), v); };
-      load(baseX, b.baseX), load(baseY, b.baseY), load(baseZ, b.baseZ);
-      load(stepX, b.stepX), load(stepY, b.stepY), load(stepZ, b.stepZ);
-      load(first, b.first), load(samples, b.samples), load(h, b.stepMm), load(start, b.startMm);
-      if (shading) {
-        load(vx, b.viewX), load(vy, b.viewY), load(vz, b.viewZ);
-        load(hx, b.halfX), load(hy, b.halfY), load(hz, b.halfZ);
-      }
+      bool done = false;
+      const MF fresh = composite::writeAndRefill(b, active, ray, next, r, g, bl, alpha, depth, taken, done);
+      if (done) break;
+      lanesOf.load(b, fresh, hn::Max(ray, hn::Zero(di)), shading);
       r = hn::IfThenElseZero(hn::Not(fresh), r), g = hn::IfThenElseZero(hn::Not(fresh), g);
       bl = hn::IfThenElseZero(hn::Not(fresh), bl), alpha = hn::IfThenElseZero(hn::Not(fresh), alpha);
       taken = hn::IfThenElseZero(hn::Not(fresh), taken), k = hn::IfThenElse(fresh, first, k);
@@ -456,18 +426,8 @@ void compositeBatchPreIntegrated(const KernelParams& prm, const Sampler& sample,
         shade(prm.shading, sample, mx, my, mz, vx, vy, vz, hx, hy, hz, cr, cg, cb);
         taken = hn::Add(taken, hn::IfThenElseZero(seg.emits, shadingExtra));
       }
-      const VF a = hn::IfThenElseZero(seg.emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(seg.taubar, h)))));
-      const VF trans = hn::Sub(one, alpha);
-      const VF w = hn::Mul(trans, a);
-      const MF crosses = hn::And(hn::And(seg.emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
-      if (!hn::AllFalse(df, crosses)) {
-        // Where inside the segment the opacity reaches 0.5, at its mean extinction.
-        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
-                             hn::IfThenElse(crosses, seg.taubar, one));
-        depth = hn::IfThenElse(crosses, hn::Add(hn::MulAdd(k, h, start), hn::Min(hn::Max(u, zero), h)), depth);
-      }
-      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
-      alpha = hn::Add(alpha, w);
+      // The depth crossing at the segment's mean extinction.
+      addSegment(seg.emits, seg.taubar, h, hn::MulAdd(k, h, start), cr, cg, cb, r, g, bl, alpha, depth);
     }
     front = back;
     k = kb;
@@ -642,9 +602,7 @@ void compositeRow(const KernelParams& prm, const Sampler& sample, const Skipper&
                   const RowRays& b) {
   const DF df;
   const DI di;
-  constexpr int kMax = kMaxLanes;
-  const int lanes = static_cast<int>(hn::Lanes(df));
-  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df);
   const VF stopAt = hn::Set(df, prm.earlyTermination);
   const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
   const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
@@ -661,29 +619,13 @@ void compositeRow(const KernelParams& prm, const Sampler& sample, const Skipper&
   VI ray = hn::Set(di, -1);
   MF active = hn::FirstN(df, 0);
   int next = 0;
-  alignas(64) std::int32_t rayOf[kMax];
-  alignas(64) float out[6][kMax];
   for (;;) {
     const MF live = hn::RebindMask(df, hn::Gt(ray, hn::Set(di, -1)));
     const bool refill = next < b.count ? !hn::AllTrue(df, active) : !hn::AllFalse(df, hn::AndNot(active, live));
     if (refill) {
-      hn::Store(ray, di, rayOf);
-      hn::Store(r, df, out[0]), hn::Store(g, df, out[1]), hn::Store(bl, df, out[2]);
-      hn::Store(alpha, df, out[3]), hn::Store(depth, df, out[4]), hn::Store(taken, df, out[5]);
-      alignas(64) float wasActive[kMax];
-      hn::Store(hn::IfThenElseZero(active, one), df, wasActive);
-      for (int i = 0; i < lanes; ++i) {
-        if (wasActive[i] != 0.0f) continue;
-        if (const int q = rayOf[i]; q >= 0) {
-          b.r[q] = out[0][i], b.g[q] = out[1][i], b.b[q] = out[2][i];
-          b.a[q] = out[3][i], b.depth[q] = out[4][i], b.taken[q] = out[5][i];
-        }
-        rayOf[i] = next < b.count ? next++ : -1;
-      }
-      const VI newRay = hn::Load(di, rayOf);
-      const MF fresh = hn::And(hn::Not(active), hn::RebindMask(df, hn::Gt(newRay, hn::Set(di, -1))));
-      if (hn::AllFalse(df, fresh) && hn::AllFalse(df, active)) break;
-      ray = newRay;
+      bool done = false;
+      const MF fresh = composite::writeAndRefill(b, active, ray, next, r, g, bl, alpha, depth, taken, done);
+      if (done) break;
       const VI q = hn::Max(ray, hn::Zero(di));
       auto load = [&](VF& v, const float* a) { v = hn::IfThenElse(fresh, hn::GatherIndex(df, a, q), v); };
       VF jStart = j;
@@ -729,18 +671,7 @@ void compositeRow(const KernelParams& prm, const Sampler& sample, const Skipper&
         taken = hn::Add(taken, hn::IfThenElseZero(emits, shadingExtra));
       }
       const VF len = pieceLength(j, h, jFirst, jLast, wFirst, wLast);
-      const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, len)))));
-      const VF trans = hn::Sub(one, alpha);
-      const VF w = hn::Mul(trans, a);
-      const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
-      if (!hn::AllFalse(df, crosses)) {
-        const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
-                             hn::IfThenElse(crosses, tau, one));
-        const VF startMm = hn::Max(hn::MulAdd(j, h, s0), entry);
-        depth = hn::IfThenElse(crosses, hn::Add(startMm, hn::Min(hn::Max(u, zero), len)), depth);
-      }
-      r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
-      alpha = hn::Add(alpha, w);
+      addSegment(emits, tau, len, hn::Max(hn::MulAdd(j, h, s0), entry), cr, cg, cb, r, g, bl, alpha, depth);
     }
     j = hn::Add(j, one);
     active = hn::And(active, hn::And(hn::Le(j, jEnd), hn::Lt(alpha, stopAt)));

@@ -86,8 +86,9 @@ void marchRowRays(const KernelParams& params, const RowLines& lines, const RowRa
 // (RowPacketKernel.cpp), in lock step: the rays of each packet of
 // consecutive rays (best: neighbouring columns of one view) take every layer
 // together and read it from the line with loads and permutes where their
-// points lie close, instead of gathers. Bricks are not consulted. The line
-// buffer must extend 2 kMaxLanes + 1 values past the last line.
+// points lie close, instead of gathers. Empty-space skipping through
+// lines.skip (per layer and brick along the line) rather than params.bricks.
+// The line buffer must extend 2 kMaxLanes + 1 values past the last line.
 void marchRowPackets(const KernelParams& params, const RowLines& lines, const RowRays& rays);
 
 }  // namespace slitview::cpu

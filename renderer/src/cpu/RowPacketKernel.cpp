@@ -28,6 +28,7 @@
 
 #include "cpu/RayKernel.h"
 #include "cpu/RowKernel.h"
+#include "cpu/Composite-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace slitview::cpu {
@@ -58,7 +59,7 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
   const DF df;
   const DI di;
   const int lanes = static_cast<int>(hn::Lanes(df));
-  const VF one = hn::Set(df, 1.0f), half = hn::Set(df, 0.5f), zero = hn::Zero(df);
+  const VF one = hn::Set(df, 1.0f), zero = hn::Zero(df);
   const VF stopAt = hn::Set(df, prm.earlyTermination);
   const VF inf = hn::Set(df, std::numeric_limits<float>::infinity());
   const VF tableLo = hn::Set(df, prm.table.lo), tableScale = hn::Set(df, prm.table.scale);
@@ -79,11 +80,15 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
     const VF entry = hn::LoadU(df, b.entryMm + first);
     // Padding lanes have jStart > jEnd: they never take a layer.
     const MF real = hn::Le(jStart, jEnd);
-    VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero;
-    if (hn::AllFalse(df, real)) {
-      hn::StoreU(r, df, b.r + first), hn::StoreU(g, df, b.g + first), hn::StoreU(bl, df, b.b + first);
-      hn::StoreU(alpha, df, b.a + first), hn::StoreU(depth, df, b.depth + first);
+    composite::Accumulated acc;
+    VF taken = zero;
+    auto store = [&] {
+      hn::StoreU(acc.r, df, b.r + first), hn::StoreU(acc.g, df, b.g + first), hn::StoreU(acc.b, df, b.b + first);
+      hn::StoreU(acc.alpha, df, b.a + first), hn::StoreU(acc.depth, df, b.depth + first);
       hn::StoreU(taken, df, b.taken + first), hn::StoreU(hn::Set(df, -1.0f), df, b.best + first);
+    };
+    if (hn::AllFalse(df, real)) {
+      store();
       continue;
     }
     const int jBegin = std::max(static_cast<int>(hn::GetLane(hn::MinOfLanes(df, hn::IfThenElse(real, jStart, inf)))), l.jBase);
@@ -136,26 +141,12 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
         const VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
         const VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
         const VF wgt = hn::Mul(hn::IfThenElse(hn::Eq(j, jFirst), wFirst, one), hn::IfThenElse(hn::Eq(j, jLast), wLast, one));
-        const VF len = hn::Mul(h, wgt);
-        const VF a = hn::IfThenElseZero(emits, hn::Neg(hn::Expm1(df, hn::Neg(hn::Mul(tau, len)))));
-        const VF trans = hn::Sub(one, alpha);
-        const VF w = hn::Mul(trans, a);
-        const MF crosses = hn::And(hn::And(emits, hn::Eq(depth, inf)), hn::Ge(hn::Add(alpha, w), half));
-        if (!hn::AllFalse(df, crosses)) {
-          const VF u = hn::Div(hn::Log(df, hn::Div(hn::IfThenElse(crosses, trans, one), half)),
-                               hn::IfThenElse(crosses, tau, one));
-          const VF startMm = hn::Max(hn::MulAdd(j, h, s0), entry);
-          depth = hn::IfThenElse(crosses, hn::Add(startMm, hn::Min(hn::Max(u, zero), len)), depth);
-        }
-        r = hn::MulAdd(w, cr, r), g = hn::MulAdd(w, cg, g), bl = hn::MulAdd(w, cb, bl);
-        alpha = hn::Add(alpha, w);
-        live = hn::And(live, hn::Lt(alpha, stopAt));
+        composite::addSegment(emits, tau, hn::Mul(h, wgt), hn::Max(hn::MulAdd(j, h, s0), entry), cr, cg, cb, acc);
+        live = hn::And(live, hn::Lt(acc.alpha, stopAt));
         if (hn::AllFalse(df, live)) break;
       }
     }
-    hn::StoreU(r, df, b.r + first), hn::StoreU(g, df, b.g + first), hn::StoreU(bl, df, b.b + first);
-    hn::StoreU(alpha, df, b.a + first), hn::StoreU(depth, df, b.depth + first);
-    hn::StoreU(taken, df, b.taken + first), hn::StoreU(hn::Set(df, -1.0f), df, b.best + first);
+    store();
   }
 }
 

@@ -57,12 +57,15 @@ struct RenderSettings {
   bool emptySpaceSkipping = true;     // raycast: min/max bricks against the transfer function
   // cpu: views with poles (display views) step in depth layers shared by
   // every ray of a screen row, whose samples are resampled once per row and
-  // layer (DESIGN.md, "Frames first, and the work views share"); false:
-  // every ray steps on its own, as for views without poles. Off by default:
-  // at the same step it takes fewer samples per ray (steps in z are longer
-  // along oblique rays) at about the same cost per sample, and its error
-  // against per-ray steps exceeds 2/255 on steep transfer functions.
-  bool shareRowPlanes = false;
+  // layer (DESIGN.md, "Frames first, and the work views share"), and march
+  // them in lock step (composite: loads and permutes from the row's lines
+  // instead of gathers); rays so oblique that a layer step would stretch
+  // past 1.25 steps along them (the outer columns of full views) march on
+  // their own. false: every ray steps on its own, as for views without
+  // poles. On by default: on the default display's shutter frames it is
+  // about 1.4x faster at the same error against the converged reference
+  // (renderer/bench/cpu_bench.cpp, CpuShutterFrames; docs/benchmarks.md).
+  bool shareRowPlanes = true;
   int brickSize = 8;                  // voxels per brick edge
   bool jitter = false;                // raycast: jittered ray start
   bool quantizeRaySetup8bit = false;  // raycast: the old 8-bit entry/exit coordinates
