@@ -633,7 +633,8 @@ glm::dvec4 columnComposite(const Volume& col, const std::vector<TfSeg>& segs, bo
     for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
       double s0 = cuts[i], s1 = cuts[i + 1], l = s1 - s0;
       if (!(l > 0.0)) continue;
-      auto valueAt = [&](double s) { return va + (vb - va) * s / len; };
+      // Copies: clang 14 cannot capture structured bindings in a lambda.
+      auto valueAt = [a = va, b = vb, n = len](double s) { return a + (b - a) * s / n; };
       double vm = valueAt(0.5 * (s0 + s1));
       const TfSeg* seg = nullptr;
       for (const TfSeg& s : segs)
