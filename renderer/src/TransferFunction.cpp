@@ -196,6 +196,10 @@ TransferFunction TransferFunction::fromJsonText(const std::string& text, const s
     lineText.erase(0, lineText.find_first_not_of(" \t"));
     throw InputError(concat(where, ":", line, ": not valid JSON near '", lineText,
                             "' (NaN and Infinity are not JSON numbers): ", e.what()));
+  } catch (const nlohmann::json::exception& e) {
+    // Well-formed but unrepresentable, e.g. a number that overflows a double
+    // (found by tests/fuzz/fuzz_transfer_function; was an uncaught exception).
+    throw InputError(concat(where, ": not a usable JSON document: ", e.what()));
   }
   if (!j.is_object()) throw InputError(concat(where, ": expected a JSON object"));
   static const std::set<std::string> known = {"name", "reference_step_mm", "scale", "bias", "normalized", "points"};
