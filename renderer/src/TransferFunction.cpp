@@ -208,6 +208,8 @@ TransferFunction TransferFunction::fromJsonText(const std::string& text, const s
       throw InputError(concat(where, ": unknown key '", it.key(),
                               "' (known: name, reference_step_mm, scale, bias, normalized, points)"));
   TransferFunction t;
+  if (j.contains("name") && !j["name"].is_string())  // j.value threw type_error (found by fuzz_transfer_function)
+    throw InputError(concat(where, ": name: expected a string, got ", j["name"].dump()));
   t.name = j.value("name", std::string("custom"));
   if (j.contains("reference_step_mm")) t.referenceStepMm = number(j["reference_step_mm"], where, "reference_step_mm");
   else throw InputError(concat(where, ": reference_step_mm: missing (state the step the opacities are for, in mm)"));

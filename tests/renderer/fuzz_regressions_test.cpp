@@ -21,7 +21,8 @@ TEST(FuzzRegressions, TransferFunctionInputsAreRefusedNamingTheFile) {
   for (const auto& f : fs::directory_iterator(dir)) {
     ++files;
     // number-overflow.json: a number too large for a double threw
-    // nlohmann's out_of_range through TransferFunction::load (exit 4).
+    // nlohmann's out_of_range through TransferFunction::load (exit 4);
+    // name-not-a-string.json: "name": 0.0111 threw its type_error.
     try {
       (void)TransferFunction::load(f.path().string());
     } catch (const InputError& e) {
