@@ -257,8 +257,12 @@ void compositeBatch(const KernelParams& prm, const Sampler& sample, const Skippe
   const VF shadingExtra = hn::Set(df, 6.0f);  // gradient samples per shaded sample
 
   // Per-lane ray state.
+  // References, not structured bindings: clang 14 cannot capture those in lambdas.
   RayLanes lanesOf;
-  auto& [baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples, h, start, vx, vy, vz, hx, hy, hz] = lanesOf;
+  VF &baseX = lanesOf.baseX, &baseY = lanesOf.baseY, &baseZ = lanesOf.baseZ;
+  VF &stepX = lanesOf.stepX, &stepY = lanesOf.stepY, &stepZ = lanesOf.stepZ;
+  VF &first = lanesOf.first, &samples = lanesOf.samples, &h = lanesOf.h, &start = lanesOf.start;
+  VF &vx = lanesOf.vx, &vy = lanesOf.vy, &vz = lanesOf.vz, &hx = lanesOf.hx, &hy = lanesOf.hy, &hz = lanesOf.hz;
   VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero;
   VI ray = hn::Set(di, -1);
   MF active = hn::FirstN(df, 0);
@@ -365,8 +369,12 @@ void compositeBatchPreIntegrated(const KernelParams& prm, const Sampler& sample,
   const bool shading = prm.shading.enabled;
   const VF shadingExtra = hn::Set(df, 6.0f);
 
+  // References, not structured bindings: clang 14 cannot capture those in lambdas.
   RayLanes lanesOf;
-  auto& [baseX, baseY, baseZ, stepX, stepY, stepZ, first, samples, h, start, vx, vy, vz, hx, hy, hz] = lanesOf;
+  VF &baseX = lanesOf.baseX, &baseY = lanesOf.baseY, &baseZ = lanesOf.baseZ;
+  VF &stepX = lanesOf.stepX, &stepY = lanesOf.stepY, &stepZ = lanesOf.stepZ;
+  VF &first = lanesOf.first, &samples = lanesOf.samples, &h = lanesOf.h, &start = lanesOf.start;
+  VF &vx = lanesOf.vx, &vy = lanesOf.vy, &vz = lanesOf.vz, &hx = lanesOf.hx, &hy = lanesOf.hy, &hz = lanesOf.hz;
   VF r = zero, g = zero, bl = zero, alpha = zero, depth = inf, taken = zero, k = zero, front = zero;
   VI ray = hn::Set(di, -1);
   MF active = hn::FirstN(df, 0);
