@@ -1003,6 +1003,12 @@ DecodedFile decodeFile(const FileInfo& f) {
                            "x", rows, "x", frames, " pixels of ", pf.GetBitsAllocated(),
                            " bits need; the extra bytes are ignored");
   }
+  // GDCM clears unused high bits (and overlays stored in them) only for
+  // 16-bit pixels; for any other size its codec asserts and aborts the
+  // process (gdcmImageCodec.cxx, DoOverlayCleanup; found by fuzz_dicom).
+  if (pf.GetBitsStored() < pf.GetBitsAllocated() && pf.GetBitsAllocated() != 16)
+    throw InputError(concat(what, ": BitsStored ", pf.GetBitsStored(), " below BitsAllocated ", pf.GetBitsAllocated(),
+                            ": unused high bits are supported for 16-bit pixels only"));
   bool decoded = false;
   try {
     decoded = image.GetBuffer(reinterpret_cast<char*>(out.buffer.data()));
