@@ -35,6 +35,9 @@ if [ -z "${SLITVIEW_FUZZ_NO_BUILD:-}" ]; then
 fi
 runs=()
 [ -n "${SLITVIEW_FUZZ_RUNS:-}" ] && runs=(-runs="$SLITVIEW_FUZZ_RUNS")
+# SLITVIEW_FUZZ_SEED=N: libFuzzer's -seed, so that a run with a fixed -runs
+# repeats the same inputs (CI).
+[ -n "${SLITVIEW_FUZZ_SEED:-}" ] && runs+=(-seed="$SLITVIEW_FUZZ_SEED")
 
 out="$build/fuzz"
 seeds="$out/seeds"
