@@ -10,9 +10,10 @@
 //
 // Every lane's arithmetic is compositeRow's (RayKernel.cpp), in the same
 // order, so both kernels return the same images to the last bit; only the
-// schedule differs (no lane refill, no brick skipping: samples in skipped
-// bricks have zero extinction, so skipping them changes nothing but the
-// time).
+// schedule differs: no lane refill, and bricks are skipped per layer (a
+// layer is left out for a packet when every lane's sample lies in a skipped
+// brick, RowLines::skip) instead of per lane; samples in skipped bricks have
+// zero extinction, so either changes nothing but the time.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "cpu/RowPacketKernel.cpp"
 #define HWY_DISABLED_TARGETS HWY_SSSE3
