@@ -43,6 +43,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # Google Highway (SIMD with runtime dispatch) for the cpu method.
 pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
+# Assimp: mesh files (OBJ, PLY, STL) for the scene's opaque surfaces.
+pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 if(SLITVIEW_WITH_GLFW)

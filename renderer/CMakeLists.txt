@@ -1,7 +1,8 @@
 # renderer core: volumes, readers, transfer functions, images, cameras,
 # the CPU reference renderer and the cpu method (src/cpu). No GL in its headers or sources.
 file(GLOB SLITVIEW_RENDERER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/reference/*.cpp)
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/cpu/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/reference/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/surfaces/*.cpp)
 add_library(slitview_renderer STATIC ${SLITVIEW_RENDERER_SOURCES})
 add_library(slitview::renderer ALIAS slitview_renderer)
 target_include_directories(slitview_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -9,7 +10,7 @@ target_include_directories(slitview_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_compile_definitions(slitview_renderer PRIVATE SLITVIEW_DATA_DIR="${SLITVIEW_DATA_DIR}")
 target_link_libraries(slitview_renderer
   PUBLIC glm::glm Threads::Threads
-  PRIVATE slitview_warnings nlohmann_json::nlohmann_json PkgConfig::OIIO ZLIB::ZLIB TBB::tbb PkgConfig::HWY
+  PRIVATE slitview_warnings nlohmann_json::nlohmann_json PkgConfig::OIIO ZLIB::ZLIB TBB::tbb PkgConfig::HWY PkgConfig::ASSIMP
           gdcmMSFF gdcmDSED gdcmCommon)
 target_include_directories(slitview_renderer PRIVATE ${GDCM_INCLUDE_DIRS})
 

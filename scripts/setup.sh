@@ -16,6 +16,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libhwy-dev libtbb-dev
   libimgui-dev
+  libassimp-dev
   # fuzzing and sanitizers (scripts/fuzz.sh, scripts/sanitize.sh): clang, its libFuzzer and sanitizer runtimes
   clang libclang-rt-14-dev
   # data and tools
