@@ -12,6 +12,7 @@
 
 #include "Commands.h"
 #include "RenderOptions.h"
+#include "SurfaceOptions.h"
 #include "slitview/gl/Methods.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/multiview/Frames.h"
@@ -31,6 +32,7 @@ namespace {
 struct RenderCmdArgs {
   VolumeArgs volume;
   RenderArgs render;
+  SurfaceArgs surfaces;  // --section, --mesh and their options
   std::string size = "512x512";
   double azimuthDeg = 0.0, elevationDeg = 0.0, distanceMm = 0.0, fovDeg = 30.0;
   std::string orient = "patient";
@@ -144,6 +146,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
   warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
   Scene scene = displayScene(*volume, a, g, budget);
+  scene.surfaces = surfacesFromArgs(a.surfaces, a.given, scene);
   renderer->setVolume(volume);
   renderer->setTransferFunction(tf);
 
@@ -151,6 +154,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
                  {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
   j["settings"] = renderSettingsJson(a.render, settings);
+  j["surfaces"] = surfacesJson(a.surfaces, scene.surfaces);
   j["method"] = {{"asked", a.render.method}, {"chosen", methodName}, {"why", chosen.why}};
   j["display"] = nlohmann::json::parse(multiview::displayGeometryJson(g));
   j["scene"] = {{"volume_to_world", matrixJson(scene.volumeToWorld)}, {"orient", a.orient},
@@ -272,6 +276,7 @@ int runRender(const RenderCmdArgs& a) {
   warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
 
   Scene scene = sceneForVolume(*volume, a.orient);
+  scene.surfaces = surfacesFromArgs(a.surfaces, a.given, scene);
   glm::dvec3 extent = volume->extentMm();
   double radius = 0.5 * glm::length(extent);
   double distance = a.distanceMm > 0 ? a.distanceMm : radius / std::sin(glm::radians(a.fovDeg) / 2.0) * 1.05;
@@ -292,6 +297,7 @@ int runRender(const RenderCmdArgs& a) {
   j["volume"] = {{"source", volume->source}, {"dims", {volume->dims.x, volume->dims.y, volume->dims.z}},
                  {"spacing_mm", {volume->spacingMm.x, volume->spacingMm.y, volume->spacingMm.z}}};
   j["settings"] = renderSettingsJson(a.render, settings);
+  j["surfaces"] = surfacesJson(a.surfaces, scene.surfaces);
   j["method"] = {{"asked", a.render.method}, {"chosen", methodName}, {"why", chosen.why}};
   j["camera"] = {{"azimuth_deg", a.azimuthDeg}, {"elevation_deg", a.elevationDeg}, {"distance_mm", distance},
                  {"fov_deg", a.fovDeg}, {"orient", a.orient}};
@@ -353,6 +359,7 @@ void addRenderCommand(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("render", "render a volume: one orbit view, or with --display the N views, shutter frames and quilt of a display");
   addVolumeOptions(*cmd, a->volume);
   addRenderOptions(*cmd, a->render);
+  addSurfaceOptions(*cmd, a->surfaces);
   cmd->add_option("--size", a->size, "image size WxH")->capture_default_str();
   cmd->add_option("--azimuth", a->azimuthDeg, "camera azimuth about the vertical axis, degrees")->capture_default_str();
   cmd->add_option("--elevation", a->elevationDeg, "camera elevation, degrees")->capture_default_str();

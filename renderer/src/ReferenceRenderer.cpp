@@ -11,6 +11,8 @@
 //    settings.referenceTolerance, reference/Converged.cpp;
 //  - fixed step (settings.referenceFixedStep): the midpoint rule,
 //    reference/FixedStep.cpp.
+// Opaque surfaces (Scene::surfaces, SurfaceLayer.h): each pixel's ray ends
+// at its first surface hit, and the surface is composited behind it.
 // The converged integrator's tables (the transfer function's linear
 // segments, the cells and bricks of zero opacity) are built on the first
 // composite render and kept until the volume or transfer function changes.
@@ -20,6 +22,7 @@
 #include "reference/Common.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
+#include "slitview/renderer/SurfaceLayer.h"
 
 namespace slitview {
 
@@ -68,7 +71,7 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   reference::Setup s;
   s.vol = &vol;
   s.tf = tf_.resolved(vol.minValue, vol.maxValue);
-  s.settings = settings;
+  s.settings = volumeSettings(scene.surfaces, settings);  // cut-away sections as clip planes
   s.worldToVolume = glm::inverse(m);
   s.normalToWorld = glm::transpose(glm::inverse(lin));
   s.boxLo = glm::dvec3(0.0);
@@ -99,6 +102,9 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   const bool converged = !settings.referenceFixedStep;
   if (converged && !tables_) tables_ = reference::buildConvergedTables(vol, s.tf);
 
+  std::optional<SurfaceLayer> layer;
+  if (!scene.surfaces.empty()) layer = surfaceLayer(SurfaceTracer(scene.surfaces, vol, scene, settings), view, mask);
+
   RenderResult result;
   result.image = ImageRGBA(w, h);
   result.depth = ImageGray(w, h, std::numeric_limits<float>::infinity());
@@ -115,7 +121,8 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
       for (int x = 0; x < w; ++x) {
         if (!mask.contains(x, y)) continue;
         Ray ray = view.ray(x + 0.5, y + 0.5);
-        reference::PixelResult p = converged ? integ->pixel(ray) : reference::fixedStepPixel(s, ray);
+        const double tMax = layer ? layer->volumeEndAt(x, y) : reference::kInf;
+        reference::PixelResult p = converged ? integ->pixel(ray, tMax) : reference::fixedStepPixel(s, ray, tMax);
         result.image.at(x, y) = glm::vec4(p.rgba);
         result.depth->at(x, y) = static_cast<float>(p.depthMm);
         if (converged) {
@@ -129,6 +136,7 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
         rowPixels[y] += 1.0;
       }
   });
+  if (layer) layer->compositeUnder(result.image, &*result.depth);
   double samples = 0.0, pixels = 0.0, error = 0.0;
   for (int y = 0; y < h; ++y) samples += rowSamples[y], pixels += rowPixels[y], error = std::max(error, rowError[y]);
 

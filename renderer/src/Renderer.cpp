@@ -30,6 +30,7 @@ void Scene::validate() const {
     throw SettingsError("scene: volume-to-world matrix must be affine (last row 0 0 0 1)");
   if (std::abs(glm::determinant(glm::dmat3(m))) <= 1e-300)
     throw SettingsError("scene: volume-to-world matrix is singular");
+  surfaces.validate();
 }
 
 std::string renderModeName(RenderMode m) {

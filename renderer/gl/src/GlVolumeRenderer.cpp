@@ -42,6 +42,13 @@ uniform vec2 uViewport;
 uniform vec2 uDataRange;       // volume min, max
 uniform vec3 uLightDir;        // world, towards the light
 uniform bool uOpacityCorrection;
+// Opaque surfaces (SurfaceLayer.h), unit 12, one texel per pixel: r = the
+// ray parameter of the pixel's first surface hit (View::ray's t), g = its
+// depth key dot(uSurfaceKeyPlane.xyz, p) + uSurfaceKeyPlane.w; 3e38 where
+// there is none.
+uniform sampler2D uSurface;
+uniform bool uUseSurface;
+uniform vec4 uSurfaceKeyPlane;
 
 float sampleValue(vec3 pVol) {
   return texture(uVolume, pVol / uVolumeExtent).r * uValueMap.x + uValueMap.y;
@@ -62,8 +69,17 @@ bool insidePlanes(vec3 pWorld) {
     if (dot(uClipPlanes[i].xyz, pWorld) + uClipPlanes[i].w < 0.0) return false;
   return true;
 }
+// In front of the pixel's first opaque surface (everything, without one),
+// by a hair (1e-5 relative): a cut-away section's clip plane and cut faces
+// lie on the section up to float rounding and must not show in front of it.
+bool frontOfSurface(vec3 pWorld) {
+  if (!uUseSurface) return true;
+  float key = texelFetch(uSurface, ivec2(gl_FragCoord.xy), 0).g;
+  float k = dot(uSurfaceKeyPlane.xyz, pWorld) + uSurfaceKeyPlane.w;
+  return k < key - 1e-5 * (1.0 + abs(key));
+}
 bool inside(vec3 pWorld) {
-  return insideBox((uWorldToVolume * vec4(pWorld, 1.0)).xyz) && insidePlanes(pWorld);
+  return insideBox((uWorldToVolume * vec4(pWorld, 1.0)).xyz) && insidePlanes(pWorld) && frontOfSurface(pWorld);
 }
 bool masked() {
   return uUseMask && texelFetch(uMask, ivec2(gl_FragCoord.xy), 0).r < 0.5;
@@ -116,7 +132,7 @@ GlVolumeRenderer::GlVolumeRenderer(GlContext& context) : context_(context) {
 GlVolumeRenderer::~GlVolumeRenderer() {
   if (glApiOwner() != &context_) return;  // context already gone or switched
   for (auto& [name, prog] : programs_) glDeleteProgram(prog);
-  GLuint textures[] = {volumeTexture_, tfTexture_, maskTexture_};
+  GLuint textures[] = {volumeTexture_, tfTexture_, maskTexture_, surfaceTexture_};
   for (GLuint t : textures)
     if (t) glDeleteTextures(1, &t);
   if (vbo_) glDeleteBuffers(1, &vbo_);
@@ -201,7 +217,13 @@ void GlVolumeRenderer::setCommonUniforms(GLuint prog, const FrameSetup& f) const
   glBindTexture(GL_TEXTURE_1D, tfTexture_);
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_2D, maskTexture_);
+  glActiveTexture(GL_TEXTURE0 + kSurfaceUnit);
+  glBindTexture(GL_TEXTURE_2D, surfaceTexture_);
   glActiveTexture(GL_TEXTURE0);
+  glUniform1i(loc("uSurface"), kSurfaceUnit);
+  glUniform1i(loc("uUseSurface"), useSurface_ ? 1 : 0);
+  glm::vec4 keyPlane(surfaceKeyPlane_);
+  glUniform4fv(loc("uSurfaceKeyPlane"), 1, &keyPlane[0]);
   glUniform1i(loc("uVolume"), 0);
   glUniform1i(loc("uTf"), 1);
   glUniform1i(loc("uMask"), 2);
@@ -306,6 +328,7 @@ FrameSetup GlVolumeRenderer::beginFrame(const Scene& scene, const RenderSettings
   f.width = w;
   f.height = h;
   useMask_ = false;
+  useSurface_ = false;
 
   target_->bind();
   glDisable(GL_DEPTH_TEST);
@@ -315,11 +338,39 @@ FrameSetup GlVolumeRenderer::beginFrame(const Scene& scene, const RenderSettings
   return f;
 }
 
+void GlVolumeRenderer::setSurfaceTexture(const SurfaceLayer* layer, const View* keyView) {
+  useSurface_ = layer != nullptr;
+  if (!useSurface_) return;
+  const int w = layer->width, h = layer->height;
+  surfaceKeyPlane_ = keyView ? depthKeyPlane(*keyView) : glm::dvec4(0.0);
+  std::vector<float> keys = keyView ? depthKeys(*layer, *keyView) : std::vector<float>();
+  // Bottom row first (GL's orientation); 3e38 where there is no hit.
+  std::vector<glm::vec2> texels(static_cast<std::size_t>(w) * h, glm::vec2(3.0e38f));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (!std::isfinite(layer->t[i])) continue;
+      glm::vec2& t = texels[static_cast<std::size_t>(h - 1 - y) * w + x];
+      t.x = static_cast<float>(layer->t[i]);
+      if (keyView && std::isfinite(keys[i])) t.y = keys[i];
+    }
+  if (!surfaceTexture_) glGenTextures(1, &surfaceTexture_);
+  glActiveTexture(GL_TEXTURE0 + kSurfaceUnit);
+  glBindTexture(GL_TEXTURE_2D, surfaceTexture_);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RG32F, w, h, 0, GL_RG, GL_FLOAT, texels.data());
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glActiveTexture(GL_TEXTURE0);
+}
+
 RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
                                       const PixelMask& mask) {
   int w = view.width(), h = view.height();
   auto start = std::chrono::steady_clock::now();
-  FrameSetup f = beginFrame(scene, settings, w, h);
+  // Cut-away sections clip the volume like clip planes.
+  const RenderSettings volumeSet = volumeSettings(scene.surfaces, settings);
+  FrameSetup f = beginFrame(scene, volumeSet, w, h);
   if (!mask.empty() && (mask.width != w || mask.height != h))
     throw SettingsError(concat(name(), ": pixel mask is ", mask.width, "x", mask.height, ", the view ", w, "x", h));
   f.view = &view;
@@ -340,12 +391,22 @@ RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, cons
     glActiveTexture(GL_TEXTURE0);
   }
 
+  // Opaque surfaces: what lies behind each pixel's first hit is not drawn
+  // (inside(), or the ray casters' own cut), and the surface goes behind
+  // the image.
+  std::optional<SurfaceLayer> layer;
+  if (!scene.surfaces.empty()) {
+    layer = surfaceLayer(SurfaceTracer(scene.surfaces, *volume_, scene, settings), view, mask);
+    setSurfaceTexture(&*layer, view.poleRays() || view.matrix() ? &view : nullptr);
+  }
+
   RenderResult result;
   result.stats.samples = draw(f);
   glFinish();
   checkGlError(name().c_str());
   result.image = target_->read();
   result.depth = drawnDepth();
+  if (layer) layer->compositeUnder(result.image, result.depth ? &*result.depth : nullptr);
   glDisable(GL_BLEND);
   if (useMask_) {
     std::size_t inside = 0;

@@ -27,6 +27,7 @@
 #include "slitview/gl/GlContext.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Renderer.h"
+#include "slitview/renderer/SurfaceLayer.h"
 
 namespace slitview::gl {
 
@@ -76,6 +77,12 @@ class GlVolumeRenderer : public Renderer {
   FrameSetup beginFrame(const Scene& scene, const RenderSettings& settings, int w, int h);
   // The render target's colour, top row first.
   ImageRGBA readTarget() const { return target_->read(); }
+  // The opaque-surfaces texture of kCommonGlsl (unit kSurfaceUnit) for the
+  // next draws: per pixel the layer's t and its depth key through keyView
+  // (null: no keys; methods that cut rays by t only). Null layer or no hit:
+  // off. beginFrame() turns it off; render() sets it from the scene.
+  void setSurfaceTexture(const SurfaceLayer* layer, const View* keyView);
+  static constexpr int kSurfaceUnit = 12;
   // Set every uniform of kCommonGlsl on `program` (which must be in use) and
   // bind the textures to units 0 (volume), 1 (transfer function), 2 (mask).
   void setCommonUniforms(GLuint program, const FrameSetup& frame) const;
@@ -100,6 +107,9 @@ class GlVolumeRenderer : public Renderer {
   GLuint vao_ = 0, vbo_ = 0;
   glm::vec2 valueMap_{1.0f, 0.0f};
   bool useMask_ = false;
+  GLuint surfaceTexture_ = 0;
+  bool useSurface_ = false;
+  glm::dvec4 surfaceKeyPlane_{0.0};
   int volumeUploads_ = 0;
   std::optional<Framebuffer> target_;
   std::vector<std::pair<std::string, GLuint>> programs_;

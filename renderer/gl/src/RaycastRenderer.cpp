@@ -349,6 +349,14 @@ bool setUpRay(ivec2 px, out vec3 o, out vec3 d, out vec3 dW, out float tEnd, out
       t1 = min(t1, -at0 / slope);
     }
   }
+  // The pixel's first opaque surface (kCommonGlsl's uSurface: View::ray's
+  // t, which is this parameter less tMin) ends the ray, a hair (1e-5
+  // relative) before it: a cut-away section's clip plane crosses the ray
+  // at the same t up to float rounding and must leave nothing in front.
+  if (uUseSurface) {
+    float ts = texelFetch(uSurface, px, 0).r;
+    if (ts < 1.0e38) t1 = min(t1, tMin + REAL(ts) - REAL(1e-5) * (1.0 + abs(REAL(ts))));
+  }
   if (!(t0 < t1) || t1 > 1.0e38) return false;
   // N = ceil(L / step): the reference's rule, or with the slack of float L.
   REAL step = REAL(uStep) + REAL(uStepLo);
@@ -710,12 +718,22 @@ class RaycastRenderer final : public GlVolumeRenderer {
     auto start = std::chrono::steady_clock::now();
     ImagePlanResult out;
     if (plan.images == 0) return out;
-    FrameSetup f = beginFrame(scene, settings, plan.width, plan.height);
+    // Opaque surfaces: each image pixel's ray (its own view's) ends at its
+    // first hit (the t in the surface texture); the surface goes behind.
+    std::vector<SurfaceLayer> layers;
+    if (!scene.surfaces.empty()) {
+      SurfaceTracer tracer(scene.surfaces, volume(), scene, settings);
+      for (int k = 0; k < plan.images; ++k) layers.push_back(surfaceLayer(tracer, plan, k));
+    }
+    const RenderSettings volumeSet = volumeSettings(scene.surfaces, settings);  // cut-away sections clip
+    FrameSetup f = beginFrame(scene, volumeSet, plan.width, plan.height);
+    if (!layers.empty()) setSurfaceTexture(&layers[0], nullptr);
     if (table.empty()) table.emplace_back();  // every column -1: nothing is drawn, the texture is never read
     uploadViews(table);
     bool drawn = beginDraw(f, false);
     for (int k = 0; k < plan.images; ++k) {
       if (k > 0) clearTarget();
+      if (k > 0 && !layers.empty()) setSurfaceTexture(&layers[k], nullptr);
       if (drawn) {
         glActiveTexture(GL_TEXTURE8);
         glBindTexture(GL_TEXTURE_2D, columnTexture_);
@@ -733,6 +751,7 @@ class RaycastRenderer final : public GlVolumeRenderer {
       }
       out.images.push_back(readTarget());
       out.depth.push_back(drawn ? std::move(*depth_) : ImageGray(plan.width, plan.height, kInf));
+      if (!layers.empty()) layers[k].compositeUnder(out.images.back(), &out.depth.back());
     }
     endDraw();
     checkGlError("raycast plan");

@@ -170,7 +170,7 @@ void main() {
   if (masked()) discard;
   // Faces lie on the box or a clip plane by construction: only the clip
   // planes are tested, with a little slack for the face's own plane.
-  if (uFaces ? !insidePlanesTolerant(vWorld) : !inside(vWorld)) discard;
+  if (uFaces ? !(insidePlanesTolerant(vWorld) && frontOfSurface(vWorld)) : !inside(vWorld)) discard;
   if (uRayMode == 1 && dot(vWorld - uEye, uRayDir) < 0.0) discard;  // before the rays' start
   vec3 pVol = toVolume(vWorld);
   float v = sampleValue(pVol);

@@ -16,6 +16,7 @@
 #include "cpu/RowKernel.h"
 #include "../Antialias.h"
 #include "../RayInterval.h"
+#include "slitview/renderer/SurfaceLayer.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/PreIntegration.h"
@@ -121,13 +122,14 @@ class RowTracer {
  public:
   RowTracer(const Setup& s, const KernelParams& k) : s_(s), k_(k) {}
 
-  // Adds a pixel's ray; rays that miss the (cropped, clipped) box leave
+  // Adds a pixel's ray, ending at tMax (the first opaque surface,
+  // SurfaceLayer.h); rays that miss the (cropped, clipped) box leave
   // their pixel at transparent black and depth inf.
-  void add(const Ray& w, int slot);
+  void add(const Ray& w, int slot, double tMax = kInf);
   // Adds an anti-aliased ray (composite): its samples average their
   // windows of width mmPerZ |z| (FilteredRays.h). The tracer then marches
   // every ray it holds filtered (a ray with mmPerZ 0 samples as add's).
-  void addFiltered(const Ray& w, int slot, double mmPerZ);
+  void addFiltered(const Ray& w, int slot, double mmPerZ, double tMax = kInf);
   // Marches the added rays and writes them (pixel `slot` of rgba and
   // depth); returns the samples taken.
   double run(glm::vec4* rgba, float* depth);
@@ -172,13 +174,13 @@ bool RowTracer::clipInterval(const glm::dvec3& o, const glm::dvec3& d, const Ray
   return clipToBox(s_, o, d, w, t0, t1);
 }
 
-void RowTracer::add(const Ray& w, int slot) {
+void RowTracer::add(const Ray& w, int slot, double tMax) {
   double mmPerT = glm::length(w.direction);
   if (!(mmPerT > 0.0) || !std::isfinite(mmPerT) || s_.boxEmpty) return;
   RayRecord r;
   r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(w.origin, 1.0));
   r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(w.direction, 0.0));
-  double t0 = 0.0, t1 = kInf;
+  double t0 = 0.0, t1 = tMax;
   if (!clipInterval(r.o, r.d, w, t0, t1)) return;
   r.t0 = t0;
   r.mmPerT = mmPerT;
@@ -189,19 +191,19 @@ void RowTracer::add(const Ray& w, int slot) {
   rays_.push_back(r);
 }
 
-void RowTracer::addFiltered(const Ray& w, int slot, double mmPerZ) {
+void RowTracer::addFiltered(const Ray& w, int slot, double mmPerZ, double tMax) {
   filtered_ = true;
   double mmPerT = glm::length(w.direction);
   if (!(mmPerT > 0.0) || !std::isfinite(mmPerT) || s_.boxEmpty) return;
   RayRecord r;
   r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(w.origin, 1.0));
   r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(w.direction, 0.0));
-  double t0 = 0.0, t1 = kInf;
+  double t0 = 0.0, t1 = tMax;
   // Cut to the box grown by the widest half window: a ray beside the box
   // still gathers what its windows reach inside.
   if (!cutToBoxAndPlanes(s_.rayLo, s_.rayHi, s_.settings.clipPlanes, r.o, r.d, w, t0, t1)) return;
   r.mmPerT = mmPerT;
-  double b0 = 0.0, b1 = kInf;
+  double b0 = 0.0, b1 = tMax;
   if (clipInterval(r.o, r.d, w, b0, b1)) {
     // Where the ray meets the box itself: its segments, extended by whole
     // segments over the grown box, so that samples inside the box sit where
@@ -880,7 +882,7 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   Setup& s = setup_;
   s.vol = &vol;
   s.tf = &resolved_;
-  s.settings = settings;
+  s.settings = volumeSettings(scene.surfaces, settings);  // cut-away sections as clip planes
   s.worldToVolume = glm::inverse(m);
   s.normalToWorld = glm::transpose(glm::inverse(lin));
   s.invSpacing = 1.0 / vol.spacingMm;
@@ -994,7 +996,10 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   // Anti-aliased rays always take the per-ray path (FilteredRays.h).
   std::vector<double> aaPerZ;
   const bool antialiased = prepareAntialias({&view}, scene, aaPerZ);
-  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
+  // Opaque surfaces: rays end at their first hit, on the per-ray path.
+  std::optional<SurfaceLayer> layer;
+  if (!scene.surfaces.empty()) layer = surfaceLayer(SurfaceTracer(scene.surfaces, *volume_, scene, settings), view, mask);
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && !layer) {
     if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
       std::vector<RowColumn> columns(static_cast<std::size_t>(w));
       for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
@@ -1021,10 +1026,11 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
       for (int y = block * kRowsPerBatch; y < std::min(h, (block + 1) * kRowsPerBatch); ++y)
         for (int x = 0; x < w; ++x) {
           if (!mask.contains(x, y)) continue;
+          const double tMax = layer ? layer->volumeEndAt(x, y) : kInf;
           if (antialiased)
-            tracer.addFiltered(view.ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[0]);
+            tracer.addFiltered(view.ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[0], tMax);
           else
-            tracer.add(view.ray(x + 0.5, y + 0.5), y * w + x);
+            tracer.add(view.ray(x + 0.5, y + 0.5), y * w + x, tMax);
           pixels[block] += 1.0;
         }
       samples[block] = tracer.run(result.image.pixels.data(), result.depth->pixels.data());
@@ -1034,6 +1040,7 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
     result.stats.samples += samples[b];
     result.stats.pixels += pixels[b];
   }
+  if (layer) layer->compositeUnder(result.image, &*result.depth);
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
@@ -1056,7 +1063,14 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
   });
   std::vector<double> aaPerZ;
   const bool antialiased = prepareAntialias(plan.views, scene, aaPerZ);
-  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated) {
+  // Opaque surfaces: each image pixel's ray (its own view's) ends at its
+  // first hit, on the per-ray path.
+  std::vector<SurfaceLayer> layers;
+  if (!scene.surfaces.empty()) {
+    SurfaceTracer tracer(scene.surfaces, *volume_, scene, settings);
+    for (int k = 0; k < plan.images; ++k) layers.push_back(surfaceLayer(tracer, plan, k));
+  }
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && layers.empty()) {
     if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
       // Each (view, column) once, in view order, with the images that show it.
       const int views = static_cast<int>(plan.views.size());
@@ -1096,14 +1110,16 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
           if (int v = plan.viewAt(image, x); v < 0) {
             continue;
           } else if (antialiased) {
-            tracer.addFiltered(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[v]);
+            tracer.addFiltered(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x, aaPerZ[v],
+                               layers.empty() ? kInf : layers[image].volumeEndAt(x, y));
           } else {
-            tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x);
+            tracer.add(plan.views[v]->ray(x + 0.5, y + 0.5), y * w + x, layers.empty() ? kInf : layers[image].volumeEndAt(x, y));
           }
       samples[block] = tracer.run(out.images[image].pixels.data(), out.depth[image].pixels.data());
     }
   });
   for (double s : samples) out.stats.samples += s;
+  for (std::size_t k = 0; k < layers.size(); ++k) layers[k].compositeUnder(out.images[k], &out.depth[k]);
   out.stats.pixels = plan.pixels();
   out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

@@ -68,19 +68,20 @@ struct RaySpan {
 };
 
 // Takes the world ray to the volume frame and cuts it to t >= 0, the box
-// (volume frame) and the clip planes (world). False when nothing is left.
-inline bool cutRay(const Setup& s, const Ray& w, RaySpan& r) {
+// (volume frame), the clip planes (world) and t <= tMax (the first opaque
+// surface, SurfaceLayer.h). False when nothing is left.
+inline bool cutRay(const Setup& s, const Ray& w, RaySpan& r, double tMax = kInf) {
   r.o = glm::dvec3(s.worldToVolume * glm::dvec4(w.origin, 1.0));
   r.d = glm::dvec3(s.worldToVolume * glm::dvec4(w.direction, 0.0));
   r.mmPerT = glm::length(w.direction);
   if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s.boxEmpty) return false;
   r.viewDir = -w.direction / r.mmPerT;
   r.world = w;
-  double t0 = 0.0, t1 = kInf;
+  double t0 = 0.0, t1 = tMax;
   bool any = s.aa.active() ? cutToBoxAndPlanes(s.rayLo, s.rayHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1)
                            : cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, t0, t1);
   if (any && s.aa.active()) {
-    double b0 = 0.0, b1 = kInf;
+    double b0 = 0.0, b1 = tMax;
     r.hitsBox = cutToBoxAndPlanes(s.boxLo, s.boxHi, s.settings.clipPlanes, r.o, r.d, w, b0, b1);
     r.boxT0 = b0, r.boxT1 = b1;
   }
@@ -166,7 +167,7 @@ inline FilteredSample filteredSample(const Setup& s, const RaySpan& r, double t)
 }
 
 // The fixed-step midpoint integrator (settings.referenceFixedStep; FixedStep.cpp).
-PixelResult fixedStepPixel(const Setup& s, const Ray& worldRay);
+PixelResult fixedStepPixel(const Setup& s, const Ray& worldRay, double tMax = kInf);
 
 // Per-volume, per-transfer-function tables of the converged integrator
 // (Converged.cpp), built once and kept by the renderer between renders.
@@ -180,7 +181,7 @@ class ConvergedIntegrator {
   ~ConvergedIntegrator();
   ConvergedIntegrator(const ConvergedIntegrator&) = delete;
   ConvergedIntegrator& operator=(const ConvergedIntegrator&) = delete;
-  PixelResult pixel(const Ray& worldRay);
+  PixelResult pixel(const Ray& worldRay, double tMax = kInf);
 
  private:
   struct Impl;

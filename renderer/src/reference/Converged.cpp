@@ -325,10 +325,10 @@ class Converged {
       : s_(s), t_(t), v_(*s.vol), col_(collocation()), tol_(s.settings.referenceTolerance),
         invRef_(1.0 / s.tf.referenceStepMm) {}
 
-  PixelResult pixel(const Ray& worldRay) {
+  PixelResult pixel(const Ray& worldRay, double tMax) {
     PixelResult out;
     samples_ = 0.0;
-    if (!cutRay(s_, worldRay, r_)) return out;
+    if (!cutRay(s_, worldRay, r_, tMax)) return out;
     lengthMm_ = (r_.t1 - r_.t0) * r_.mmPerT;
     glm::dvec3 pEntry = r_.o + r_.t0 * r_.d;
     c0_ = pEntry / v_.spacingMm - 0.5;
@@ -933,6 +933,6 @@ ConvergedIntegrator::ConvergedIntegrator(const Setup& s, const ConvergedTables& 
     : impl_(std::make_unique<Impl>(Impl{Converged(s, tables)})) {}
 ConvergedIntegrator::~ConvergedIntegrator() = default;
 
-PixelResult ConvergedIntegrator::pixel(const Ray& worldRay) { return impl_->c.pixel(worldRay); }
+PixelResult ConvergedIntegrator::pixel(const Ray& worldRay, double tMax) { return impl_->c.pixel(worldRay, tMax); }
 
 }  // namespace slitview::reference

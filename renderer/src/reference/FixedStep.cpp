@@ -31,10 +31,10 @@ class FixedStep {
  public:
   explicit FixedStep(const Setup& s) : s_(s), v_(*s.vol) {}
 
-  PixelResult pixel(const Ray& worldRay) {
+  PixelResult pixel(const Ray& worldRay, double tMax) {
     PixelResult out;
     RaySpan r;
-    if (!cutRay(s_, worldRay, r)) return out;
+    if (!cutRay(s_, worldRay, r, tMax)) return out;
     span_ = r;
     o_ = r.o;
     d_ = r.d;
@@ -212,6 +212,8 @@ class FixedStep {
 
 }  // namespace
 
-PixelResult fixedStepPixel(const Setup& s, const Ray& worldRay) { return FixedStep(s).pixel(worldRay); }
+PixelResult fixedStepPixel(const Setup& s, const Ray& worldRay, double tMax) {
+  return FixedStep(s).pixel(worldRay, tMax);
+}
 
 }  // namespace slitview::reference

@@ -35,6 +35,7 @@
 
 #include "slitview/renderer/Image.h"
 #include "slitview/renderer/ImagePlan.h"
+#include "slitview/renderer/Surfaces.h"
 #include "slitview/renderer/TransferFunction.h"
 #include "slitview/renderer/View.h"
 #include "slitview/renderer/Volume.h"
@@ -115,8 +116,13 @@ struct RenderSettings {
 
 struct Scene {
   glm::dmat4 volumeToWorld{1.0};
+  // Opaque section planes and meshes, world frame (Surfaces.h): every
+  // method ends its rays at the first one (slicers drop what lies behind
+  // it) and composites the volume over its colour; RenderResult::depth
+  // includes them.
+  Surfaces surfaces;
   // Throws SettingsError unless volumeToWorld is finite, affine (last row
-  // 0 0 0 1) and invertible.
+  // 0 0 0 1) and invertible, and the surfaces are valid.
   void validate() const;
 };
 

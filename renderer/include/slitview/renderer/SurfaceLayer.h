@@ -11,6 +11,7 @@
 // (out = volume + (1 - volume.alpha) surface) and merges the depth image.
 #pragma once
 
+#include <cmath>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -63,6 +64,14 @@ struct SurfaceLayer {
   std::vector<float> depthMm;        // t |direction|, inf where none
   std::vector<glm::vec3> rgb;
   double tAt(int x, int y) const { return t[static_cast<std::size_t>(y) * width + x]; }
+  // Where the volume's part of the pixel's ray ends: a hair (1e-9
+  // relative) before the hit, so that a cut-away section's clip plane,
+  // which crosses the ray at the same t up to rounding, leaves nothing of
+  // the volume in front of the section (no iso cut face in front of it).
+  double volumeEndAt(int x, int y) const {
+    const double h = tAt(x, y);
+    return std::isfinite(h) ? h - 1e-9 * (1.0 + std::abs(h)) : h;
+  }
   float depthAt(int x, int y) const { return depthMm[static_cast<std::size_t>(y) * width + x]; }
   // Puts the surface behind the volume image in every pixel with a hit, and
   // sets depth (where given) to the hit's mm where the volume's depth is
@@ -78,8 +87,8 @@ SurfaceLayer surfaceLayer(const SurfaceTracer& tracer, const ImagePlan& plan, in
 
 // A depth key linear in the world point, increasing along every ray of the
 // view (for slicers and splats): dot(key.xyz, p) + key.w. Pole rays: -z;
-// perspective matrix views: clip w; orthographic: clip z. keyOfHit gives
-// the layer's t as that key for the ray of pixel (x, y).
+// perspective matrix views: clip w; orthographic: clip z. depthKeys gives
+// each pixel's hit as that key (inf where none), pixel (x, y) of view.
 glm::dvec4 depthKeyPlane(const View& view);
 std::vector<float> depthKeys(const SurfaceLayer& layer, const View& view);
 

@@ -14,7 +14,7 @@
 //    does not reach 0.5 in front of the hit, depth is the hit's mm.
 //
 // Section planes. A plane through `point` with normal `normal`, both in the
-// world (display) frame, mm (the frame of --clip). It exists where it lies
+// world (display) frame, mm (--section takes volume mm). It exists where it lies
 // inside the volume box (the crop box where one is set) and on the kept
 // side of every clip plane, and it shows the volume's trilinear value at
 // the hit through a grey window: g = clamp((v - (level - width / 2)) /
