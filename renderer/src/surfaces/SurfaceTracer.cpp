@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <mutex>
 #include <numeric>
 
 #include "slitview/renderer/Error.h"
@@ -55,19 +56,14 @@ bool slabHit(const Node& n, const glm::dvec3& o, const glm::dvec3& inv, double t
 
 }  // namespace
 
-struct SurfaceTracer::Impl {
+namespace {
+
+// The meshes of a scene in the world frame with their hierarchy.
+struct MeshSet {
   std::vector<Tri> tris;
   std::vector<int> order;
   std::vector<Node> nodes;
   std::vector<glm::dvec3> meshColour;
-  std::vector<Section> sections;
-  const Volume* volume = nullptr;
-  glm::dmat4 worldToVolume{1.0};
-  glm::dvec3 boxLo{0.0}, boxHi{0.0};
-  std::vector<glm::dvec4> clipPlanes;
-  glm::dvec3 light{0.0, 0.0, 1.0};
-  bool isoCut = false;  // iso mode with cut-away: sections only where value >= iso
-  double isoValue = 0.0;
 
   int build(int first, int count) {
     Node n;
@@ -132,6 +128,46 @@ struct SurfaceTracer::Impl {
     }
     return hit;
   }
+};
+
+std::shared_ptr<const MeshSet> buildMeshSet(const std::vector<MeshSurface>& meshes);
+
+// The last mesh set built, kept while the same meshes (the same Mesh
+// objects, kept alive here, with the same transforms and colours) come
+// again: the views of one display frame, rendered one by one, build the
+// hierarchy once.
+std::shared_ptr<const MeshSet> cachedMeshSet(const std::vector<MeshSurface>& meshes) {
+  static std::mutex mutex;
+  static std::vector<MeshSurface> key;
+  static std::shared_ptr<const MeshSet> value;
+  auto same = [&] {
+    if (key.size() != meshes.size()) return false;
+    for (std::size_t i = 0; i < key.size(); ++i)
+      if (key[i].mesh != meshes[i].mesh || key[i].meshToWorld != meshes[i].meshToWorld ||
+          key[i].colour != meshes[i].colour)
+        return false;
+    return true;
+  };
+  std::lock_guard<std::mutex> lock(mutex);
+  if (!value || !same()) {
+    value = buildMeshSet(meshes);
+    key = meshes;
+  }
+  return value;
+}
+
+}  // namespace
+
+struct SurfaceTracer::Impl {
+  std::shared_ptr<const MeshSet> meshes;
+  std::vector<Section> sections;
+  const Volume* volume = nullptr;
+  glm::dmat4 worldToVolume{1.0};
+  glm::dvec3 boxLo{0.0}, boxHi{0.0};
+  std::vector<glm::dvec4> clipPlanes;
+  glm::dvec3 light{0.0, 0.0, 1.0};
+  bool isoCut = false;  // iso mode with cut-away: sections only where value >= iso
+  double isoValue = 0.0;
 
   glm::dvec3 shade(const glm::dvec3& colour, glm::dvec3 n, const glm::dvec3& viewDir) const {
     if (glm::dot(n, viewDir) < 0.0) n = -n;  // two-sided
@@ -174,8 +210,15 @@ SurfaceTracer::SurfaceTracer(const Surfaces& surfaces, const Volume& volume, con
     }
     s.sections.push_back(q);
   }
-  for (std::size_t mi = 0; mi < surfaces.meshes.size(); ++mi) {
-    const MeshSurface& ms = surfaces.meshes[mi];
+  s.meshes = cachedMeshSet(surfaces.meshes);
+}
+
+namespace {
+std::shared_ptr<const MeshSet> buildMeshSet(const std::vector<MeshSurface>& meshes) {
+  auto set = std::make_shared<MeshSet>();
+  MeshSet& s = *set;
+  for (std::size_t mi = 0; mi < meshes.size(); ++mi) {
+    const MeshSurface& ms = meshes[mi];
     const Mesh& m = *ms.mesh;
     m.validate(ms.name);
     s.meshColour.push_back(ms.colour);
@@ -209,13 +252,15 @@ SurfaceTracer::SurfaceTracer(const Surfaces& surfaces, const Volume& volume, con
   s.order.resize(s.tris.size());
   std::iota(s.order.begin(), s.order.end(), 0);
   if (!s.tris.empty()) s.build(0, static_cast<int>(s.tris.size()));
+  return set;
 }
+}  // namespace
 
 SurfaceTracer::~SurfaceTracer() = default;
 SurfaceTracer::SurfaceTracer(SurfaceTracer&&) noexcept = default;
 SurfaceTracer& SurfaceTracer::operator=(SurfaceTracer&&) noexcept = default;
 
-bool SurfaceTracer::empty() const { return impl_->tris.empty() && impl_->sections.empty(); }
+bool SurfaceTracer::empty() const { return impl_->meshes->tris.empty() && impl_->sections.empty(); }
 
 std::optional<SurfaceHit> SurfaceTracer::trace(const Ray& ray) const {
   const Impl& s = *impl_;
@@ -224,13 +269,13 @@ std::optional<SurfaceHit> SurfaceTracer::trace(const Ray& ray) const {
   if (!(dl > 0.0) || !std::isfinite(dl)) return std::nullopt;
   const glm::dvec3 viewDir = -ray.direction / dl;
   std::optional<SurfaceHit> out;
-  int tri = s.traceMeshes(ray, best, bu, bv);
+  int tri = s.meshes->traceMeshes(ray, best, bu, bv);
   if (tri >= 0) {
-    const Tri& t = s.tris[tri];
+    const Tri& t = s.meshes->tris[tri];
     glm::dvec3 n = (1.0 - bu - bv) * t.na + bu * t.nb + bv * t.nc;
     double nl = glm::length(n);
     if (!(nl > 0.0)) n = glm::normalize(glm::cross(t.e1, t.e2)), nl = 1.0;
-    out = SurfaceHit{best, s.shade(s.meshColour[t.mesh], n / nl, viewDir)};
+    out = SurfaceHit{best, s.shade(s.meshes->meshColour[t.mesh], n / nl, viewDir)};
   }
   for (const Section& q : s.sections) {
     double slope = glm::dot(q.normal, ray.direction);
