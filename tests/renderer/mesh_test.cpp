@@ -1,6 +1,7 @@
 // Mesh files through Assimp (Surfaces.h: loadMesh, saveMesh): a cube
 // written and read back as OBJ, PLY and STL keeps its geometry; malformed
-// files are refused with InputError naming the file.
+// files are refused with InputError naming the file (among them the PLY
+// headers that make Assimp 5.2 hang, found by mutating valid files).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -86,6 +87,18 @@ TEST(Mesh, MalformedFilesAreRefusedNamingTheFile) {
                   "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
                   "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n");
   expectRefused(dir / "truncated.ply", "a PLY with fewer vertices than its header");
+  // A PLY header cut before end_header (Assimp 5.2 loops forever on it:
+  // loadMesh checks the header first).
+  test::writeText(dir / "noend.ply",
+                  "ply\nformat binary_little_endian 1.0\ncomment x\nelement vertex 8\nproperty float x\nproperty flo");
+  expectRefused(dir / "noend.ply", "a PLY header without end_header");
+  // A binary PLY whose counts do not fit the file.
+  test::writeText(dir / "short.ply",
+                  "ply\nformat binary_little_endian 1.0\nelement vertex 1000000\nproperty float x\nproperty float y\n"
+                  "property float z\nend_header\n0123456789");
+  expectRefused(dir / "short.ply", "a binary PLY shorter than its header's elements");
+  test::writeText(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n1\n");
+  expectRefused(dir / "badtype.ply", "a PLY property of an unknown type");
   // A binary STL header that promises 1000 triangles and holds none.
   std::vector<unsigned char> stl(84, 0);
   stl[80] = 0xe8, stl[81] = 0x03;

@@ -1,5 +1,7 @@
 // Meshes from and to files through Assimp (Surfaces.h: loadMesh, saveMesh).
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <system_error>
@@ -16,6 +18,108 @@ namespace slitview {
 
 namespace {
 bool finite3(const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+// Assimp 5.2's PLY reader loops forever on a header without end_header and
+// reads past short bodies: the header is checked here first. It must start
+// with "ply", name a format, end with end_header within 64 KiB, and its
+// elements must fit the file (binary: every fixed-size property of every
+// element, lists at least their count; ASCII: one line per element).
+void checkPlyHeader(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(concat(name, ": cannot be read"));
+  std::string head(65536, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const std::uintmax_t fileSize = std::filesystem::file_size(path);
+  std::istringstream lines(head);
+  std::string line;
+  auto next = [&]() -> bool {
+    if (!std::getline(lines, line)) return false;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    return true;
+  };
+  if (!next() || line != "ply") throw InputError(concat(name, ": not a PLY file (the first line must be 'ply')"));
+  std::string format;
+  struct Element {
+    std::string name;
+    std::uintmax_t count = 0;
+    std::uintmax_t fixedBytes = 0;  // binary: fixed properties plus list counts
+  };
+  std::vector<Element> elements;
+  auto typeBytes = [&](const std::string& t) -> int {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+    if (t == "double" || t == "float64") return 8;
+    throw InputError(concat(name, ": header: unknown property type '", t, "'"));
+  };
+  bool ended = false;
+  while (next()) {
+    std::istringstream ws(line);
+    std::string word;
+    ws >> word;
+    if (word == "end_header") {
+      ended = true;
+      break;
+    }
+    if (word == "format") {
+      ws >> format;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        throw InputError(concat(name, ": header: unknown format '", format, "'"));
+    } else if (word == "element") {
+      Element e;
+      long long count = -1;
+      ws >> e.name >> count;
+      if (!ws || count < 0) throw InputError(concat(name, ": header: bad element line '", line, "'"));
+      e.count = static_cast<std::uintmax_t>(count);
+      elements.push_back(e);
+    } else if (word == "property") {
+      if (elements.empty()) throw InputError(concat(name, ": header: a property before any element"));
+      std::string type;
+      ws >> type;
+      if (type == "list") {
+        std::string countType, itemType;
+        ws >> countType >> itemType;
+        elements.back().fixedBytes += static_cast<std::uintmax_t>(typeBytes(countType));
+        typeBytes(itemType);
+      } else {
+        elements.back().fixedBytes += static_cast<std::uintmax_t>(typeBytes(type));
+      }
+    } else if (word != "comment" && word != "obj_info" && !word.empty()) {
+      throw InputError(concat(name, ": header: unexpected line '", line, "'"));
+    }
+  }
+  if (!ended) throw InputError(concat(name, ": header: no end_header (truncated or not a PLY header)"));
+  if (format.empty()) throw InputError(concat(name, ": header: no format line"));
+  const std::streamoff pos = lines.tellg();
+  const std::uintmax_t headerBytes = pos < 0 ? head.size() : static_cast<std::uintmax_t>(pos);
+  const std::uintmax_t body = fileSize > headerBytes ? fileSize - headerBytes : 0;
+  if (format == "ascii") {
+    std::uintmax_t need = 0;
+    for (const Element& e : elements) need += e.count;
+    // Each element takes a line: the body must hold at least that many.
+    std::uintmax_t have = 0;
+    std::ifstream all(path, std::ios::binary);
+    all.seekg(static_cast<std::streamoff>(fileSize - body));
+    std::string l;
+    while (have < need && std::getline(all, l))
+      if (l.find_first_not_of(" \t\r") != std::string::npos) ++have;
+    if (have < need)
+      throw InputError(concat(name, ": the header declares ", need, " elements, the body holds ", have, " lines"));
+  } else {
+    std::uintmax_t need = 0;
+    for (const Element& e : elements) {
+      if (e.fixedBytes > 0 && e.count > body / e.fixedBytes)
+        throw InputError(concat(name, ": element ", e.name, ": ", e.count, " of at least ", e.fixedBytes,
+                                " bytes do not fit the file's ", body, " bytes after the header"));
+      need += e.count * e.fixedBytes;
+    }
+    if (need > body)
+      throw InputError(concat(name, ": the header's elements need at least ", need, " bytes, the file holds ", body,
+                              " after the header"));
+  }
+}
 
 std::string lowerExtension(const std::filesystem::path& p) {
   std::string e = p.extension().string();
@@ -44,6 +148,7 @@ Mesh loadMesh(const std::filesystem::path& path) {
   const std::string ext = lowerExtension(path);
   if (ext != ".obj" && ext != ".ply" && ext != ".stl")
     throw InputError(concat(name, ": mesh files must be .obj, .ply or .stl (got '", ext, "')"));
+  if (ext == ".ply") checkPlyHeader(path);
   Assimp::Importer importer;
   // Points and lines are dropped; polygons are triangulated; every node's
   // transform is applied to its meshes.
