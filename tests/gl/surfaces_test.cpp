@@ -250,50 +250,83 @@ TEST(Surfaces, WithoutCutAwayTheVolumeInFrontIsCompositedOverTheSection) {
 }
 
 TEST(Surfaces, IsoModeCutAwayShowsTheCutFaceOnlyWhereTheSolidIs) {
-  // Iso mode with a cut-away section at z = 5: where the plane's value is
-  // at or above the iso value the pixel is the section's grey; elsewhere
-  // the surface behind wins: the method's iso render of the volume clipped
-  // to z <= 5.
-  auto vol = test::sheppLoganVolume(64);
-  TransferFunction tf = test::resolvedPreset(*vol, "phantom-steps");
-  Scene scene = test::centredScene(*vol);
-  scene.surfaces.sections.push_back(SectionPlane{glm::dvec3(0, 0, 5), glm::dvec3(0, 0, 1), std::nullopt});
-  scene.surfaces.sectionCutaway = true;
-  MatrixView view = topView(48, 100.0);
-  RenderSettings settings;
-  settings.mode = RenderMode::Isosurface;
-  settings.isoValue = 0.25;
-  RenderSettings back = settings;
-  back.clipPlanes.push_back(glm::dvec4(0, 0, -1, 5));  // keep z <= 5
-  for (const std::string& method : {std::string("reference"), std::string("cpu")}) {
-    auto r = makeRenderer(method, vol, tf);
-    RenderResult res = r->render(view, scene, settings);
-    RenderResult behind = r->render(view, test::centredScene(*vol), back);
-    int cut = 0, deeper = 0;
-    double worst = 0.0;
-    for (int y = 0; y < 48; ++y)
-      for (int x = 0; x < 48; ++x) {
-        Ray ray = view.ray(x + 0.5, y + 0.5);
-        glm::dvec3 p = ray.origin + (ray.origin.z - 5.0) * ray.direction;
-        if (std::abs(p.x) >= 100.0 || std::abs(p.y) >= 100.0) continue;
-        double v = vol->sampleTrilinear(p + glm::dvec3(100.0));
-        if (std::abs(v - settings.isoValue) < 1e-9) continue;  // on the threshold: either side
-        glm::dvec4 want = v >= settings.isoValue
-                              ? glm::dvec4(glm::dvec3((v - vol->minValue) / (vol->maxValue - vol->minValue)), 1.0)
-                              : glm::dvec4(behind.image.at(x, y));
-        (v >= settings.isoValue ? cut : deeper) += 1;
-        glm::dvec4 got(res.image.at(x, y));
-        const double tol = 1e-5;
-        for (int c = 0; c < 4; ++c) {
-          double e = std::abs(got[c] - want[c]);
-          if (e > tol) worst = std::max(worst, e);
+  // Iso mode with a cut-away section: where the plane's value is at or
+  // above the iso value the pixel is the section's grey; elsewhere the
+  // surface behind wins: the method's iso render of the volume clipped to
+  // the plane's back side. Every method; an axis-aligned plane in an
+  // orthographic view, and an oblique one through the turned volume in a
+  // perspective view (where the clip plane and the section cross each ray
+  // at the same t only up to rounding: nothing of the volume may show in
+  // front of the section).
+  auto phantom = test::sheppLoganVolume(64);
+  auto head = test::ctHeadEverySecondVoxel();
+  MatrixView ortho = topView(48, 100.0);
+  MatrixView persp(glm::perspective(glm::radians(40.0), 1.0, 100.0, 800.0) *
+                       glm::lookAt(glm::dvec3(60, 40, 400), glm::dvec3(0.0), glm::dvec3(0, 1, 0)),
+                   48, 48);
+  struct Case {
+    const char* name;
+    std::shared_ptr<const Volume> vol;
+    const char* tf;
+    double iso;
+    const MatrixView* view;
+    glm::dvec3 point, normal;
+    glm::dmat4 turn;
+  };
+  const glm::dmat4 turned = glm::rotate(glm::dmat4(1.0), 0.7, glm::normalize(glm::dvec3(1.0, 2.0, 0.5)));
+  for (const Case& k :
+       {Case{"ortho", phantom, "phantom-steps", 0.25, &ortho, {0, 0, 5}, {0, 0, 1}, glm::dmat4(1.0)},
+        Case{"oblique", phantom, "phantom-steps", 0.25, &persp, {0, 0, 5}, glm::normalize(glm::dvec3(0.3, -0.2, 1.0)),
+             turned},
+        Case{"head", head, "ct-skin-bone", -400.0, &persp, {0, 10, 5}, glm::normalize(glm::dvec3(0.5, 0.3, 1.0)),
+             test::headUpright()},
+        Case{"head2", head, "ct-skin-bone", -400.0, &persp, {13.7, -21.3, 17.9}, glm::normalize(glm::dvec3(0.61, 0.37, 0.93)),
+             test::headUpright()}}) {
+    const Volume* vol = k.vol.get();
+    TransferFunction tf = test::resolvedPreset(*vol, k.tf);
+    const glm::dvec3 point = k.point;
+    const glm::dvec3 half = 0.5 * vol->extentMm();
+    Scene scene = test::centredScene(*vol, k.turn);
+    const glm::dmat4 toVolume = glm::inverse(scene.volumeToWorld);
+    scene.surfaces.sections.push_back(SectionPlane{point, k.normal, std::nullopt});
+    scene.surfaces.sectionCutaway = true;
+    RenderSettings settings;
+    settings.mode = RenderMode::Isosurface;
+    settings.isoValue = k.iso;
+    RenderSettings back = settings;
+    back.clipPlanes.push_back(glm::dvec4(-k.normal, glm::dot(k.normal, point)));  // keep the back side
+    for (const std::string& method : kMethods) {
+      auto r = makeRenderer(method, k.vol, tf);
+      RenderResult res = r->render(*k.view, scene, settings);
+      RenderResult behind = r->render(*k.view, test::centredScene(*vol, k.turn), back);
+      int cut = 0, deeper = 0;
+      double worst = 0.0;
+      for (int y = 0; y < 48; ++y)
+        for (int x = 0; x < 48; ++x) {
+          Ray ray = k.view->ray(x + 0.5, y + 0.5);
+          double t = glm::dot(k.normal, point - ray.origin) / glm::dot(k.normal, ray.direction);
+          glm::dvec3 p = ray.origin + t * ray.direction;
+          glm::dvec3 pv(toVolume * glm::dvec4(p, 1.0));
+          if (!(t > 0.0) || glm::any(glm::greaterThanEqual(glm::abs(pv - half), half - 1e-6))) continue;
+          double v = vol->sampleTrilinear(pv);
+          if (std::abs(v - settings.isoValue) < 1e-6 * (1.0 + std::abs(v))) continue;  // on the threshold
+          glm::dvec4 want = v >= settings.isoValue
+                                ? glm::dvec4(glm::dvec3((v - vol->minValue) / (vol->maxValue - vol->minValue)), 1.0)
+                                : glm::dvec4(behind.image.at(x, y));
+          (v >= settings.isoValue ? cut : deeper) += 1;
+          glm::dvec4 got(res.image.at(x, y));
+          const double tol = 1e-5;
+          for (int c = 0; c < 4; ++c) {
+            double e = std::abs(got[c] - want[c]);
+            if (e > tol) worst = std::max(worst, e);
+          }
         }
-      }
-    std::printf("%s: %d cut-face pixels, %d deeper-surface pixels, worst excess %.3g\n", method.c_str(), cut, deeper,
-                worst);
-    EXPECT_GT(cut, 100) << method;
-    EXPECT_GT(deeper, 100) << method;
-    EXPECT_EQ(worst, 0.0) << method;
+      std::printf("%s %s: %d cut-face pixels, %d deeper-surface pixels, worst excess %.3g\n", k.name, method.c_str(),
+                  cut, deeper, worst);
+      EXPECT_GT(cut, 50) << k.name << " " << method;
+      EXPECT_GT(deeper, 100) << k.name << " " << method;
+      EXPECT_EQ(worst, 0.0) << k.name << " " << method;
+    }
   }
 }
 

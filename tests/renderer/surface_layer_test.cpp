@@ -141,6 +141,12 @@ TEST(SurfaceLayer, SectionsHitAnalyticallyInsideTheBoxAndTheClipPlanes) {
   EXPECT_NEAR(hit->rgb.x, 0.75, 1e-12);
   // Outside the box: no hit.
   EXPECT_FALSE(tracer.trace(Ray{glm::dvec3(25, 2, 50), glm::dvec3(0, 0, -1)}));
+  // A crop box (volume mm) bounds the plane too: x in [0, 22] volume = [-20, 2] world.
+  RenderSettings cropped;
+  cropped.cropBoxMm = std::make_pair(glm::dvec3(0.0), glm::dvec3(22.0, 40.0, 40.0));
+  SurfaceTracer inCrop(s, vol, scene, cropped);
+  EXPECT_TRUE(inCrop.trace(Ray{glm::dvec3(1, 2, 50), glm::dvec3(0, 0, -1)}));
+  EXPECT_FALSE(inCrop.trace(r));  // x = 4: outside the crop box
   // A clip plane removing x < 0 removes the plane there too.
   rs.clipPlanes.push_back(glm::dvec4(1, 0, 0, 0));
   SurfaceTracer clipped(s, vol, scene, rs);
