@@ -33,6 +33,8 @@ void addSimulateCommand(CLI::App& app, Action& action);      // CmdSimulate.cpp
 void addCheckTearingCommand(CLI::App& app, Action& action);  // CmdCheckTearing.cpp
 void addBenchCommand(CLI::App& app, Action& action);         // CmdBench.cpp
 void addViewCommand(CLI::App& app, Action& action);          // CmdView.cpp (apps/viewer)
+void addSliceCommand(CLI::App& app, Action& action);         // CmdSlice.cpp
+void addIsosurfaceCommand(CLI::App& app, Action& action);    // CmdIsosurface.cpp
 
 // VOLUME and the raw-file options, shared by every command that loads a volume.
 struct VolumeArgs {

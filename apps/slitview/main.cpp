@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
   app::addCheckTearingCommand(app, action);
   app::addBenchCommand(app, action);
   app::addViewCommand(app, action);
+  app::addSliceCommand(app, action);
+  app::addIsosurfaceCommand(app, action);
 
   try {
     app.parse(argc, argv);
