@@ -22,6 +22,7 @@
 #include "reference/Common.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
+#include "slitview/renderer/SeveralVolumes.h"
 #include "slitview/renderer/SurfaceLayer.h"
 
 namespace slitview {
@@ -46,10 +47,12 @@ class ReferenceRenderer final : public Renderer {
   std::shared_ptr<const Volume> volume_;
   TransferFunction tf_;
   std::shared_ptr<const reference::ConvergedTables> tables_;
+  SeveralVolumes several_{[] { return createReferenceRenderer(); }};
 };
 
 RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
                                        const PixelMask& mask) {
+  if (!scene.moreVolumes.empty()) return several_.render(*this, volume_.get(), tf_, view, scene, settings, mask, true);
   auto start = std::chrono::steady_clock::now();
   SV_CHECK(volume_ != nullptr, "reference renderer: render() before setVolume()");
   settings.validate();

@@ -21,15 +21,27 @@ constexpr std::pair<RenderMode, const char*> kModes[] = {
 bool finite3(const glm::dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 }  // namespace
 
-void Scene::validate() const {
-  const glm::dmat4& m = volumeToWorld;
+namespace {
+void validateVolumeToWorld(const glm::dmat4& m, const std::string& which) {
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 4; ++r)
-      if (!std::isfinite(m[c][r])) throw SettingsError("scene: volume-to-world matrix must be finite");
+      if (!std::isfinite(m[c][r])) throw SettingsError(concat("scene: ", which, "volume-to-world matrix must be finite"));
   if (m[0][3] != 0.0 || m[1][3] != 0.0 || m[2][3] != 0.0 || m[3][3] != 1.0)
-    throw SettingsError("scene: volume-to-world matrix must be affine (last row 0 0 0 1)");
+    throw SettingsError(concat("scene: ", which, "volume-to-world matrix must be affine (last row 0 0 0 1)"));
   if (std::abs(glm::determinant(glm::dmat3(m))) <= 1e-300)
-    throw SettingsError("scene: volume-to-world matrix is singular");
+    throw SettingsError(concat("scene: ", which, "volume-to-world matrix is singular"));
+}
+}  // namespace
+
+void Scene::validate() const {
+  validateVolumeToWorld(volumeToWorld, "");
+  for (std::size_t i = 0; i < moreVolumes.size(); ++i) {
+    const std::string which = concat("volume ", i + 2, ": ");
+    validateVolumeToWorld(moreVolumes[i].volumeToWorld, which);
+    const auto& v = moreVolumes[i].volume;
+    if (!v || v->voxelCount() == 0 || v->values.size() != v->voxelCount())
+      throw SettingsError(concat("scene: ", which, "no voxels"));
+  }
   surfaces.validate();
 }
 

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/SeveralVolumes.h"
 
 namespace slitview::gl {
 
@@ -296,7 +297,15 @@ GLuint GlVolumeRenderer::program(const std::string& name, const char* vertexSour
   return p;
 }
 
+RenderResult GlVolumeRenderer::renderSeveralVolumes(const View&, const Scene& scene, const RenderSettings&,
+                                                    const PixelMask&) {
+  refuseSeveralVolumes(scene, name());
+  SV_CHECK(false, "renderSeveralVolumes without several volumes");
+  return {};
+}
+
 FrameSetup GlVolumeRenderer::beginFrame(const Scene& scene, const RenderSettings& settings, int w, int h) {
+  refuseSeveralVolumes(scene, name());
   settings.validate();
   if (!volume_) throw SettingsError(concat(name(), ": no volume set"));
   if (!haveTf_) throw SettingsError(concat(name(), ": no transfer function set"));
@@ -366,6 +375,7 @@ void GlVolumeRenderer::setSurfaceTexture(const SurfaceLayer* layer, const View* 
 
 RenderResult GlVolumeRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
                                       const PixelMask& mask) {
+  if (!scene.moreVolumes.empty()) return renderSeveralVolumes(view, scene, settings, mask);
   int w = view.width(), h = view.height();
   auto start = std::chrono::steady_clock::now();
   // Cut-away sections clip the volume like clip planes.

@@ -64,6 +64,11 @@ class GlVolumeRenderer : public Renderer {
   static const char* const kWorldVertexShader;  // for drawWorldTriangles
 
  protected:
+  // A scene with several volumes (Scene::moreVolumes): refused here
+  // (SettingsError naming the method and those that can); raycast renders it
+  // through SeveralVolumes.h.
+  virtual RenderResult renderSeveralVolumes(const View& view, const Scene& scene, const RenderSettings& settings,
+                                            const PixelMask& mask);
   // Draw into the bound, cleared (transparent black) render target. Return
   // the number of volume samples taken (an estimate where the GPU decides).
   virtual double draw(const FrameSetup& frame) = 0;
@@ -94,6 +99,7 @@ class GlVolumeRenderer : public Renderer {
                  const char* preamble = "");
 
   const Volume& volume() const { return *volume_; }
+  const Volume* volumePointer() const { return volume_.get(); }
   const TransferFunction& transferFunction() const { return tf_; }
   GlContext& context() { return context_; }
   GLuint volumeTexture() const { return volumeTexture_; }

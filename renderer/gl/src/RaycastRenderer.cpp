@@ -143,6 +143,7 @@
 #include "GlVolumeRenderer.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/PreIntegration.h"
+#include "slitview/renderer/SeveralVolumes.h"
 
 namespace slitview::gl {
 
@@ -689,6 +690,15 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
   std::string name() const override { return "raycast"; }
 
+ protected:
+  RenderResult renderSeveralVolumes(const View& view, const Scene& scene, const RenderSettings& settings,
+                                    const PixelMask& mask) override {
+    SV_CHECK(volumePointer() != nullptr, "raycast: render() before setVolume()");
+    return several_.render(*this, volumePointer(), transferFunction(), view, scene, settings, mask, false);
+  }
+
+ public:
+
   void setVolume(std::shared_ptr<const Volume> volume) override {
     GlVolumeRenderer::setVolume(std::move(volume));
     buildBricks(RenderSettings{}.brickSize);
@@ -703,6 +713,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
   // One pass and one read-back (colour, and samples with depth) per image.
   ImagePlanResult renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings) override {
+    // Several volumes: view by view through render() (SeveralVolumes.h).
+    if (!scene.moreVolumes.empty()) return Renderer::renderPlan(plan, scene, settings);
     plan.validate();
     std::vector<RayDescription> table;
     table.reserve(plan.views.size());
@@ -779,6 +791,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
 
  private:
   static constexpr float kInf = std::numeric_limits<float>::infinity();
+  // One raycast renderer per further volume of a scene, on this context.
+  SeveralVolumes several_{[this] { return createRaycastRenderer(context()); }};
 
   static void bindTexture(int unit, GLenum target, GLuint texture) {
     glActiveTexture(GL_TEXTURE0 + unit);

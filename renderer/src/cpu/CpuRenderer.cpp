@@ -20,6 +20,7 @@
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/PreIntegration.h"
+#include "slitview/renderer/SeveralVolumes.h"
 
 namespace slitview {
 
@@ -861,6 +862,7 @@ class CpuRenderer final : public Renderer {
   std::optional<PreIntegrationTable> preTable_;
   Setup setup_;
   KernelParams kernel_;
+  SeveralVolumes several_{[] { return createCpuRenderer(); }};
 };
 
 void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
@@ -982,6 +984,7 @@ void CpuRenderer::preparePreIntegration(const RenderSettings& settings) {
 
 RenderResult CpuRenderer::render(const View& view, const Scene& scene, const RenderSettings& settings,
                                  const PixelMask& mask) {
+  if (!scene.moreVolumes.empty()) return several_.render(*this, volume_.get(), tf_, view, scene, settings, mask, false);
   auto start = std::chrono::steady_clock::now();
   int w = view.width(), h = view.height();
   if (w <= 0 || h <= 0) throw SettingsError(concat("view size ", w, "x", h, ": must be positive"));
@@ -1046,6 +1049,8 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
 }
 
 ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings) {
+  // Several volumes: view by view through render() (SeveralVolumes.h).
+  if (!scene.moreVolumes.empty()) return Renderer::renderPlan(plan, scene, settings);
   auto start = std::chrono::steady_clock::now();
   plan.validate();
   prepare(scene, settings);

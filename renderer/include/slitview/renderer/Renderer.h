@@ -114,15 +114,27 @@ struct RenderSettings {
   void validate() const;
 };
 
+// A further volume of a scene: its own transfer function and placement.
+struct SceneVolume {
+  std::shared_ptr<const Volume> volume;
+  TransferFunction tf;
+  glm::dmat4 volumeToWorld{1.0};
+};
+
 struct Scene {
   glm::dmat4 volumeToWorld{1.0};
+  // More volumes, composited with the renderer's own (SeveralVolumes.h:
+  // reference, cpu and raycast, composite mode; the other methods refuse
+  // a scene with any).
+  std::vector<SceneVolume> moreVolumes;
   // Opaque section planes and meshes, world frame (Surfaces.h): every
   // method ends its rays at the first one (slicers drop what lies behind
   // it) and composites the volume over its colour; RenderResult::depth
   // includes them.
   Surfaces surfaces;
-  // Throws SettingsError unless volumeToWorld is finite, affine (last row
-  // 0 0 0 1) and invertible, and the surfaces are valid.
+  // Throws SettingsError unless volumeToWorld (and each further volume's)
+  // is finite, affine (last row 0 0 0 1) and invertible, each further
+  // volume has voxels, and the surfaces are valid.
   void validate() const;
 };
 
