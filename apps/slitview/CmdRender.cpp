@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <optional>
 #include <set>
+#include <tuple>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
@@ -13,6 +15,7 @@
 #include "Commands.h"
 #include "RenderOptions.h"
 #include "SurfaceOptions.h"
+#include "SceneSetup.h"
 #include "slitview/gl/Methods.h"
 #include "slitview/multiview/DisplayGeometry.h"
 #include "slitview/multiview/Frames.h"
@@ -49,6 +52,7 @@ struct RenderCmdArgs {
   double depthFrontMm = -1.0, depthBackMm = -1.0;
   double rotateYDeg = 0.0, rotateXDeg = 0.0;
   bool noQuilt = false;
+  std::string sceneFile;  // --scene: volumes, transfer functions, light, camera, display (SceneSetup.h)
   std::set<std::string> given;  // the options on the command line, by long name
 };
 
@@ -101,8 +105,42 @@ void warnIfTransferFunctionMissesTheVolume(const TransferFunction& tf, const Vol
                tfName.c_str(), v.minValue, v.maxValue, fits.empty() ? "none" : fits.c_str());
 }
 
-int runDisplayRender(const RenderCmdArgs& a) {
+// The scene file's camera value where the command line gives none (both: refused).
+template <typename T>
+T fromScene(const RenderCmdArgs& a, const char* flag, const std::optional<T>& sceneValue, const char* field, T value) {
+  if (!sceneValue) return value;
+  if (a.given.count(flag))
+    throw SettingsError(concat(flag, ": conflicts with ", field, " in the scene file ", a.sceneFile, " (give one)"));
+  return *sceneValue;
+}
+
+// Sections and meshes (--section, --mesh) go with a scene of one volume
+// only (SeveralVolumes.h refuses them with several).
+void refuseSurfacesWithSeveralVolumes(const RenderCmdArgs& a, const LoadedScene& s, const Scene& scene) {
+  if (s.volumes.size() < 2 || scene.surfaces.empty()) return;
+  const char* flag = a.given.count("--section") ? "--section" : "--mesh";
+  throw SettingsError(concat(flag, ": not yet with a scene of several volumes (--scene ", a.sceneFile, " has ",
+                             s.volumes.size(), "); a scene of one volume takes sections and meshes"));
+}
+
+// What render.json says about a scene file: each volume's source, transfer
+// function and volume-to-world matrix.
+nlohmann::json sceneFileJson(const LoadedScene& s, const Scene& scene) {
+  nlohmann::json vols = nlohmann::json::array();
+  for (std::size_t i = 0; i < s.volumes.size(); ++i) {
+    const glm::dmat4& m = i == 0 ? scene.volumeToWorld : scene.moreVolumes[i - 1].volumeToWorld;
+    vols.push_back({{"source", printableText(s.volumes[i].volume->source)}, {"tf", printableText(s.volumes[i].tfName)},
+                    {"orient", s.volumes[i].orient}, {"volume_to_world", matrixJson(m)}});
+  }
+  return {{"path", printableText(s.file)}, {"volumes", vols}};
+}
+
+int runDisplayRender(const RenderCmdArgs& a, const std::optional<LoadedScene>& loaded) {
   refuseRemoved(a);
+  const SceneCameraDescription* cam = loaded ? &loaded->description.camera : nullptr;
+  if (cam && (cam->size || cam->azimuthDeg || cam->elevationDeg || cam->distanceMm || cam->fovDeg))
+    throw SettingsError(concat("--scene: camera in ", a.sceneFile, " has no effect with --display or --eye (the display "
+                               "sets the image size and the cameras)"));
   refuseUnused(a, {"--size", "--azimuth", "--elevation", "--distance", "--fov"},
                "with --display or --eye (the display sets the image size and the cameras)");
   if (!a.eye.empty())
@@ -112,7 +150,8 @@ int runDisplayRender(const RenderCmdArgs& a) {
     refuseUnused(a, {"--antialias"},
                  "with --eye (the ideal view has no adjacent views to filter against; it applies to --display renders)");
   RenderSettings settings = renderSettingsFromArgs(a.render);
-  multiview::DisplayGeometry g = multiview::loadDisplayGeometry(a.display);
+  if (loaded && loaded->description.lightDirection) settings.lightDirection = *loaded->description.lightDirection;
+  multiview::DisplayGeometry g = multiview::loadDisplayGeometry(!a.display.empty() ? a.display : *loaded->display);
   for (const auto& w : multiview::geometryWarnings(g)) std::fprintf(stderr, "slitview: warning: %s\n", w.c_str());
   multiview::ProjectionModel model = multiview::parseProjectionModel(a.model);
   int views = a.views > 0 ? a.views : g.slits;
@@ -137,16 +176,30 @@ int runDisplayRender(const RenderCmdArgs& a) {
 
   ChosenRenderer chosen = createRendererFor(a.render);
   refuseRenderOptionsWithoutEffect(a.render, chosen.method);
+  if (loaded) checkSceneMethod(*loaded, chosen.method, settings.mode);
   fs::path out = prepareOutputDir(a.out, "--out");
   auto& context = chosen.context;
   auto& renderer = chosen.renderer;
   const std::string& methodName = chosen.method;
   std::fprintf(stderr, "slitview: method %s (%s)\n", methodName.c_str(), chosen.why.c_str());
-  auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
-  TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
-  warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
-  Scene scene = displayScene(*volume, a, g, budget);
+  std::shared_ptr<const Volume> volume;
+  TransferFunction tf;
+  Scene scene;
+  if (loaded) {
+    // The display fit places the first volume; the others keep their place relative to it.
+    volume = loaded->volumes[0].volume;
+    tf = loaded->volumes[0].tf;
+    for (const auto& v : loaded->volumes) warnIfTransferFunctionMissesTheVolume(v.tf, *v.volume, settings, v.tfName);
+    scene = composeScene(*loaded, app::displayScene(*volume, loaded->volumes[0].orient, g, budget, a.rotateYDeg,
+                                                    a.rotateXDeg).volumeToWorld);
+  } else {
+    volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
+    tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
+    warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
+    scene = displayScene(*volume, a, g, budget);
+  }
   scene.surfaces = surfacesFromArgs(a.surfaces, a.given, scene);
+  if (loaded) refuseSurfacesWithSeveralVolumes(a, *loaded, scene);
   renderer->setVolume(volume);
   renderer->setTransferFunction(tf);
 
@@ -160,6 +213,7 @@ int runDisplayRender(const RenderCmdArgs& a) {
   j["scene"] = {{"volume_to_world", matrixJson(scene.volumeToWorld)}, {"orient", a.orient},
                 {"depth_front_mm", budget.frontMm}, {"depth_back_mm", budget.backMm},
                 {"rotate_y_deg", a.rotateYDeg}, {"rotate_x_deg", a.rotateXDeg}};
+  if (loaded) j["scene"]["file"] = sceneFileJson(*loaded, scene);
   if (context) {
     auto info = context->info();
     j["gl"] = {{"backend", info.backend}, {"renderer", info.renderer}, {"version", info.version}};
@@ -250,7 +304,14 @@ int runDisplayRender(const RenderCmdArgs& a) {
 }
 
 int runRender(const RenderCmdArgs& a) {
-  if (!a.display.empty() || !a.eye.empty()) return runDisplayRender(a);
+  std::optional<LoadedScene> loaded;
+  if (!a.sceneFile.empty()) {
+    refuseUnused(a, {"--tf", "--orient"}, "with --scene (each volume of the scene file names its tf and orient)");
+    loaded = loadScene(a.sceneFile);
+    if (loaded->display && !a.display.empty())
+      throw SettingsError(concat("--display: conflicts with display in the scene file ", a.sceneFile, " (give one)"));
+  }
+  if (!a.display.empty() || !a.eye.empty() || (loaded && loaded->display)) return runDisplayRender(a, loaded);
   refuseRemoved(a);
   refuseUnused(a, {"--model", "--views", "--output", "--depth-front", "--depth-back", "--rotate-y", "--rotate-x",
                   "--memory-limit"},
@@ -262,8 +323,19 @@ int runRender(const RenderCmdArgs& a) {
   auto bg = parseNumbers(a.background, 3, "--background");
   if (a.fovDeg <= 0 || a.fovDeg >= 179) throw SettingsError("--fov: expected degrees in (0, 179)");
   if (a.distanceMm < 0) throw SettingsError("--distance: must be >= 0 (0 = automatic)");
+  double azimuthDeg = a.azimuthDeg, elevationDeg = a.elevationDeg, distanceMm = a.distanceMm, fovDeg = a.fovDeg;
+  if (loaded) {
+    const SceneCameraDescription& cam = loaded->description.camera;
+    azimuthDeg = fromScene(a, "--azimuth", cam.azimuthDeg, "camera.azimuth_deg", azimuthDeg);
+    elevationDeg = fromScene(a, "--elevation", cam.elevationDeg, "camera.elevation_deg", elevationDeg);
+    distanceMm = fromScene(a, "--distance", cam.distanceMm, "camera.distance_mm", distanceMm);
+    fovDeg = fromScene(a, "--fov", cam.fovDeg, "camera.fov_deg", fovDeg);
+    std::tie(w, h) = fromScene(a, "--size", cam.size, "camera.size", std::make_pair(w, h));
+    if (loaded->description.lightDirection) settings.lightDirection = *loaded->description.lightDirection;
+  }
   ChosenRenderer chosen = createRendererFor(a.render);
   refuseRenderOptionsWithoutEffect(a.render, chosen.method);
+  if (loaded) checkSceneMethod(*loaded, chosen.method, settings.mode);
   fs::path out = prepareOutputDir(a.out, "--out");
   auto& context = chosen.context;
   auto& renderer = chosen.renderer;
@@ -271,17 +343,29 @@ int runRender(const RenderCmdArgs& a) {
   std::fprintf(stderr, "slitview: method %s (%s)\n", methodName.c_str(), chosen.why.c_str());
 
 
-  auto volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
-  TransferFunction tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
-  warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
-
-  Scene scene = sceneForVolume(*volume, a.orient);
+  std::shared_ptr<const Volume> volume;
+  TransferFunction tf;
+  Scene scene;
+  double radius = 0.0;
+  if (loaded) {
+    // The scene frame is the world: every volume at its placement.
+    volume = loaded->volumes[0].volume;
+    tf = loaded->volumes[0].tf;
+    for (const auto& v : loaded->volumes) warnIfTransferFunctionMissesTheVolume(v.tf, *v.volume, settings, v.tfName);
+    scene = composeScene(*loaded, loaded->volumes[0].placement);
+    radius = sceneRadius(*loaded, scene);
+  } else {
+    volume = std::make_shared<const Volume>(loadVolumeFromArgs(a.volume));
+    tf = TransferFunction::load(a.render.tf).resolved(volume->minValue, volume->maxValue);
+    warnIfTransferFunctionMissesTheVolume(tf, *volume, settings, a.render.tf);
+    scene = sceneForVolume(*volume, a.orient);
+    radius = 0.5 * glm::length(volume->extentMm());
+  }
   scene.surfaces = surfacesFromArgs(a.surfaces, a.given, scene);
-  glm::dvec3 extent = volume->extentMm();
-  double radius = 0.5 * glm::length(extent);
-  double distance = a.distanceMm > 0 ? a.distanceMm : radius / std::sin(glm::radians(a.fovDeg) / 2.0) * 1.05;
+  if (loaded) refuseSurfacesWithSeveralVolumes(a, *loaded, scene);
+  double distance = distanceMm > 0 ? distanceMm : radius / std::sin(glm::radians(fovDeg) / 2.0) * 1.05;
   double nearMm = std::max(1.0, distance - radius * 1.01), farMm = distance + radius * 1.01;
-  MatrixView view(orbitMatrix(glm::dvec3(0.0), a.azimuthDeg, a.elevationDeg, distance, a.fovDeg,
+  MatrixView view(orbitMatrix(glm::dvec3(0.0), azimuthDeg, elevationDeg, distance, fovDeg,
                               static_cast<double>(w) / h, nearMm, farMm),
                   w, h);
 
@@ -299,8 +383,9 @@ int runRender(const RenderCmdArgs& a) {
   j["settings"] = renderSettingsJson(a.render, settings);
   j["surfaces"] = surfacesJson(a.surfaces, scene.surfaces);
   j["method"] = {{"asked", a.render.method}, {"chosen", methodName}, {"why", chosen.why}};
-  j["camera"] = {{"azimuth_deg", a.azimuthDeg}, {"elevation_deg", a.elevationDeg}, {"distance_mm", distance},
-                 {"fov_deg", a.fovDeg}, {"orient", a.orient}};
+  j["camera"] = {{"azimuth_deg", azimuthDeg}, {"elevation_deg", elevationDeg}, {"distance_mm", distance},
+                 {"fov_deg", fovDeg}, {"orient", a.orient}};
+  if (loaded) j["scene"] = {{"file", sceneFileJson(*loaded, scene)}};
   j["size"] = {w, h};
   if (context) {
     auto info = context->info();
@@ -357,9 +442,12 @@ Scene sceneForVolume(const Volume& volume, const std::string& orient) {
 void addRenderCommand(CLI::App& app, Action& action) {
   auto a = std::make_shared<RenderCmdArgs>();
   auto* cmd = app.add_subcommand("render", "render a volume: one orbit view, or with --display the N views, shutter frames and quilt of a display");
-  addVolumeOptions(*cmd, a->volume);
+  addVolumeOptions(*cmd, a->volume, false);
   addRenderOptions(*cmd, a->render);
   addSurfaceOptions(*cmd, a->surfaces);
+  cmd->add_option("--scene", a->sceneFile,
+                  "a scene JSON file instead of VOLUME: several volumes (each with its own tf and transform), a "
+                  "light, the camera or a display (docs/scenes.md)");
   cmd->add_option("--size", a->size, "image size WxH")->capture_default_str();
   cmd->add_option("--azimuth", a->azimuthDeg, "camera azimuth about the vertical axis, degrees")->capture_default_str();
   cmd->add_option("--elevation", a->elevationDeg, "camera elevation, degrees")->capture_default_str();
@@ -389,6 +477,12 @@ void addRenderCommand(CLI::App& app, Action& action) {
     a->given = givenOptions(*cmd);
     a->render.given = a->given;
     a->volume.given = a->given;
+    if (a->sceneFile.empty() && a->volume.spec.empty()) throw CLI::RequiredError("VOLUME (or --scene)");
+    if (!a->sceneFile.empty() && !a->volume.spec.empty())
+      throw CLI::ValidationError("--scene", "conflicts with VOLUME (the scene file names its volumes)");
+    if (!a->sceneFile.empty())
+      for (const char* o : {"--raw-dims", "--raw-type", "--raw-spacing", "--raw-big-endian", "--raw-header-bytes"})
+        if (a->given.count(o)) throw CLI::ValidationError(o, "has no effect with --scene (it describes a raw VOLUME)");
     action = [a] { return runRender(*a); };
   });
 }

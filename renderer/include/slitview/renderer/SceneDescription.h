@@ -1,0 +1,67 @@
+// Scene files (`slitview render --scene FILE`; docs/scenes.md): several
+// volumes, each with its own transfer function and transform, a light and
+// the camera or display. This is the parser: it reads the JSON and checks
+// every field; loading the volumes, transfer functions and displays it
+// names is the command's work.
+//
+//   {
+//     "volumes": [                                  // at least one
+//       { "file": "head.nii.gz",                    // path (relative to the scene file), 'default', phantom:...
+//         "tf": "ct-bone",                          // preset, file (relative), or an inline transfer function
+//         "orient": "patient",                      // patient (default) or volume, as render --orient
+//         "transform": {                            // optional; or "matrix": 4 rows of 4 numbers (affine)
+//           "translate_mm": [0, 0, 0], "rotate_deg": [0, 0, 0], "scale": 1 } } ],
+//     "lights": [ { "direction": [0.3, 0.5, 1] } ], // optional, at most one (the shading model has one)
+//     "camera": { "azimuth_deg": 0, "elevation_deg": 0, "distance_mm": 0, "fov_deg": 30,
+//                 "size": [512, 512] },             // optional, the orbit view
+//     "display": "default"                          // optional: a display preset or JSON file: render its views
+//   }
+//
+// A volume's placement: the volume box centred and turned by "orient" (as
+// render does for one volume), then scaled, then rotated about x, y, z (in
+// that order), then translated: world = T R_z R_y R_x S O. The first
+// volume's placement is the scene's frame: with a display, the display fit
+// of the first volume maps that frame to the display. "meshes" and
+// "sections" are refused (not yet supported: the mesh and section
+// renderers are not part of this build). Every other key is refused too.
+// Errors: InputError "WHERE: FIELD: what is wrong" (WHERE the file name).
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace slitview {
+
+struct SceneVolumeDescription {
+  std::string file;                  // as written (resolve with resolveScenePath)
+  std::string tf = "";               // preset name or file, as written; empty when tfInline is set
+  std::optional<std::string> tfInline;  // an inline transfer function, as JSON text
+  std::string orient = "patient";
+  glm::dmat4 transform{1.0};         // applied after orient (centring included)
+};
+
+struct SceneCameraDescription {
+  std::optional<double> azimuthDeg, elevationDeg, distanceMm, fovDeg;
+  std::optional<std::pair<int, int>> size;
+};
+
+struct SceneDescription {
+  std::vector<SceneVolumeDescription> volumes;
+  std::optional<glm::dvec3> lightDirection;
+  SceneCameraDescription camera;
+  std::optional<std::string> display;  // preset or file, as written
+};
+
+SceneDescription parseSceneDescription(const std::string& text, const std::string& where);
+// Reads and parses; InputError naming the file when it cannot be read.
+SceneDescription loadSceneDescription(const std::filesystem::path& file);
+// A path from the scene file: 'default', phantom:... and absolute paths as
+// they are, relative ones against the scene file's folder.
+std::string resolveScenePath(const std::string& path, const std::filesystem::path& sceneFile);
+
+}  // namespace slitview
