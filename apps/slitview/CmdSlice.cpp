@@ -13,6 +13,7 @@
 #include "LabelFont.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Reslice.h"
+#include "slitview/renderer/Surfaces.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace slitview::app {
@@ -70,7 +71,7 @@ void addSliceCommand(CLI::App& app, Action& action) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--level", args->level, "PNG: window centre in data values (with --window)");
   cmd->add_option("--window-preset", args->windowPreset,
-                  "PNG: a CT window by name: ct-brain, ct-soft-tissue, ct-lung, ct-bone, ct-full");
+                  "PNG: a window by name, as --section-window: grey (the volume's range), ct-bone, ct-soft, ct-lung, ct-brain");
   cmd->add_option("--colormap", args->colormap, "PNG: grey (default) or hot")->check(CLI::IsMember({"grey", "hot"}));
   cmd->add_flag("--no-labels", args->noLabels, "PNG: leave out the orientation letters at the image edges");
   cmd->callback([args, &action, cmd] {
@@ -96,8 +97,17 @@ void addSliceCommand(CLI::App& app, Action& action) {
       else sp = parseNumbers(a.spacing, 2, "--spacing");
       std::optional<std::pair<int, int>> size;
       if (!a.size.empty()) size = parseSize(a.size, "--size");
-      std::pair<double, double> presetWindow{0.0, 0.0};
-      if (!a.windowPreset.empty()) presetWindow = windowPreset(a.windowPreset, "--window-preset");
+      // The section planes' window presets (Surfaces.h); "grey" is the volume's range.
+      std::optional<SectionWindow> presetWindow;
+      if (!a.windowPreset.empty()) {
+        const auto names = sectionWindowPresetNames();
+        if (std::find(names.begin(), names.end(), a.windowPreset) == names.end()) {
+          std::string known;
+          for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+          throw SettingsError(concat("--window-preset: unknown preset '", a.windowPreset, "' (known: ", known, ")"));
+        }
+        presetWindow = sectionWindowPreset(a.windowPreset, "--window-preset");
+      }
       Plane given_plane{{pn[0], pn[1], pn[2]}, {pn[3], pn[4], pn[5]}};
       if (!(glm::length(given_plane.normal) > 0.0)) throw SettingsError("--plane: the normal has zero length");
 
@@ -108,7 +118,7 @@ void addSliceCommand(CLI::App& app, Action& action) {
       ImageGray values = reslice(vol, grid);
 
       double lo = vol.minValue, hi = vol.maxValue;
-      if (!a.windowPreset.empty()) lo = presetWindow.second - presetWindow.first / 2, hi = lo + presetWindow.first;
+      if (presetWindow) lo = presetWindow->level - presetWindow->width / 2, hi = lo + presetWindow->width;
       else if (given.count("--window")) lo = a.level - a.window / 2, hi = lo + a.window;
 
       const glm::dvec3 right = grid.u, down = grid.v;

@@ -45,7 +45,7 @@ glm::ivec3 cornerOffset(int c) { return {c & 1, (c >> 1) & 1, (c >> 2) & 1}; }
 
 }  // namespace
 
-TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
+Mesh extractIsosurface(const Volume& volume, double isoValue) {
   if (!std::isfinite(isoValue)) throw SettingsError("iso value must be finite");
   SV_CHECK(volume.voxelCount() == volume.values.size() && volume.voxelCount() > 0, "volume without values");
   const double range = std::max<double>(volume.maxValue - volume.minValue, 1.0);
@@ -54,7 +54,7 @@ TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
   const float iso = static_cast<float>(isoValue);
   auto inside = [&](float v) { return v >= iso; };
 
-  TriangleMesh mesh;
+  Mesh mesh;
   std::unordered_map<std::uint64_t, std::uint32_t> edgeVertex;
   // The vertex on the edge between grid points a and b (one inside, one
   // outside); `lower` is the one with the smaller cell-corner index.
@@ -66,8 +66,8 @@ TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
     double t = (va - isoValue) / (va - vb);  // va, vb on opposite sides: va != vb
     t = std::clamp(t, 0.0, 1.0);
     glm::dvec3 pa = g.position(a), pb = g.position(b);
-    auto id = static_cast<std::uint32_t>(mesh.positions.size());
-    mesh.positions.push_back(pa + t * (pb - pa));
+    auto id = static_cast<std::uint32_t>(mesh.vertices.size());
+    mesh.vertices.push_back(pa + t * (pb - pa));
     edgeVertex.emplace(key, id);
     return id;
   };
@@ -120,7 +120,7 @@ TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
           bool flip = glm::dot(nrm, outward) < 0.0;
           auto emit = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
             if (flip) std::swap(b, c);
-            mesh.indices.insert(mesh.indices.end(), {a, b, c});
+            mesh.triangles.push_back({a, b, c});
           };
           emit(ids[0], ids[1], ids[2]);
           if (count == 4) emit(ids[0], ids[2], ids[3]);
@@ -128,19 +128,19 @@ TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
       }
 
   // Normals: the field's gradient, else the faces'.
-  std::vector<glm::dvec3> faceSum(mesh.positions.size(), glm::dvec3(0.0));
-  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
-    const auto& a = mesh.positions[mesh.indices[t]];
-    const auto& b = mesh.positions[mesh.indices[t + 1]];
-    const auto& c = mesh.positions[mesh.indices[t + 2]];
+  std::vector<glm::dvec3> faceSum(mesh.vertices.size(), glm::dvec3(0.0));
+  for (const auto& tri : mesh.triangles) {
+    const auto& a = mesh.vertices[tri[0]];
+    const auto& b = mesh.vertices[tri[1]];
+    const auto& c = mesh.vertices[tri[2]];
     glm::dvec3 n = glm::cross(b - a, c - a);  // twice the area, outward
-    for (int k = 0; k < 3; ++k) faceSum[mesh.indices[t + k]] += n;
+    for (int k = 0; k < 3; ++k) faceSum[tri[k]] += n;
   }
-  mesh.normals.resize(mesh.positions.size());
+  mesh.normals.resize(mesh.vertices.size());
   const glm::dvec3 h = volume.spacingMm;
   const double tiny = 1e-12 * range;
-  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
-    const glm::dvec3& p = mesh.positions[i];
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const glm::dvec3& p = mesh.vertices[i];
     glm::dvec3 grad;
     for (int a = 0; a < 3; ++a) {
       glm::dvec3 d(0.0);
@@ -159,28 +159,27 @@ TriangleMesh extractIsosurface(const Volume& volume, double isoValue) {
   return mesh;
 }
 
-double meshArea(const TriangleMesh& mesh) {
+double meshArea(const Mesh& mesh) {
   double area = 0.0;
-  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
-    const auto& a = mesh.positions[mesh.indices[t]];
-    area += 0.5 * glm::length(glm::cross(mesh.positions[mesh.indices[t + 1]] - a, mesh.positions[mesh.indices[t + 2]] - a));
+  for (const auto& t : mesh.triangles) {
+    const auto& a = mesh.vertices[t[0]];
+    area += 0.5 * glm::length(glm::cross(mesh.vertices[t[1]] - a, mesh.vertices[t[2]] - a));
   }
   return area;
 }
 
-double meshVolume(const TriangleMesh& mesh) {
+double meshVolume(const Mesh& mesh) {
   double vol = 0.0;
-  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
-    vol += glm::dot(mesh.positions[mesh.indices[t]],
-                    glm::cross(mesh.positions[mesh.indices[t + 1]], mesh.positions[mesh.indices[t + 2]])) / 6.0;
+  for (const auto& t : mesh.triangles)
+    vol += glm::dot(mesh.vertices[t[0]], glm::cross(mesh.vertices[t[1]], mesh.vertices[t[2]])) / 6.0;
   return vol;
 }
 
-bool meshIsClosedAndOriented(const TriangleMesh& mesh) {
+bool meshIsClosedAndOriented(const Mesh& mesh) {
   std::map<std::pair<std::uint32_t, std::uint32_t>, int> directed;
-  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+  for (const auto& t : mesh.triangles)
     for (int k = 0; k < 3; ++k) {
-      std::uint32_t a = mesh.indices[t + k], b = mesh.indices[t + (k + 1) % 3];
+      std::uint32_t a = t[k], b = t[(k + 1) % 3];
       if (a == b) return false;
       if (++directed[{a, b}] > 1) return false;
     }

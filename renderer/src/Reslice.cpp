@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
@@ -162,29 +161,6 @@ std::optional<std::string> orientationLabel(const Volume& volume, const glm::dve
   for (int a : order)
     if (std::abs(p[a]) >= 0.25) out += p[a] > 0 ? (*letters)[a] : opposite((*letters)[a]);
   return out;
-}
-
-namespace {
-const std::map<std::string, std::pair<double, double>>& windowPresets() {
-  static const std::map<std::string, std::pair<double, double>> m = {
-      {"ct-brain", {80.0, 40.0}},   {"ct-soft-tissue", {400.0, 40.0}}, {"ct-lung", {1500.0, -600.0}},
-      {"ct-bone", {1800.0, 400.0}}, {"ct-full", {4096.0, 1024.0}}};
-  return m;
-}
-}  // namespace
-
-std::vector<std::string> windowPresetNames() {
-  std::vector<std::string> names;
-  for (const auto& [k, v] : windowPresets()) names.push_back(k);
-  return names;
-}
-
-std::pair<double, double> windowPreset(const std::string& name, const std::string& flag) {
-  auto it = windowPresets().find(name);
-  if (it != windowPresets().end()) return it->second;
-  std::string known;
-  for (const auto& n : windowPresetNames()) known += (known.empty() ? "" : ", ") + n;
-  throw SettingsError(concat(flag, ": unknown window preset '", name, "' (known: ", known, ")"));
 }
 
 }  // namespace slitview

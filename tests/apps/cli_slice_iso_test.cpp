@@ -58,8 +58,9 @@ TEST(CliSlice, PngOfTheCtHeadIsLabelledAndWindowed) {
   ASSERT_EQ(r.exitCode, 0) << r.err;
   auto j = readJson(fs::path(out.string() + ".json"));
   ASSERT_TRUE(j["labels"].is_object()) << j.dump();
-  EXPECT_EQ(j["window"]["low"], 400.0 - 900.0);
-  EXPECT_EQ(j["window"]["high"], 400.0 + 900.0);
+  // ct-bone: W 2000, L 500 (the section planes' preset, Surfaces.h).
+  EXPECT_EQ(j["window"]["low"], 500.0 - 1000.0);
+  EXPECT_EQ(j["window"]["high"], 500.0 + 1000.0);
   slitview::ImageRGBA img = slitview::readImage(out);
   EXPECT_EQ(img.width, j["size"][0].get<int>());
 }

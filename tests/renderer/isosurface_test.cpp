@@ -1,5 +1,5 @@
 // Isosurface extraction (Isosurface.h, marching tetrahedra) and the mesh
-// writers (MeshWriter.h): a sphere's mesh lies on the analytic sphere, is
+// files (saveMesh / loadMesh, Surfaces.h): a sphere's mesh lies on the analytic sphere, is
 // closed and outward-oriented, with area and volume close to 4 pi R^2 and
 // 4/3 pi R^3; a volume that fills its box is capped at the border (closed
 // form for the caps' planes); the files hold what was extracted.
@@ -14,7 +14,7 @@
 #include "TestSupport.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Isosurface.h"
-#include "slitview/renderer/MeshWriter.h"
+#include "slitview/renderer/Surfaces.h"
 
 using namespace slitview;
 
@@ -42,8 +42,8 @@ TEST(Isosurface, SphereLiesOnTheAnalyticSphereClosedWithAreaAndVolume) {
   const double R = 15.0, h = 1.0;
   const glm::dvec3 c(24.3, 23.8, 24.1);
   Volume v = sphereVolume(48, h, c, R);
-  TriangleMesh m = extractIsosurface(v, 0.0);
-  ASSERT_GT(m.triangleCount(), 1000u);
+  Mesh m = extractIsosurface(v, 0.0);
+  ASSERT_GT(m.triangles.size(), 1000u);
   EXPECT_TRUE(meshIsClosedAndOriented(m));
   // The field is the signed distance, so a vertex's distance from the
   // sphere is the field's value there: the error of linear interpolation
@@ -53,8 +53,8 @@ TEST(Isosurface, SphereLiesOnTheAnalyticSphereClosedWithAreaAndVolume) {
   const double L = std::sqrt(3.0) * h;
   const double bound = L * L / (8.0 * (R - L));
   double maxRadial = 0.0, minNormalDot = 1.0;
-  for (std::size_t i = 0; i < m.positions.size(); ++i) {
-    glm::dvec3 d = m.positions[i] - c;
+  for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+    glm::dvec3 d = m.vertices[i] - c;
     maxRadial = std::max(maxRadial, std::abs(glm::length(d) - R));
     minNormalDot = std::min(minNormalDot, glm::dot(m.normals[i], glm::normalize(d)));
   }
@@ -65,7 +65,7 @@ TEST(Isosurface, SphereLiesOnTheAnalyticSphereClosedWithAreaAndVolume) {
   EXPECT_NEAR(area / (4 * pi * R * R), 1.0, 0.01) << area;
   EXPECT_NEAR(volume / (4.0 / 3.0 * pi * R * R * R), 1.0, 0.01) << volume;
   // Euler characteristic of a sphere: V - E + F = 2 (E = 3F / 2 when closed).
-  long long V = static_cast<long long>(m.positions.size()), F = static_cast<long long>(m.triangleCount());
+  long long V = static_cast<long long>(m.vertices.size()), F = static_cast<long long>(m.triangles.size());
   EXPECT_EQ(V - 3 * F / 2 + F, 2);
   std::printf("sphere R=%g h=%g: %lld vertices, %lld triangles, max |r-R| %.4g mm (bound %.4g), area %.6g "
               "(4 pi R^2 %.6g), volume %.6g (4/3 pi R^3 %.6g)\n",
@@ -80,10 +80,10 @@ TEST(Isosurface, AVolumeFillingItsBoxIsCappedAtTheBorder) {
   v.spacingMm = {1.0, 2.0, 3.0};
   v.values.assign(v.voxelCount(), 1.0f);
   v.updateRange();
-  TriangleMesh m = extractIsosurface(v, 0.5);
+  Mesh m = extractIsosurface(v, 0.5);
   EXPECT_TRUE(meshIsClosedAndOriented(m));
   glm::dvec3 lo = v.spacingMm / 3.0, hi = v.extentMm() - v.spacingMm / 3.0;
-  for (const auto& p : m.positions) {
+  for (const auto& p : m.vertices) {
     bool onCap = false;
     for (int a = 0; a < 3; ++a) {
       ASSERT_GE(p[a], lo[a] - 1e-12);
@@ -112,9 +112,9 @@ TEST(Isosurface, TwoSeparateBallsGiveTwoClosedComponents) {
         v.values[v.index(x, y, z)] = static_cast<float>(6.0 - d);
       }
   v.updateRange();
-  TriangleMesh m = extractIsosurface(v, 0.0);
+  Mesh m = extractIsosurface(v, 0.0);
   EXPECT_TRUE(meshIsClosedAndOriented(m));
-  long long V = static_cast<long long>(m.positions.size()), F = static_cast<long long>(m.triangleCount());
+  long long V = static_cast<long long>(m.vertices.size()), F = static_cast<long long>(m.triangles.size());
   EXPECT_EQ(V - F / 2, 4);  // two spheres: Euler characteristic 4
   const double pi = std::acos(-1.0);
   EXPECT_NEAR(meshVolume(m) / (2 * 4.0 / 3.0 * pi * 216.0), 1.0, 0.02);
@@ -125,54 +125,22 @@ TEST(Isosurface, RefusesANonFiniteValue) {
   EXPECT_THROW(extractIsosurface(v, NAN), SettingsError);
 }
 
-TEST(MeshWriter, ObjPlyStlHoldTheMesh) {
-  Volume v = sphereVolume(16, 1.0, glm::dvec3(8.0), 5.0);
-  TriangleMesh m = extractIsosurface(v, 0.0);
-  auto dir = test::outputDir("mesh_writer");
-  writeMesh(dir / "s.obj", m);
-  writeMesh(dir / "s.ply", m);
-  writeMesh(dir / "s.stl", m);
-  {
-    std::ifstream f(dir / "s.obj");
-    std::string line;
-    std::size_t nv = 0, nn = 0, nf = 0;
-    bool firstOk = false;
-    while (std::getline(f, line)) {
-      if (line.rfind("v ", 0) == 0) {
-        if (nv == 0) {
-          std::istringstream s(line.substr(2));
-          glm::dvec3 p;
-          s >> p.x >> p.y >> p.z;
-          firstOk = glm::length(p - m.positions[0]) < 1e-6;
-        }
-        ++nv;
-      } else if (line.rfind("vn ", 0) == 0) {
-        ++nn;
-      } else if (line.rfind("f ", 0) == 0) {
-        ++nf;
-      }
-    }
-    EXPECT_EQ(nv, m.positions.size());
-    EXPECT_EQ(nn, m.positions.size());
-    EXPECT_EQ(nf, m.triangleCount());
-    EXPECT_TRUE(firstOk);
+TEST(Isosurface, SavedMeshesReadBackOnTheSphere) {
+  // Through Assimp (Surfaces.h saveMesh / loadMesh), as render --mesh reads them.
+  const double R = 5.0;
+  const glm::dvec3 c(8.0);
+  Volume v = sphereVolume(16, 1.0, c, R);
+  Mesh m = extractIsosurface(v, 0.0);
+  auto dir = test::outputDir("isosurface_files");
+  const double pi = std::acos(-1.0);
+  for (const char* name : {"s.obj", "s.ply", "s.stl"}) {
+    saveMesh(dir / name, m);
+    Mesh back = loadMesh(dir / name);
+    EXPECT_EQ(back.triangles.size(), m.triangles.size()) << name;
+    double maxRadial = 0.0;
+    for (const auto& p : back.vertices) maxRadial = std::max(maxRadial, std::abs(glm::length(p - c) - R));
+    EXPECT_LT(maxRadial, 0.15) << name;  // R = 5 at 1 mm: L^2 / (8 (R - L)) = 0.115
+    EXPECT_NEAR(meshArea(back), meshArea(m), 1e-3 * meshArea(m)) << name;
+    EXPECT_NEAR(meshVolume(back) / (4.0 / 3.0 * pi * R * R * R), 1.0, 0.05) << name;
   }
-  {
-    auto bytes = test::readBytes(dir / "s.stl");
-    ASSERT_EQ(bytes.size(), 84 + 50 * m.triangleCount());
-    std::uint32_t count;
-    std::memcpy(&count, bytes.data() + 80, 4);
-    EXPECT_EQ(count, m.triangleCount());
-  }
-  {
-    auto bytes = test::readBytes(dir / "s.ply");
-    std::string text(bytes.begin(), bytes.end());
-    auto end = text.find("end_header\n");
-    ASSERT_NE(end, std::string::npos);
-    EXPECT_NE(text.find("element vertex " + std::to_string(m.positions.size())), std::string::npos);
-    EXPECT_NE(text.find("element face " + std::to_string(m.triangleCount())), std::string::npos);
-    EXPECT_EQ(bytes.size(), end + 11 + 24 * m.positions.size() + 13 * m.triangleCount());
-  }
-  EXPECT_THROW(writeMesh(dir / "s.xyz", m), SettingsError);
-  EXPECT_THROW(writeMesh("/proc/no/such/s.obj", m), InputError);
 }

@@ -224,17 +224,3 @@ TEST(Reslice, OrientationLabelsFollowTheDirectionCosines) {
   EXPECT_FALSE(orientationLabel(v, {1, 0, 0}).has_value());
   EXPECT_FALSE(orientationLabel(makeSheppLogan(8), {1, 0, 0}).has_value());
 }
-
-TEST(Reslice, WindowPresets) {
-  auto [w, l] = windowPreset("ct-bone", "--window-preset");
-  EXPECT_EQ(w, 1800.0);
-  EXPECT_EQ(l, 400.0);
-  try {
-    windowPreset("ct-nothing", "--window-preset");
-    FAIL();
-  } catch (const SettingsError& e) {
-    std::string m = e.what();
-    EXPECT_NE(m.find("--window-preset"), std::string::npos);
-    EXPECT_NE(m.find("ct-lung"), std::string::npos);
-  }
-}

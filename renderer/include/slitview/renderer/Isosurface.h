@@ -1,5 +1,5 @@
 // Isosurface extraction by marching tetrahedra (`slitview isosurface`,
-// docs/isosurface.md).
+// docs/isosurface.md), into the scene's Mesh type (Surfaces.h).
 //
 // The grid: the voxel centres, plus one layer of padding on every side at
 // the faces of the volume box (x = 0 and x = nx sx, and so on) whose value
@@ -21,33 +21,23 @@
 // normals instead.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <glm/glm.hpp>
 
+#include "slitview/renderer/Surfaces.h"
 #include "slitview/renderer/Volume.h"
 
 namespace slitview {
 
-// An indexed triangle mesh (counter-clockwise = outward).
-struct TriangleMesh {
-  std::vector<glm::dvec3> positions;
-  std::vector<glm::dvec3> normals;   // one per position, unit
-  std::vector<std::uint32_t> indices;  // three per triangle
-  std::size_t triangleCount() const { return indices.size() / 3; }
-};
-
 // The surface {value = isoValue} in the volume's own mm frame (Volume.h).
 // Throws SettingsError when isoValue is not finite.
-TriangleMesh extractIsosurface(const Volume& volume, double isoValue);
+Mesh extractIsosurface(const Volume& volume, double isoValue);
 
 // Mesh measures (for tests and reports).
-double meshArea(const TriangleMesh& mesh);
+double meshArea(const Mesh& mesh);
 // Signed volume (divergence theorem): positive for an outward-oriented closed mesh.
-double meshVolume(const TriangleMesh& mesh);
+double meshVolume(const Mesh& mesh);
 // Whether every undirected edge belongs to exactly two triangles and every
 // directed edge to at most one (closed and consistently oriented).
-bool meshIsClosedAndOriented(const TriangleMesh& mesh);
+bool meshIsClosedAndOriented(const Mesh& mesh);
 
 }  // namespace slitview

@@ -88,11 +88,4 @@ std::optional<std::string> orientationLabel(const Volume& volume, const glm::dve
 // phantoms (no patient orientation) and any other frame.
 std::optional<std::array<char, 3>> patientAxisLetters(const Volume& volume);
 
-// Display windows for CT (width, level in HU), by name: ct-brain (80, 40),
-// ct-soft-tissue (400, 40), ct-lung (1500, -600), ct-bone (1800, 400),
-// ct-full (4096, 1024 - 1024 HU .. 3072 HU). Throws SettingsError naming
-// `flag` and listing the names for an unknown one.
-std::pair<double, double> windowPreset(const std::string& name, const std::string& flag);
-std::vector<std::string> windowPresetNames();
-
 }  // namespace slitview
