@@ -110,6 +110,16 @@ int main(int argc, char** argv) {
       std::string(R"({"normalized": true, "points": [{"value": 0, "color": [0,0,0], "opacity": 0},)"
                   R"( {"value": 1, "color": [1,1,1], "opacity": 0.5}]})"));
   for (const auto& n : multiview::presetNames()) put("display", n + ".json", multiview::displayGeometryJson(multiview::preset(n)));
+  put("scene", "one.json", R"({"volumes": [{"file": "phantom:shepp-logan:32", "tf": "phantom-steps"}]})");
+  put("scene", "two.json",
+      std::string(R"({"volumes": [{"file": "a.nii.gz", "tf": "ct-bone", "orient": "patient"},)"
+                  R"( {"file": "b.nrrd", "tf": {"points": [{"value": 0, "rgba": [1, 0, 0, 0.1]}]}, "orient": "volume",)"
+                  R"( "transform": {"translate_mm": [10, 0, -5], "rotate_deg": [0, 30, 0], "scale": [1, 2, 1]}}],)"
+                  R"( "lights": [{"direction": [0.3, 0.5, 1]}],)"
+                  R"( "camera": {"azimuth_deg": 20, "elevation_deg": 5, "distance_mm": 600, "fov_deg": 30, "size": [64, 48]}})"));
+  put("scene", "matrix.json",
+      std::string(R"({"volumes": [{"file": "default", "tf": "ct-skin-bone", "transform": {"matrix":)"
+                  R"( [[1, 0, 0, 5], [0, 0, -1, 0], [0, 1, 0, 2], [0, 0, 0, 1]]}}], "display": "default"})"));
 
   for (const char* q : {"quilt_qs8x6a0.75.png", "Nixie_qs5x9a0.5625.jpg", "a_qs1x1a1.png", "x_qs4x4a1.7778_qs2x2a1.png",
                         "render_qs10x10a1.33.exr"})
