@@ -47,6 +47,32 @@ LoadedScene loadScene(const std::string& file) {
     v.placement = d.transform * sceneForVolume(*v.volume, d.orient).volumeToWorld;
     s.volumes.push_back(std::move(v));
   }
+  // Sections (the window resolved against the first volume's range where it is grey) and meshes.
+  for (std::size_t i = 0; i < s.description.sections.size(); ++i) {
+    const SceneSectionDescription& d = s.description.sections[i];
+    SectionPlane p;
+    p.point = d.pointMm;
+    p.normal = glm::normalize(d.normal);
+    if (d.window) p.window = SectionWindow{d.window->first, d.window->second};
+    else p.window = sectionWindowPreset(d.windowPreset, concat(where, ": sections[", i, "].window"));
+    s.surfaces.sections.push_back(p);
+  }
+  s.surfaces.sectionCutaway = s.description.sectionCutaway;
+  for (std::size_t i = 0; i < s.description.meshes.size(); ++i) {
+    const SceneMeshDescription& d = s.description.meshes[i];
+    MeshSurface m;
+    m.name = resolveScenePath(d.file, file);
+    try {
+      m.mesh = std::make_shared<const Mesh>(loadMesh(m.name));
+    } catch (const InputError& e) {
+      throw InputError(concat(where, ": meshes[", i, "].file: ", e.what()));
+    }
+    if (!(std::abs(glm::determinant(glm::dmat3(d.transform))) > 1e-300))
+      throw InputError(concat(where, ": meshes[", i, "].transform: is singular"));
+    m.meshToWorld = d.transform;
+    if (d.colour) m.colour = *d.colour;
+    s.surfaces.meshes.push_back(m);
+  }
   if (s.description.display) {
     const auto names = multiview::presetNames();
     s.display = std::find(names.begin(), names.end(), *s.description.display) != names.end()
@@ -61,7 +87,24 @@ Scene composeScene(const LoadedScene& s, const glm::dmat4& firstVolumeToWorld) {
   Scene scene{firstVolumeToWorld, {}};
   for (std::size_t i = 1; i < s.volumes.size(); ++i)
     scene.moreVolumes.push_back(SceneVolume{s.volumes[i].volume, s.volumes[i].tf, w * s.volumes[i].placement});
+  const glm::dmat3 normalMap = glm::transpose(glm::inverse(glm::dmat3(w)));
+  for (SectionPlane p : s.surfaces.sections) {
+    p.point = glm::dvec3(w * glm::dvec4(p.point, 1.0));
+    p.normal = glm::normalize(normalMap * p.normal);
+    scene.surfaces.sections.push_back(p);
+  }
+  for (MeshSurface m : s.surfaces.meshes) {
+    m.meshToWorld = w * m.meshToWorld;
+    scene.surfaces.meshes.push_back(m);
+  }
+  scene.surfaces.sectionCutaway = s.surfaces.sectionCutaway;
   return scene;
+}
+
+void addSurfaces(Surfaces& into, const Surfaces& more) {
+  into.sections.insert(into.sections.end(), more.sections.begin(), more.sections.end());
+  into.meshes.insert(into.meshes.end(), more.meshes.begin(), more.meshes.end());
+  into.sectionCutaway = into.sectionCutaway || more.sectionCutaway;
 }
 
 double sceneRadius(const LoadedScene& s, const Scene& scene) {

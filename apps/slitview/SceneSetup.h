@@ -27,6 +27,8 @@ struct LoadedScene {
   SceneDescription description;
   std::vector<LoadedSceneVolume> volumes;
   std::optional<std::string> display;  // preset name or resolved file
+  // The file's sections and meshes (loaded), in the scene frame.
+  Surfaces surfaces;
 };
 
 // Loads every volume and transfer function; InputError naming the scene
@@ -34,8 +36,12 @@ struct LoadedScene {
 LoadedScene loadScene(const std::string& file);
 
 // The scene: volume i at W * placement_i, where W maps the scene frame to
-// the world such that the first volume lands at firstVolumeToWorld.
+// the world such that the first volume lands at firstVolumeToWorld; the
+// file's sections and meshes mapped by W too.
 Scene composeScene(const LoadedScene& s, const glm::dmat4& firstVolumeToWorld);
+
+// Adds `more` (the command line's --section / --mesh) to `into`.
+void addSurfaces(Surfaces& into, const Surfaces& more);
 
 // The radius about the world origin that holds every volume box of the scene.
 double sceneRadius(const LoadedScene& s, const Scene& scene);

@@ -1,6 +1,7 @@
 // Scene files (SceneDescription.h).
 #include "slitview/renderer/SceneDescription.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Surfaces.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace slitview {
@@ -102,11 +104,7 @@ SceneDescription parseSceneDescription(const std::string& input, const std::stri
     throw InputError(concat(c.where, ": not valid JSON: ", printableText(e.what())));
   }
   if (!j.is_object()) c.fail("(top level)", "expected an object with volumes");
-  for (const char* k : {"meshes", "sections"})
-    if (j.contains(k))
-      c.fail(k, "not supported in scene files yet (meshes and sections are not part of this build; the volumes, "
-                "lights, camera and display are)");
-  onlyKeys(c, j, "", {"volumes", "lights", "camera", "display"});
+  onlyKeys(c, j, "", {"volumes", "lights", "camera", "display", "sections", "section_cutaway", "meshes"});
   SceneDescription d;
   if (!j.contains("volumes")) c.fail("volumes", "missing (at least one volume)");
   const json& vols = j["volumes"];
@@ -167,6 +165,66 @@ SceneDescription parseSceneDescription(const std::string& input, const std::stri
     }
   }
   if (j.contains("display")) d.display = text(c, j["display"], "display");
+  if (j.contains("sections")) {
+    const json& ss = j["sections"];
+    if (!ss.is_array()) c.fail("sections", "expected an array of section planes");
+    if (ss.size() > 64) c.fail("sections", concat(ss.size(), " sections: at most 64"));
+    const auto presets = sectionWindowPresetNames();
+    for (std::size_t i = 0; i < ss.size(); ++i) {
+      const std::string f = concat("sections[", i, "]");
+      if (!ss[i].is_object()) c.fail(f, "expected an object with point_mm and normal");
+      onlyKeys(c, ss[i], f, {"point_mm", "normal", "window"});
+      SceneSectionDescription sd;
+      if (!ss[i].contains("point_mm")) c.fail(f + ".point_mm", "missing");
+      if (!ss[i].contains("normal")) c.fail(f + ".normal", "missing");
+      sd.pointMm = vec3(c, ss[i]["point_mm"], f + ".point_mm");
+      sd.normal = vec3(c, ss[i]["normal"], f + ".normal");
+      if (!(glm::length(sd.normal) > 0.0)) c.fail(f + ".normal", "must not be zero");
+      if (ss[i].contains("window")) {
+        const json& w = ss[i]["window"];
+        if (w.is_array()) {
+          if (w.size() != 2) c.fail(f + ".window", "expected [width, level] or a preset name");
+          double width = number(c, w[0], f + ".window[0]"), level = number(c, w[1], f + ".window[1]");
+          if (!(width > 0.0)) c.fail(f + ".window[0]", "the width must be > 0");
+          sd.window = std::make_pair(width, level);
+        } else {
+          sd.windowPreset = text(c, w, f + ".window");
+          if (std::find(presets.begin(), presets.end(), sd.windowPreset) == presets.end()) {
+            std::string known;
+            for (const auto& n : presets) known += (known.empty() ? "" : ", ") + n;
+            c.fail(f + ".window", concat("unknown preset (known: ", known, ", or [width, level])"));
+          }
+        }
+      }
+      d.sections.push_back(sd);
+    }
+  }
+  if (j.contains("section_cutaway")) {
+    if (!j["section_cutaway"].is_boolean()) c.fail("section_cutaway", "expected true or false");
+    d.sectionCutaway = j["section_cutaway"].get<bool>();
+    if (d.sectionCutaway && d.sections.empty()) c.fail("section_cutaway", "has no effect without sections");
+  }
+  if (j.contains("meshes")) {
+    const json& ms = j["meshes"];
+    if (!ms.is_array()) c.fail("meshes", "expected an array of meshes");
+    if (ms.size() > 64) c.fail("meshes", concat(ms.size(), " meshes: at most 64"));
+    for (std::size_t i = 0; i < ms.size(); ++i) {
+      const std::string f = concat("meshes[", i, "]");
+      if (!ms[i].is_object()) c.fail(f, "expected an object with file");
+      onlyKeys(c, ms[i], f, {"file", "transform", "colour"});
+      SceneMeshDescription md;
+      if (!ms[i].contains("file")) c.fail(f + ".file", "missing");
+      md.file = text(c, ms[i]["file"], f + ".file");
+      if (ms[i].contains("transform")) md.transform = transformOf(c, ms[i]["transform"], f + ".transform");
+      if (ms[i].contains("colour")) {
+        glm::dvec3 col = vec3(c, ms[i]["colour"], f + ".colour");
+        for (int k = 0; k < 3; ++k)
+          if (!(col[k] >= 0.0 && col[k] <= 1.0)) c.fail(f + ".colour", "components must be in [0, 1]");
+        md.colour = col;
+      }
+      d.meshes.push_back(md);
+    }
+  }
   return d;
 }
 

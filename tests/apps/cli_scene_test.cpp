@@ -78,6 +78,41 @@ TEST(CliScene, TwoVolumesWithTheRayCastersAndADisplay) {
   EXPECT_TRUE(fs::exists(dir / "display" / "frames" / "frame_00.png"));
 }
 
+TEST(CliScene, SectionsAndMeshesOfAOneVolumeSceneEqualTheFlags) {
+  // The scene frame of a volume with orient "volume" is its mm frame moved
+  // by minus half the 200 mm box: a section through (0, 0, 0) of the scene
+  // is --section 100,100,100 of the volume, a mesh moved by -100 mm is
+  // --mesh in the volume's frame.
+  auto dir = slitview::test::outputDir("cli_scene_surfaces");
+  auto mesh = dir / "ball.obj";
+  auto iso = runSlitview({"isosurface", "phantom:shepp-logan:24", "--value", "0.5", "--out", mesh.string()});
+  ASSERT_EQ(iso.exitCode, 0) << iso.err;
+  auto scene = writeScene(dir, "surf.json", R"({"volumes": [{"file": "phantom:shepp-logan:24", "tf": "phantom-steps",
+      "orient": "volume"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 1, 1]}],
+      "meshes": [{"file": "ball.obj", "transform": {"translate_mm": [-100, -100, -100], "scale": 0.5},
+                  "colour": [0.2, 0.8, 0.4]}], "camera": {"size": [40, 32], "azimuth_deg": 30}})");
+  auto a = runSlitview({"render", "--scene", scene.string(), "--method", "cpu", "--out", (dir / "a").string()});
+  ASSERT_EQ(a.exitCode, 0) << a.err;
+  auto b = runSlitview({"render", "phantom:shepp-logan:24", "--tf", "phantom-steps", "--orient", "volume", "--size",
+                        "40x32", "--azimuth", "30", "--method", "cpu", "--section", "100,100,100,0,1,1", "--mesh",
+                        mesh.string(), "--mesh-transform", "scale:0.5", "--mesh-colour", "0.2,0.8,0.4", "--out",
+                        (dir / "b").string()});
+  ASSERT_EQ(b.exitCode, 0) << b.err;
+  auto ia = slitview::readImage(dir / "a" / "render.png"), ib = slitview::readImage(dir / "b" / "render.png");
+  EXPECT_EQ(ia.pixels, ib.pixels);
+  // Several volumes with sections are refused (not yet), naming the file and field.
+  auto two = writeScene(dir, "two.json", R"({"volumes": [{"file": "phantom:shepp-logan:16", "tf": "phantom-steps"},
+      {"file": "phantom:shepp-logan:16", "tf": "grey-ramp"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 1]}]})");
+  auto r = runSlitview({"render", "--scene", two.string(), "--method", "cpu", "--out", (dir / "c").string()});
+  EXPECT_EQ(r.exitCode, 3) << r.err;
+  EXPECT_TRUE(contains(r.err, "sections")) << r.err;
+  auto bad = writeScene(dir, "badmesh.json", R"({"volumes": [{"file": "phantom:shepp-logan:16", "tf": "phantom-steps"}],
+      "meshes": [{"file": "no-such.obj"}]})");
+  r = runSlitview({"render", "--scene", bad.string(), "--method", "cpu", "--out", (dir / "d").string()});
+  EXPECT_EQ(r.exitCode, 3) << r.err;
+  EXPECT_TRUE(contains(r.err, "meshes[0].file")) << r.err;
+}
+
 TEST(CliScene, Refusals) {
   auto dir = slitview::test::outputDir("cli_scene_refusals");
   auto one = writeScene(dir, "one.json", kOne);

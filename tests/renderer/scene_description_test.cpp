@@ -47,6 +47,30 @@ TEST(SceneDescription, ParsesVolumesLightCameraDisplay) {
   EXPECT_EQ(resolveScenePath("phantom:shepp-logan:8", "/x/s.json"), "phantom:shepp-logan:8");
 }
 
+TEST(SceneDescription, ParsesSectionsAndMeshes) {
+  SceneDescription d = parseSceneDescription(R"({
+    "volumes": [{"file": "a.nii", "tf": "ct-bone"}],
+    "sections": [{"point_mm": [1, 2, 3], "normal": [0, 0, 2]},
+                 {"point_mm": [0, 0, 0], "normal": [1, 0, 0], "window": "ct-lung"},
+                 {"point_mm": [0, 0, 0], "normal": [0, 1, 0], "window": [400, 40]}],
+    "section_cutaway": true,
+    "meshes": [{"file": "skull.ply", "transform": {"translate_mm": [0, 5, 0]}, "colour": [0.5, 0.25, 1]},
+               {"file": "b.stl"}]
+  })", "s.json");
+  ASSERT_EQ(d.sections.size(), 3u);
+  EXPECT_EQ(d.sections[0].pointMm, glm::dvec3(1, 2, 3));
+  EXPECT_EQ(d.sections[0].normal, glm::dvec3(0, 0, 2));
+  EXPECT_EQ(d.sections[0].windowPreset, "grey");
+  EXPECT_EQ(d.sections[1].windowPreset, "ct-lung");
+  EXPECT_EQ(*d.sections[2].window, std::make_pair(400.0, 40.0));
+  EXPECT_TRUE(d.sectionCutaway);
+  ASSERT_EQ(d.meshes.size(), 2u);
+  EXPECT_EQ(d.meshes[0].file, "skull.ply");
+  EXPECT_EQ(glm::dvec3(d.meshes[0].transform[3]), glm::dvec3(0, 5, 0));
+  EXPECT_EQ(*d.meshes[0].colour, glm::dvec3(0.5, 0.25, 1));
+  EXPECT_FALSE(d.meshes[1].colour.has_value());
+}
+
 TEST(SceneDescription, RotationOrderIsXThenYThenZ) {
   SceneDescription d = parseSceneDescription(
       R"({"volumes": [{"file": "a", "tf": "b", "transform": {"rotate_deg": [90, 90, 0]}}]})", "s.json");
@@ -106,8 +130,24 @@ TEST(SceneDescription, MalformedFilesAreRefusedNamingFileAndField) {
       {R"({"volumes": [{"file": "a", "tf": "x"}], "camera": {"size": [10.5, 10]}})", "camera.size"},
       {R"({"volumes": [{"file": "a", "tf": "x"}], "camera": {"zoom": 2}})", "camera.zoom"},
       {R"({"volumes": [{"file": "a", "tf": "x"}], "display": 3})", "display"},
-      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": []})", "meshes"},
-      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": []})", "sections"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": {}})", "meshes"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": [{"colour": [1, 1, 1]}]})", "meshes[0].file"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": [{"file": "m.obj", "colour": [2, 1, 1]}]})",
+       "meshes[0].colour"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": [{"file": "m.obj", "transform": {"scale": -1}}]})",
+       "meshes[0].transform.scale"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "meshes": [{"file": "m.obj", "shiny": true}]})", "meshes[0].shiny"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": 1})", "sections"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": [{"normal": [0, 0, 1]}]})", "sections[0].point_mm"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": [{"point_mm": [0, 0, 0]}]})", "sections[0].normal"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 0]}]})",
+       "sections[0].normal"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 1],
+           "window": "ct-nothing"}]})", "sections[0].window"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 1],
+           "window": [0, 40]}]})", "sections[0].window[0]"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "section_cutaway": 1})", "section_cutaway"},
+      {R"({"volumes": [{"file": "a", "tf": "x"}], "section_cutaway": true})", "section_cutaway"},
       {R"({"volumes": [{"file": "a", "tf": "x"}], "title": "x"})", "title"},
   };
   for (const Case& c : cases) {

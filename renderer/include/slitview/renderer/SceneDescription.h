@@ -14,16 +14,21 @@
 //     "lights": [ { "direction": [0.3, 0.5, 1] } ], // optional, at most one (the shading model has one)
 //     "camera": { "azimuth_deg": 0, "elevation_deg": 0, "distance_mm": 0, "fov_deg": 30,
 //                 "size": [512, 512] },             // optional, the orbit view
-//     "display": "default"                          // optional: a display preset or JSON file: render its views
+//     "display": "default",                         // optional: a display preset or JSON file: render its views
+//     "sections": [ { "point_mm": [0, 0, 0], "normal": [0, 0, 1],
+//                     "window": "ct-bone" } ],      // or [W, L]; default grey (the volume's range)
+//     "section_cutaway": false,
+//     "meshes": [ { "file": "skull.ply", "transform": { ... }, "colour": [0.85, 0.75, 0.3] } ]
 //   }
 //
 // A volume's placement: the volume box centred and turned by "orient" (as
 // render does for one volume), then scaled, then rotated about x, y, z (in
-// that order), then translated: world = T R_z R_y R_x S O. The first
-// volume's placement is the scene's frame: with a display, the display fit
-// of the first volume maps that frame to the display. "meshes" and
-// "sections" are refused (not yet supported: the mesh and section
-// renderers are not part of this build). Every other key is refused too.
+// that order), then translated: world = T R_z R_y R_x S O. That is the
+// scene frame (the orbit view's world); with a display, the display fit of
+// the first volume maps the scene frame to the display. Sections (Surfaces.h
+// SectionPlane: the first volume's values on the plane) and meshes (placed
+// by their transform, same schema as the volumes') are in the scene frame
+// too. Every other key is refused.
 // Errors: InputError "WHERE: FIELD: what is wrong" (WHERE the file name).
 #pragma once
 
@@ -50,11 +55,27 @@ struct SceneCameraDescription {
   std::optional<std::pair<int, int>> size;
 };
 
+struct SceneMeshDescription {
+  std::string file;  // as written (resolve with resolveScenePath)
+  glm::dmat4 transform{1.0};
+  std::optional<glm::dvec3> colour;
+};
+
+struct SceneSectionDescription {
+  glm::dvec3 pointMm{0.0};
+  glm::dvec3 normal{0.0, 0.0, 1.0};
+  std::string windowPreset = "grey";        // a section window preset (Surfaces.h) ...
+  std::optional<std::pair<double, double>> window;  // ... or width, level
+};
+
 struct SceneDescription {
   std::vector<SceneVolumeDescription> volumes;
   std::optional<glm::dvec3> lightDirection;
   SceneCameraDescription camera;
   std::optional<std::string> display;  // preset or file, as written
+  std::vector<SceneSectionDescription> sections;
+  bool sectionCutaway = false;
+  std::vector<SceneMeshDescription> meshes;
 };
 
 SceneDescription parseSceneDescription(const std::string& text, const std::string& where);
