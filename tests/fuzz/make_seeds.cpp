@@ -117,6 +117,11 @@ int main(int argc, char** argv) {
                   R"( "transform": {"translate_mm": [10, 0, -5], "rotate_deg": [0, 30, 0], "scale": [1, 2, 1]}}],)"
                   R"( "lights": [{"direction": [0.3, 0.5, 1]}],)"
                   R"( "camera": {"azimuth_deg": 20, "elevation_deg": 5, "distance_mm": 600, "fov_deg": 30, "size": [64, 48]}})"));
+  put("scene", "surfaces.json",
+      std::string(R"({"volumes": [{"file": "v.nrrd", "tf": "grey-ramp"}],)"
+                  R"( "sections": [{"point_mm": [0, 0, 0], "normal": [0, 1, 1], "window": [400, 40]},)"
+                  R"( {"point_mm": [1, 2, 3], "normal": [1, 0, 0], "window": "ct-bone"}], "section_cutaway": true,)"
+                  R"( "meshes": [{"file": "m.ply", "transform": {"scale": 2}, "colour": [0.5, 0.5, 1]}]})"));
   put("scene", "matrix.json",
       std::string(R"({"volumes": [{"file": "default", "tf": "ct-skin-bone", "transform": {"matrix":)"
                   R"( [[1, 0, 0, 5], [0, 0, -1, 0], [0, 1, 0, 2], [0, 0, 0, 1]]}}], "display": "default"})"));
