@@ -247,6 +247,12 @@ ChosenRenderer createRendererFor(const RenderArgs& a) {
   if (!(std::isfinite(a.memoryLimitMiB) && a.memoryLimitMiB > 0))
     throw SettingsError(concat("--memory-limit: ", a.memoryLimitMiB, " MiB must be positive"));
   setThreadCount(a.threads == RenderArgs::kAllCores ? 0 : a.threads);
+  // GL methods: on llvmpipe (the software GL) the fragments are computed by
+  // Mesa's own rasterizer threads, which it sizes from LP_NUM_THREADS when
+  // the first context is made (before contextFor below), so --threads bounds
+  // them too. A hardware GL ignores the variable: there --threads bounds the
+  // CPU-side work only (volume preparation, pre-integration tables).
+  if (a.threads != RenderArgs::kAllCores) ::setenv("LP_NUM_THREADS", std::to_string(a.threads).c_str(), 1);
   setRenderMemoryLimitBytes(static_cast<std::size_t>(a.memoryLimitMiB * 1024.0 * 1024.0));
   ChosenRenderer c;
   if (a.method != "auto") {

@@ -1116,8 +1116,15 @@ Volume readSeriesInProcess(const std::vector<fs::path>& filesOrFolder, const std
     if (f.samples != 1)
       throw InputError(concat(f.path.string(), ": SamplesPerPixel ", f.samples, " (", f.photometric,
                               "): only greyscale images are supported"));
-    if (f.photometric == "PALETTE COLOR")
-      throw InputError(concat(f.path.string(), ": PALETTE COLOR images are not supported"));
+    // Greyscale only: with one sample per pixel that is MONOCHROME1 or
+    // MONOCHROME2 (absent: MONOCHROME2, PS3.3 C.7.6.3.1.2). Anything else
+    // (PALETTE COLOR, or a value no standard defines) is refused here,
+    // before GDCM decodes the pixels: it aborts on an assertion for an
+    // unknown value and wants a palette for PALETTE COLOR (found by
+    // fuzz_dicom).
+    if (!f.photometric.empty() && f.photometric != "MONOCHROME1" && f.photometric != "MONOCHROME2")
+      throw InputError(concat(f.path.string(), ": PhotometricInterpretation '", f.photometric,
+                              "' is not supported (greyscale images only: MONOCHROME1 or MONOCHROME2)"));
   }
 
   struct Slice {

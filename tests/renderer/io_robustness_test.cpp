@@ -522,3 +522,23 @@ TEST(IoRobustness, FuzzRegressionInputs) {
   }
   RecordProperty("inputs", n);
 }
+
+// fuzz_dicom found a file whose PhotometricInterpretation is "PALETTE COL"
+// (a value no standard defines), on which GDCM aborts on an assertion
+// (gdcmPixmapReader.cxx:960) while decoding. The reader refuses it first,
+// naming the field and the value.
+TEST(IoRobustness, UnknownPhotometricInterpretationIsRefusedBeforeDecoding) {
+  const fs::path input = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / "photometric-unknown-value.dcm";
+  if (!fs::exists(input)) GTEST_SKIP() << "fuzz regression input missing: " << input;
+  const fs::path copy = outDir("fuzz_photometric") / "input.dcm";
+  fs::copy_file(input, copy, fs::copy_options::overwrite_existing);
+  try {
+    (void)loadVolume(copy.string());
+    FAIL() << "a DICOM with PhotometricInterpretation 'PALETTE COL' was read";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("input.dcm"), std::string::npos) << m;
+    EXPECT_NE(m.find("PhotometricInterpretation 'PALETTE COL'"), std::string::npos) << m;
+    EXPECT_NE(m.find("MONOCHROME2"), std::string::npos) << m;
+  }
+}
