@@ -38,6 +38,7 @@
 #include <gdcmDicts.h>
 #include <gdcmGlobal.h>
 #include <gdcmImage.h>
+#include <gdcmImageHelper.h>
 #include <gdcmImageReader.h>
 #include <gdcmReader.h>
 #include <gdcmSequenceOfItems.h>
@@ -941,8 +942,59 @@ class GuardedImageReader : public gdcm::ImageReader {
       auto n = nums(ds, frames);
       if (n.size() != 1 || nums(ds, offsets).size() != static_cast<std::size_t>(n[0])) ds.Remove(offsets);
     }
+    // Enhanced multi-frame objects: GDCM's z spacing (ComputeZSpacingFromIPP)
+    // asserts that it finds an ImageOrientationPatient in the first item of
+    // the shared or per-frame functional groups' PlaneOrientationSequence or
+    // at the top level, and reads every frame's PlanePositionSequence
+    // unchecked (found by fuzz_dicom: a mutated SOP class made a plain file
+    // a Segmentation). Refuse such files here, naming what is missing.
+    const gdcm::Tag perFrame(0x5200, 0x9230), sharedGroups(0x5200, 0x9229);
+    const gdcm::Tag planeOrientation(0x0020, 0x9116), planePosition(0x0020, 0x9113), iop(0x0020, 0x0037);
+    if (ds.FindDataElement(perFrame) || ds.FindDataElement(sharedGroups)) {
+      try {
+        auto firstItem = [](const gdcm::DataSet& d, const gdcm::Tag& t) -> const gdcm::DataSet* {
+          if (!d.FindDataElement(t)) return nullptr;
+          gdcm::SmartPointer<gdcm::SequenceOfItems> sq = d.GetDataElement(t).GetValueAsSQ();
+          if (!sq || sq->GetNumberOfItems() == 0) return nullptr;
+          return &sq->GetItem(1).GetNestedDataSet();
+        };
+        auto hasOrientation = [&](const gdcm::Tag& group) {
+          const gdcm::DataSet* g = firstItem(ds, group);
+          const gdcm::DataSet* o = g ? firstItem(*g, planeOrientation) : nullptr;
+          return o && o->FindDataElement(iop);
+        };
+        std::vector<double> cosines(6);
+        if (!hasOrientation(sharedGroups) && !hasOrientation(perFrame) &&
+            !gdcm::ImageHelper::GetDirectionCosinesFromDataSet(ds, cosines)) {
+          refusal_ = "multi-frame image without ImageOrientationPatient (0020,0037) in its shared or per-frame "
+                     "functional groups (PlaneOrientationSequence) or at the top level";
+          return false;
+        }
+        if (ds.FindDataElement(perFrame)) {
+          gdcm::SmartPointer<gdcm::SequenceOfItems> frames = ds.GetDataElement(perFrame).GetValueAsSQ();
+          for (gdcm::SequenceOfItems::SizeType i = 1; frames && i <= frames->GetNumberOfItems(); ++i) {
+            const gdcm::DataSet& item = frames->GetItem(i).GetNestedDataSet();
+            if (item.FindDataElement(planePosition) && !firstItem(item, planePosition)) {
+              refusal_ = concat("PlanePositionSequence (0020,9113) of frame ", i,
+                                " in the per-frame functional groups is empty or not a sequence");
+              return false;
+            }
+          }
+        }
+      } catch (const std::exception&) {
+        refusal_ = "the functional group sequences (5200,9229) / (5200,9230) cannot be read";
+        return false;
+      }
+    }
     return gdcm::ImageReader::ReadImage(ms);
   }
+
+ public:
+  // Why ReadImage refused the file before GDCM decoded it ("" otherwise).
+  const std::string& refusal() const { return refusal_; }
+
+ private:
+  std::string refusal_;
 };
 
 DecodedFile decodeFile(const FileInfo& f) {
@@ -962,6 +1014,7 @@ DecodedFile decodeFile(const FileInfo& f) {
   } catch (const std::exception&) {
     ok = false;
   }
+  if (!ok && !reader.refusal().empty()) throw InputError(concat(what, ": ", reader.refusal()));
   if (!ok) throw InputError(concat(what, ": cannot read the DICOM image (corrupt or truncated file)"));
   const gdcm::DataSet& ds = reader.GetFile().GetDataSet();
   const gdcm::TransferSyntax& ts = reader.GetFile().GetHeader().GetDataSetTransferSyntax();

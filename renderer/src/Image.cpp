@@ -104,8 +104,27 @@ void setImageMemoryLimitBytes(std::size_t bytes) { gImageMemoryLimit.store(bytes
 
 ImageRGBA readImage(const fs::path& file) {
   if (!fs::exists(file)) throw InputError(concat(file.string(), ": no such file"));
-  auto in = OIIO::ImageInput::open(file.string());
-  if (!in) throw InputError(concat(file.string(), ": cannot read image: ", OIIO::geterror()));
+  // The reader of the format the extension names, and only that one: a
+  // file that is not what its name says is refused. (ImageInput::open would
+  // then try every other format on it, RAW camera files included; besides
+  // reading a damaged .png as something else, that costs ~50 ms a file.)
+  // Only a name without a known image extension is identified by content.
+  std::unique_ptr<OIIO::ImageInput> in;
+  const std::string ext = file.extension().string();
+  if (ext.size() > 1) in = OIIO::ImageInput::create(ext.substr(1));  // "png": by format name, no file probing
+  if (in) {
+    OIIO::ImageSpec opened;
+    if (!in->open(file.string(), opened)) {
+      std::string why = in->geterror();
+      if (why.empty()) why = OIIO::geterror();
+      throw InputError(concat(file.string(), ": cannot read image as ", in->format_name(), " (its extension ", ext,
+                              "): ", why.empty() ? "not a valid file of that format" : why));
+    }
+  } else {
+    (void)OIIO::geterror();  // create's "unknown format" text, not this file's problem
+    in = OIIO::ImageInput::open(file.string());
+    if (!in) throw InputError(concat(file.string(), ": cannot read image: ", OIIO::geterror()));
+  }
   const OIIO::ImageSpec& spec = in->spec();
   int w = spec.width, h = spec.height, nc = spec.nchannels;
   if (w <= 0 || h <= 0 || nc <= 0) throw InputError(concat(file.string(), ": image has no pixels"));

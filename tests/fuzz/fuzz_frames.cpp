@@ -16,10 +16,12 @@ std::string gDisplay;  // a small display (16 slits, 4 frames), written once
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   fuzz::limitMemory();
-  // Frames of at most 128K pixels (4 MiB as read): the loader's work per
-  // pixel is the same at any size, and large frames only cost memset time
-  // (50 executions/s at 64 MiB).
-  setImageMemoryLimitBytes(std::size_t(4) << 20);
+  // Frames of at most 8K pixels (256 KiB as read; the display below is
+  // 96 x 72): the loader's work per pixel is the same at any size, and large
+  // frames only cost the time OpenImageIO's PNG reader takes to clear its
+  // buffers (under ASan, fresh pages: 50 executions/s at 64 MiB, ~80/s at
+  // 4 MiB).
+  setImageMemoryLimitBytes(std::size_t(256) << 10);
   const std::string json = R"({"name": "fuzz", "screen_width_mm": 200, "screen_height_mm": 150,
     "screen_width_px": 96, "screen_height_px": 72, "slits": 16, "slit_gap_mm": 0,
     "shutter_distance_mm": 60, "viewing_distance_mm": 400, "regions": 4,

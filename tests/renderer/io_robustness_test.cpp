@@ -542,3 +542,21 @@ TEST(IoRobustness, UnknownPhotometricInterpretationIsRefusedBeforeDecoding) {
     EXPECT_NE(m.find("MONOCHROME2"), std::string::npos) << m;
   }
 }
+
+// fuzz_dicom: a Segmentation (multi-frame, functional groups) in which GDCM
+// finds no ImageOrientationPatient; its z-spacing code asserted on it. The
+// reader refuses it first, naming what is missing.
+TEST(IoRobustness, MultiFrameWithoutOrientationIsRefusedBeforeDecoding) {
+  const fs::path input = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / "enhanced-without-orientation.dcm";
+  if (!fs::exists(input)) GTEST_SKIP() << "fuzz regression input missing: " << input;
+  const fs::path copy = outDir("fuzz_enhanced_orientation") / "input.dcm";
+  fs::copy_file(input, copy, fs::copy_options::overwrite_existing);
+  try {
+    (void)loadVolume(copy.string());
+    FAIL() << "a multi-frame DICOM without orientation was read";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("input.dcm"), std::string::npos) << m;
+    EXPECT_NE(m.find("ImageOrientationPatient (0020,0037)"), std::string::npos) << m;
+  }
+}
