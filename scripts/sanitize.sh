@@ -11,6 +11,8 @@
 #   scripts/sanitize.sh REGEX      the CTest tests matching REGEX
 #   SLITVIEW_SANITIZE_BUILD  build folder (default build-asan)
 #   SLITVIEW_SANITIZE_JOBS   build and test jobs (default nproc)
+# The robustness tests (robustness.*: their own sanitized build and the fuzz
+# runs) are left out: they are sanitizer runs themselves.
 # Leaks inside the system GL stack (Mesa's llvmpipe, LLVM) are not ours and
 # are suppressed (scripts/sanitize.supp); everything else is reported.
 set -euo pipefail
@@ -29,7 +31,7 @@ esac
 
 start=$(date +%s)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSLITVIEW_SANITIZE=ON \
-  -DSLITVIEW_WITH_BENCHMARKS=OFF >/dev/null
+  -DSLITVIEW_WITH_BENCHMARKS=OFF -DSLITVIEW_CI_ROBUSTNESS=OFF >/dev/null
 if [ -n "$regex" ] && [ "${1:-}" = "--subset" ]; then
   # Only the test programs of the subset (and the slitview binary they run).
   while IFS= read -r t; do targets+=(--target "$t"); done < <(

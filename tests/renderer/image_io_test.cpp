@@ -78,3 +78,23 @@ TEST(ImageIo, TheLimitCountsTheFloatImageAndTheDecodedChannels) {
   setImageMemoryLimitBytes(64 * 32 * 32 - 1);
   EXPECT_THROW(readImage(file), InputError);
 }
+
+// An image is read by the reader of the format its extension names: a file
+// that is not what its name says is refused (not identified by content and
+// read as something else), naming the file and the format.
+TEST(ImageIo, AFileThatIsNotWhatItsExtensionSaysIsRefused) {
+  auto dir = test::outputDir("renderer_image_io");
+  const auto exr = dir / "really_an_exr.exr";
+  writeImage(exr, ImageRGBA(8, 4, glm::vec4(0.5f, 0.25f, 1.0f, 1.0f)));
+  const auto png = dir / "really_an_exr.png";
+  std::filesystem::copy_file(exr, png, std::filesystem::copy_options::overwrite_existing);
+  EXPECT_EQ(readImage(exr).width, 8);
+  try {
+    readImage(png);
+    ADD_FAILURE() << "an EXR named .png was read";
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find(png.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("as png"), std::string::npos) << m;
+  }
+}
