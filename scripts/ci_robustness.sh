@@ -7,6 +7,7 @@
 # and each fuzz harness for a few seconds.
 #   scripts/ci_robustness.sh build BUILD
 #   scripts/ci_robustness.sh sanitized BUILD
+#   scripts/ci_robustness.sh suite BUILD      the whole suite under the sanitizers
 #   scripts/ci_robustness.sh fuzz BUILD HARNESS SECONDS
 # Exit 77 (ctest: skipped) with the reason when the tools are missing.
 set -euo pipefail
@@ -75,6 +76,16 @@ case "$what" in
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
     export LSAN_OPTIONS="suppressions=$root/scripts/sanitize.supp:print_suppressions=0"
     ctest --test-dir "$build" --output-on-failure -j"$jobs" --timeout 600 -R "$subset"
+    ;;
+  suite)
+    # The whole test suite under ASan + UBSan in BUILD (after `build`, which
+    # builds only the subset's programs, every target is built here).
+    export ASAN_OPTIONS="detect_leaks=0"
+    cmake --build "$build" -j"$jobs"
+    export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0"
+    export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+    export LSAN_OPTIONS="suppressions=$root/scripts/sanitize.supp:print_suppressions=0"
+    ctest --test-dir "$build" --output-on-failure -j"$jobs" --timeout 900
     ;;
   fuzz)
     harness="${3:?harness}"
