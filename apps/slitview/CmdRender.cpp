@@ -114,19 +114,6 @@ T fromScene(const RenderCmdArgs& a, const char* flag, const std::optional<T>& sc
   return *sceneValue;
 }
 
-// Sections and meshes (--section, --mesh) go with a scene of one volume
-// only (SeveralVolumes.h refuses them with several).
-void refuseSurfacesWithSeveralVolumes(const RenderCmdArgs& a, const LoadedScene& s, const Scene& scene) {
-  if (s.volumes.size() < 2 || scene.surfaces.empty()) return;
-  if (!s.surfaces.empty())
-    throw InputError(concat(a.sceneFile, ": ", s.surfaces.sections.empty() ? "meshes" : "sections",
-                            ": not yet with several volumes (the file has ", s.volumes.size(),
-                            "); a scene of one volume takes sections and meshes"));
-  const char* flag = a.given.count("--section") ? "--section" : "--mesh";
-  throw SettingsError(concat(flag, ": not yet with a scene of several volumes (--scene ", a.sceneFile, " has ",
-                             s.volumes.size(), "); a scene of one volume takes sections and meshes"));
-}
-
 // What render.json says about a scene file: each volume's source, transfer
 // function and volume-to-world matrix.
 nlohmann::json sceneFileJson(const LoadedScene& s, const Scene& scene) {
@@ -203,7 +190,6 @@ int runDisplayRender(const RenderCmdArgs& a, const std::optional<LoadedScene>& l
     scene = displayScene(*volume, a, g, budget);
   }
   addSurfaces(scene.surfaces, surfacesFromArgs(a.surfaces, a.given, scene));
-  if (loaded) refuseSurfacesWithSeveralVolumes(a, *loaded, scene);
   renderer->setVolume(volume);
   renderer->setTransferFunction(tf);
 
@@ -366,7 +352,6 @@ int runRender(const RenderCmdArgs& a) {
     radius = 0.5 * glm::length(volume->extentMm());
   }
   addSurfaces(scene.surfaces, surfacesFromArgs(a.surfaces, a.given, scene));
-  if (loaded) refuseSurfacesWithSeveralVolumes(a, *loaded, scene);
   double distance = distanceMm > 0 ? distanceMm : radius / std::sin(glm::radians(fovDeg) / 2.0) * 1.05;
   double nearMm = std::max(1.0, distance - radius * 1.01), farMm = distance + radius * 1.01;
   MatrixView view(orbitMatrix(glm::dvec3(0.0), azimuthDeg, elevationDeg, distance, fovDeg,

@@ -9,6 +9,7 @@
 #include "RayInterval.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
+#include "slitview/renderer/SurfaceLayer.h"
 
 namespace slitview {
 
@@ -156,18 +157,26 @@ RenderResult SeveralVolumes::render(Renderer& self, const Volume* first,
   if (settings.mode != RenderMode::Composite)
     throw SettingsError(concat("mode: a scene of several volumes is composited (composite mode only), not ",
                                renderModeName(settings.mode)));
-  if (!scene.surfaces.empty())
-    throw SettingsError("sections and meshes: not yet with several volumes (a scene of one volume has them)");
   if (settings.antialias > 0.0) throw SettingsError("antialias: applies to scenes of one volume");
   if (settings.preIntegration.value_or(false)) throw SettingsError("pre-integration: applies to scenes of one volume");
   const int w = view.width(), h = view.height();
   if (w <= 0 || h <= 0) throw SettingsError(concat("view size ", w, "x", h, ": must be positive"));
 
+  // The surfaces (sections, meshes): their first hit per pixel, and the
+  // cut-away sections as clip planes of every volume (SurfaceLayer.h).
+  std::optional<SurfaceLayer> layer;
+  const RenderSettings volumeSet = scene.surfaces.empty() ? settings : volumeSettings(scene.surfaces, settings);
+  if (!scene.surfaces.empty()) {
+    SurfaceTracer tracer(scene.surfaces, *first, Scene{scene.volumeToWorld, {}, scene.surfaces}, settings);
+    layer = surfaceLayer(tracer, view, mask);
+    if (!layer->any) layer.reset();
+  }
+
   // Each volume alone, by the method.
   const std::size_t nv = scene.moreVolumes.size() + 1;
   std::vector<RenderResult> alone(nv);
-  alone[0] = self.render(view, Scene{scene.volumeToWorld, {}, {}}, settings, mask);
-  RenderSettings others = settings;
+  alone[0] = self.render(view, Scene{scene.volumeToWorld, {}, {}}, volumeSet, mask);
+  RenderSettings others = volumeSet;
   others.cropBoxMm.reset();  // the crop box is the first volume's
   cache_.resize(scene.moreVolumes.size());
   for (std::size_t i = 0; i < scene.moreVolumes.size(); ++i) {
@@ -191,7 +200,7 @@ RenderResult SeveralVolumes::render(Renderer& self, const Volume* first,
 
   // The media, for the pixels where volumes overlap.
   MixSetup ms;
-  ms.settings = &settings;
+  ms.settings = &volumeSet;
   double ll = glm::length(settings.lightDirection);
   ms.light = ll > 0.0 ? settings.lightDirection / ll : glm::dvec3(0.0, 0.0, 1.0);
   ms.converged = reference && !settings.referenceFixedStep;
@@ -246,15 +255,27 @@ RenderResult SeveralVolumes::render(Renderer& self, const Volume* first,
           hit.o = glm::dvec3(m.worldToVolume * glm::dvec4(ray.origin, 1.0));
           hit.d = glm::dvec3(m.worldToVolume * glm::dvec4(ray.direction, 0.0));
           double t0 = 0.0, t1 = kInf;
-          if (cutToBoxAndPlanes(m.boxLo, m.boxHi, settings.clipPlanes, hit.o, hit.d, ray, t0, t1)) {
+          if (cutToBoxAndPlanes(m.boxLo, m.boxHi, volumeSet.clipPlanes, hit.o, hit.d, ray, t0, t1)) {
             hit.t0 = t0, hit.t1 = t1;
             hits.push_back(hit);
           }
         }
+        // A surface in front of a volume's exit ends that volume's part of
+        // the ray there: such pixels are integrated here.
+        bool cut = false;
+        if (layer && std::isfinite(layer->tAt(x, y))) {
+          const double end = layer->volumeEndAt(x, y);
+          std::vector<Hit> kept;
+          for (Hit h : hits) {
+            if (h.t1 > end) h.t1 = end, cut = true;
+            if (h.t0 < h.t1) kept.push_back(h);
+          }
+          hits.swap(kept);
+        }
         std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
           return a.t0 < b.t0 || (a.t0 == b.t0 && a.medium < b.medium);
         });
-        bool overlap = false;
+        bool overlap = cut;
         for (std::size_t k = 0; k + 1 < hits.size(); ++k) overlap |= hits[k + 1].t0 < hits[k].t1;
         if (!overlap) {
           // Front to back over each volume's own result.
@@ -309,6 +330,8 @@ RenderResult SeveralVolumes::render(Renderer& self, const Volume* first,
         }
       }
   });
+  // The surfaces behind the volumes, depth merged.
+  if (layer) layer->compositeUnder(result.image, &*result.depth);
   for (const RenderResult& r : alone) result.stats.samples += r.stats.samples;
   for (int y = 0; y < h; ++y) {
     result.stats.samples += rowSamples[y];

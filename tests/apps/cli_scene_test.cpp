@@ -1,6 +1,6 @@
 // `slitview render --scene FILE`: a scene of one volume renders exactly as
 // `render VOLUME` with the same settings; a transform moves it; several
-// volumes render with the ray casters and a display; bad scene files and
+// volumes render with the ray casters, a display, sections and meshes; bad scene files and
 // conflicting options are refused naming the file, field or flag.
 #include <gtest/gtest.h>
 
@@ -100,12 +100,14 @@ TEST(CliScene, SectionsAndMeshesOfAOneVolumeSceneEqualTheFlags) {
   ASSERT_EQ(b.exitCode, 0) << b.err;
   auto ia = slitview::readImage(dir / "a" / "render.png"), ib = slitview::readImage(dir / "b" / "render.png");
   EXPECT_EQ(ia.pixels, ib.pixels);
-  // Several volumes with sections are refused (not yet), naming the file and field.
+  // Several volumes with a section and a mesh.
   auto two = writeScene(dir, "two.json", R"({"volumes": [{"file": "phantom:shepp-logan:16", "tf": "phantom-steps"},
-      {"file": "phantom:shepp-logan:16", "tf": "grey-ramp"}], "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 1]}]})");
+      {"file": "phantom:shepp-logan:16", "tf": "grey-ramp", "transform": {"translate_mm": [40, 0, 0]}}],
+      "sections": [{"point_mm": [0, 0, 0], "normal": [0, 0, 1]}], "section_cutaway": true,
+      "meshes": [{"file": "ball.obj", "transform": {"translate_mm": [-100, -100, -100], "scale": 0.5}}],
+      "camera": {"size": [32, 24]}})");
   auto r = runSlitview({"render", "--scene", two.string(), "--method", "cpu", "--out", (dir / "c").string()});
-  EXPECT_EQ(r.exitCode, 3) << r.err;
-  EXPECT_TRUE(contains(r.err, "sections")) << r.err;
+  EXPECT_EQ(r.exitCode, 0) << r.err;
   auto bad = writeScene(dir, "badmesh.json", R"({"volumes": [{"file": "phantom:shepp-logan:16", "tf": "phantom-steps"}],
       "meshes": [{"file": "no-such.obj"}]})");
   r = runSlitview({"render", "--scene", bad.string(), "--method", "cpu", "--out", (dir / "d").string()});

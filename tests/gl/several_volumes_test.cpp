@@ -2,7 +2,8 @@
 // raycast: volumes that do not overlap render each exactly as alone (and
 // composite front to back where one is behind the other); overlapping
 // homogeneous boxes give the closed form of mixed media (extinctions and
-// emissions add); a transform moves a volume where it says; the other
+// emissions add), also up to a section plane between them; a transform
+// moves a volume where it says; the other
 // methods and the other modes refuse such a scene.
 #include <gtest/gtest.h>
 
@@ -14,6 +15,7 @@
 #include "slitview/gl/Methods.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/SeveralVolumes.h"
+#include "slitview/renderer/Surfaces.h"
 
 using namespace slitview;
 
@@ -195,6 +197,56 @@ TEST_P(SeveralVolumesTest, OverlappingHomogeneousBoxesGiveTheClosedForm) {
   // (the near plane, 1 mm from the eye at z = 300; the box front at z = 10).
   const double depth = (300.0 - 1.0 - 10.0) + std::log(2.0) / (ta + tb);
   EXPECT_NEAR(same.depth->at(3, 3), depth, 1e-3) << method;
+}
+
+TEST_P(SeveralVolumesTest, ASectionInTheOverlapEndsTheRaysThere) {
+  const std::string method = GetParam();
+  // The staggered boxes above (b alone over z in [10, 30], both over
+  // [-10, 10], a alone below) and an opaque section plane z = 0 showing the
+  // first volume's value 1 through the window W 2, L 0.5: grey 0.75.
+  auto a = homogeneousBox(glm::ivec3(8), 5.0, 1.0f), b = homogeneousBox(glm::ivec3(4), 10.0, 1.0f);
+  const glm::dvec3 ca(0.9, 0.3, 0.1), cb(0.1, 0.4, 0.8);
+  const double alphaA = 0.02, alphaB = 0.035;
+  const double ta = -std::log(1 - alphaA), tb = -std::log(1 - alphaB);
+  glm::dmat4 ma = translate({-20.0, -20.0, -30.0}), mb = translate({-20.0, -20.0, -10.0});
+  MatrixView view = orthoView(8, 8, 30.0, 30.0);
+  Scene scene{ma, {SceneVolume{b, constantTf(cb, alphaB), mb}}, {}};
+  SectionPlane section;
+  section.point = glm::dvec3(0.0);
+  section.normal = glm::dvec3(0, 0, 1);
+  section.window = SectionWindow{2.0, 0.5};
+  scene.surfaces.sections.push_back(section);
+  auto r = make(method);
+  r->setVolume(a);
+  r->setTransferFunction(constantTf(ca, alphaA));
+  RenderResult res = r->render(view, scene, RenderSettings{});
+  glm::dvec3 C = cb * (1 - std::exp(-tb * 20.0));
+  double T = std::exp(-tb * 20.0);
+  C += T * (ta * ca + tb * cb) / (ta + tb) * (1 - std::exp(-(ta + tb) * 10.0));
+  T *= std::exp(-(ta + tb) * 10.0);
+  C += T * glm::dvec3(0.75);
+  double maxErr = 0.0;
+  for (const glm::vec4& p : res.image.pixels) {
+    glm::dvec4 d = glm::abs(glm::dvec4(p) - glm::dvec4(C, 1.0));
+    maxErr = std::max({maxErr, d.r, d.g, d.b, d.a});
+  }
+  std::printf("%s: section in the overlap, max |error| %.3g against the closed form\n", method.c_str(), maxErr);
+  EXPECT_LT(maxErr, 2e-6) << method;
+  // b alone reaches opacity 0.5 ln 2 / tau_b into it (19.5 mm, before the
+  // overlap): the depth is there, in front of the section (299 mm).
+  EXPECT_NEAR(res.depth->at(4, 4), (299.0 - 30.0) + std::log(2.0) / tb, 1e-3) << method;
+  // Without b the first volume alone (opacity 0.18 over 10 mm) does not:
+  // the depth is the section's.
+  Scene alone{ma, {}, scene.surfaces};
+  alone.moreVolumes.push_back(SceneVolume{b, constantTf(cb, 0.0), mb});
+  EXPECT_NEAR(r->render(view, alone, RenderSettings{}).depth->at(4, 4), 299.0, 1e-3) << method;
+  // Cut away: the volume in front of the plane (z > 0) goes; the plane stays.
+  scene.surfaces.sectionCutaway = true;
+  RenderResult cutRes = r->render(view, scene, RenderSettings{});
+  for (const glm::vec4& p : cutRes.image.pixels) {
+    glm::dvec4 d = glm::abs(glm::dvec4(p) - glm::dvec4(0.75, 0.75, 0.75, 1.0));
+    ASSERT_LT(std::max({d.r, d.g, d.b, d.a}), 2e-6) << method;
+  }
 }
 
 TEST_P(SeveralVolumesTest, ATransformMovesTheVolume) {

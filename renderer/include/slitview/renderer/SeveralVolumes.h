@@ -34,9 +34,15 @@
 // in which it does (its own depth image where it reaches 0.5 alone, else
 // its exit).
 //
-// Composite mode only; anti-aliasing, pre-integration and surfaces
-// (Scene::surfaces: sections and meshes) are refused with several volumes
-// (SettingsError).
+// Surfaces (Scene::surfaces, SurfaceLayer.h): the first hit per pixel ends
+// every volume's part of the ray; pixels where it lies in front of a
+// volume's exit are integrated by the mixing integrator up to it, and the
+// surface colour goes behind the result (out = volume + (1 - alpha)
+// surface, depth merged). Sections show the first volume's values; cut-away
+// sections clip every volume.
+//
+// Composite mode only; anti-aliasing and pre-integration are refused with
+// several volumes (SettingsError).
 #pragma once
 
 #include <functional>
