@@ -5,6 +5,8 @@
 // Core profile 4.5 if available, else 3.3.
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
+#include <dlfcn.h>
+#include <link.h>
 
 #include <cstring>
 #include <map>
@@ -12,6 +14,7 @@
 #include <mutex>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "ContextBackends.h"
 #include "slitview/renderer/Error.h"
@@ -51,9 +54,29 @@ bool hasExtension(const char* list, const char* name) {
 std::mutex g_displayMutex;
 std::map<EGLDisplay, int> g_displayUsers;
 
+// Mesa's EGL loads its DRI driver (.../dri/*_dri.so) at eglInitialize and
+// unloads it at the display's eglTerminate. Keep it loaded for the life of
+// the process: a display made again (each context of a render lane, each
+// backend switch) does not load it again, and LeakSanitizer can still name
+// the module of what the driver keeps until exit (scripts/sanitize.supp)
+// instead of reporting "<unknown module>".
+void pinDriverModules() {
+  std::vector<std::string> drivers;
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, std::size_t, void* out) {
+        const char* name = info->dlpi_name;
+        if (name && std::strstr(name, "/dri/") && std::strstr(name, "_dri.so"))
+          static_cast<std::vector<std::string>*>(out)->push_back(name);
+        return 0;
+      },
+      &drivers);
+  for (const auto& d : drivers) (void)dlopen(d.c_str(), RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+}
+
 void acquireDisplay(EGLDisplay dpy) {
   std::lock_guard lock(g_displayMutex);
   ++g_displayUsers[dpy];
+  pinDriverModules();
 }
 
 void releaseDisplay(EGLDisplay dpy) {
