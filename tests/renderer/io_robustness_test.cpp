@@ -523,40 +523,36 @@ TEST(IoRobustness, FuzzRegressionInputs) {
   RecordProperty("inputs", n);
 }
 
+// A fuzz regression input that the reader must refuse (InputError) with a
+// message naming the file and holding each of `needles`.
+namespace {
+void expectRefused(const std::string& input, const std::vector<std::string>& needles) {
+  const fs::path file = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / input;
+  if (!fs::exists(file)) GTEST_SKIP() << "fuzz regression input missing: " << file;
+  const fs::path copy = outDir("fuzz_refused_" + fs::path(input).stem().string()) / "input.dcm";
+  fs::copy_file(file, copy, fs::copy_options::overwrite_existing);
+  try {
+    (void)loadVolume(copy.string());
+    ADD_FAILURE() << input << " was read";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("input.dcm"), std::string::npos) << m;
+    for (const auto& n : needles) EXPECT_NE(m.find(n), std::string::npos) << "missing '" << n << "' in: " << m;
+  }
+}
+}  // namespace
+
 // fuzz_dicom found a file whose PhotometricInterpretation is "PALETTE COL"
 // (a value no standard defines), on which GDCM aborts on an assertion
 // (gdcmPixmapReader.cxx:960) while decoding. The reader refuses it first,
 // naming the field and the value.
 TEST(IoRobustness, UnknownPhotometricInterpretationIsRefusedBeforeDecoding) {
-  const fs::path input = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / "photometric-unknown-value.dcm";
-  if (!fs::exists(input)) GTEST_SKIP() << "fuzz regression input missing: " << input;
-  const fs::path copy = outDir("fuzz_photometric") / "input.dcm";
-  fs::copy_file(input, copy, fs::copy_options::overwrite_existing);
-  try {
-    (void)loadVolume(copy.string());
-    FAIL() << "a DICOM with PhotometricInterpretation 'PALETTE COL' was read";
-  } catch (const InputError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("input.dcm"), std::string::npos) << m;
-    EXPECT_NE(m.find("PhotometricInterpretation 'PALETTE COL'"), std::string::npos) << m;
-    EXPECT_NE(m.find("MONOCHROME2"), std::string::npos) << m;
-  }
+  expectRefused("photometric-unknown-value.dcm", {"PhotometricInterpretation 'PALETTE COL'", "MONOCHROME2"});
 }
 
 // fuzz_dicom: a Segmentation (multi-frame, functional groups) in which GDCM
 // finds no ImageOrientationPatient; its z-spacing code asserted on it. The
 // reader refuses it first, naming what is missing.
 TEST(IoRobustness, MultiFrameWithoutOrientationIsRefusedBeforeDecoding) {
-  const fs::path input = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / "enhanced-without-orientation.dcm";
-  if (!fs::exists(input)) GTEST_SKIP() << "fuzz regression input missing: " << input;
-  const fs::path copy = outDir("fuzz_enhanced_orientation") / "input.dcm";
-  fs::copy_file(input, copy, fs::copy_options::overwrite_existing);
-  try {
-    (void)loadVolume(copy.string());
-    FAIL() << "a multi-frame DICOM without orientation was read";
-  } catch (const InputError& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("input.dcm"), std::string::npos) << m;
-    EXPECT_NE(m.find("ImageOrientationPatient (0020,0037)"), std::string::npos) << m;
-  }
+  expectRefused("enhanced-without-orientation.dcm", {"ImageOrientationPatient (0020,0037)"});
 }
