@@ -1,5 +1,7 @@
 // slitview info: what a volume holds, and which GL contexts work here.
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
@@ -7,6 +9,7 @@
 #include "Commands.h"
 #include "slitview/gl/GlContext.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Histogram2D.h"
 #include "slitview/renderer/VolumeIO.h"
 
 namespace slitview::app {
@@ -18,7 +21,34 @@ struct InfoArgs {
   bool json = false;
   bool gl = false;
   bool glfw = false;
+  std::string histogram2d;  // PNG path of the joint value x gradient-magnitude histogram
 };
+
+// The joint histogram (Histogram2D.h) as a PNG, with its axes in a sidecar
+// JSON (FILE with .json) and printed.
+nlohmann::json writeHistogram2d(const Volume& v, const std::string& file) {
+  std::filesystem::path png(file);
+  if (png.extension() != ".png")
+    throw SettingsError(concat("--histogram2d: '", file, "' must name a .png file"));
+  const Histogram2D h = jointHistogram(v, 256, 256);
+  if (png.has_parent_path()) std::filesystem::create_directories(png.parent_path());
+  writeImage(png, histogramImage(h));
+  nlohmann::json j;
+  j["image"] = printableText(png.string());
+  j["width"] = h.valueBins;
+  j["height"] = h.gradientBins;
+  j["x"] = {{"quantity", "value"}, {"from", h.valueLo}, {"to", h.valueHi}, {"left_to_right", true}};
+  j["y"] = {{"quantity", "gradient magnitude, value units per mm (central differences, volume frame)"},
+            {"from", 0.0}, {"to", h.gradientHi}, {"bottom_to_top", true}};
+  j["grey"] = "log(1 + count) / log(1 + largest count)";
+  std::filesystem::path side = png;
+  side.replace_extension(".json");
+  std::ofstream out(side);
+  out << j.dump(2) << "\n";
+  if (!out) throw InputError(concat(side.string(), ": cannot write the histogram's axes"));
+  j["axes_file"] = printableText(side.string());
+  return j;
+}
 
 // Every string from a file (or a file name) goes through printableText:
 // JSON needs UTF-8, and a terminal must never see raw control bytes.
@@ -97,6 +127,9 @@ void addInfoCommand(CLI::App& app, Action& action) {
   cmd->add_flag("--json", args->json, "print JSON instead of text");
   cmd->add_flag("--gl", args->gl, "probe the headless GL contexts (OSMesa, EGL) and print version and renderer");
   cmd->add_flag("--glfw", args->glfw, "with --gl: probe a GLFW window too (needs a display)");
+  cmd->add_option("--histogram2d", args->histogram2d,
+                  "write the joint histogram of value (x) and gradient magnitude (y, per mm) as a 256x256 PNG, log "
+                  "counts, its axes' ranges in FILE with .json (to design 2D transfer functions on)");
   cmd->callback([args, &action, cmd] {
     if (args->volume.spec.empty() && !args->gl)
       throw CLI::RequiredError("VOLUME (or --gl)");
@@ -105,6 +138,8 @@ void addInfoCommand(CLI::App& app, Action& action) {
       for (const char* o : {"--raw-dims", "--raw-type", "--raw-spacing", "--raw-big-endian", "--raw-header-bytes"})
         if (args->volume.given.count(o))
           throw CLI::ValidationError(o, "has no effect without VOLUME (it describes a raw volume file)");
+    if (!args->histogram2d.empty() && args->volume.spec.empty())
+      throw CLI::ValidationError("--histogram2d", "needs VOLUME (the histogram is of a volume)");
     if (args->glfw && !args->gl) throw CLI::ValidationError("--glfw", "has no effect without --gl (it adds a GLFW window to the GL probe)");
     action = [args] {
       nlohmann::json out;
@@ -112,6 +147,17 @@ void addInfoCommand(CLI::App& app, Action& action) {
         Volume v = loadVolumeFromArgs(args->volume);
         if (args->json) out["volume"] = volumeJson(v);
         else printVolume(v);
+        if (!args->histogram2d.empty()) {
+          nlohmann::json h = writeHistogram2d(v, args->histogram2d);
+          if (args->json) {
+            out["histogram2d"] = h;
+          } else {
+            std::printf("histogram2d  %s: value %g .. %g (x, left to right), gradient 0 .. %g per mm (y, bottom to "
+                        "top), axes in %s\n",
+                        h["image"].get<std::string>().c_str(), h["x"]["from"].get<double>(), h["x"]["to"].get<double>(),
+                        h["y"]["to"].get<double>(), h["axes_file"].get<std::string>().c_str());
+          }
+        }
       }
       if (args->gl) {
         auto probes = gl::probeBackends(args->glfw);

@@ -23,7 +23,10 @@ void addRenderOptions(CLI::App& cmd, RenderArgs& a) {
       ->capture_default_str();
   cmd.add_option("--mode", a.mode, "composite, mip, minip, average or iso")->capture_default_str();
   cmd.add_option("--tf", a.tf, "transfer function: a preset (ct-skin-bone, ct-bone, mr-brain, grey-ramp, "
-                               "phantom-steps) or a JSON file")->capture_default_str();
+                               "phantom-steps; 2D fuzzy classifications over value and gradient magnitude: ct-fuzzy, "
+                               "mr-fuzzy) or a JSON file (1D points, or 2D widgets / classes: "
+                               "docs/transfer-functions-2d.md; 2D with --method reference, cpu, raycast)")
+      ->capture_default_str();
   cmd.add_option("--gl", a.gl, "GL backend: osmesa, egl or glfw (default $SLITVIEW_GL or osmesa)");
   auto* q = &cmd;
   const char* g = "Quality";

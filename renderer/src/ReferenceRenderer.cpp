@@ -59,6 +59,7 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   if (settings.preIntegration.value_or(false))
     throw SettingsError("pre-integration: the reference integrates the transfer function itself (converged or "
                         "fixed-step midpoint); pre-integration applies to cpu and raycast");
+  checkTransferFunction2D(tf_, settings, "reference", true);
   const Volume& vol = *volume_;
   SV_CHECK(vol.dims.x > 0 && vol.dims.y > 0 && vol.dims.z > 0 && vol.values.size() == vol.voxelCount(),
            "reference renderer: volume has no voxels");
@@ -74,6 +75,7 @@ RenderResult ReferenceRenderer::render(const View& view, const Scene& scene, con
   reference::Setup s;
   s.vol = &vol;
   s.tf = tf_.resolved(vol.minValue, vol.maxValue);
+  s.tf2d = s.tf.twoD.get();
   s.settings = volumeSettings(scene.surfaces, settings);  // cut-away sections as clip planes
   s.worldToVolume = glm::inverse(m);
   s.normalToWorld = glm::transpose(glm::inverse(lin));

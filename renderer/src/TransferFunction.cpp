@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "slitview/renderer/Error.h"
+#include "TransferFunction2DJson.h"
+#include "slitview/renderer/TransferFunction2D.h"
 
 namespace slitview {
 
@@ -53,6 +55,7 @@ double TransferFunction::opacityForStep(double v, double stepMm) const {
 
 double TransferFunction::maxOpacity(double lo, double hi) const {
   if (hi < lo) std::swap(lo, hi);
+  if (twoD) return twoD->maxOpacityOverValues(lo, hi);
   double m = std::max(evaluate(lo).a, evaluate(hi).a);
   for (std::size_t i = 0; i < points.size(); ++i) {
     double k = keyValue(i);
@@ -69,10 +72,12 @@ TransferFunction TransferFunction::resolved(double lo, double hi) const {
     t.bias = lo + bias * (hi - lo);
     t.normalized = false;
   }
+  if (twoD) t.twoD = std::make_shared<const TransferFunction2D>(twoD->resolved(lo, hi));
   return t;
 }
 
 void TransferFunction::validate(const std::string& where) const {
+  if (twoD) twoD->validate(where);
   auto fail = [&](const std::string& field, const std::string& what) {
     throw InputError(concat(where, ": ", field, ": ", what));
   };
@@ -168,10 +173,12 @@ double number(const nlohmann::json& j, const std::string& where, const std::stri
 std::vector<std::string> TransferFunction::presetNames() {
   std::vector<std::string> names;
   for (const auto& [k, v] : presets()) names.push_back(k);
+  for (const auto& n : TransferFunction2D::presetNames()) names.push_back(n);
   return names;
 }
 
 TransferFunction TransferFunction::preset(const std::string& name) {
+  if (auto two = TransferFunction2D::findPreset(name)) return fromTwoD(two);
   auto it = presets().find(name);
   if (it == presets().end()) {
     std::string known;
@@ -202,11 +209,13 @@ TransferFunction TransferFunction::fromJsonText(const std::string& text, const s
     throw InputError(concat(where, ": not a usable JSON document: ", e.what()));
   }
   if (!j.is_object()) throw InputError(concat(where, ": expected a JSON object"));
+  if (j.contains("widgets") || j.contains("classes")) return fromTwoD(transferFunction2DFromJson(j, where));
   static const std::set<std::string> known = {"name", "reference_step_mm", "scale", "bias", "normalized", "points"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known.count(it.key()))
       throw InputError(concat(where, ": unknown key '", it.key(),
-                              "' (known: name, reference_step_mm, scale, bias, normalized, points)"));
+                              "' (known: name, reference_step_mm, scale, bias, normalized, points; a 2D function: "
+                              "widgets, classes)"));
   TransferFunction t;
   if (j.contains("name") && !j["name"].is_string())  // j.value threw type_error (found by fuzz_transfer_function)
     throw InputError(concat(where, ": name: expected a string, got ", j["name"].dump()));
@@ -250,13 +259,14 @@ TransferFunction TransferFunction::fromJsonFile(const std::filesystem::path& fil
 }
 
 TransferFunction TransferFunction::load(const std::string& presetOrFile) {
-  if (presets().count(presetOrFile)) return preset(presetOrFile);
+  if (presets().count(presetOrFile) || TransferFunction2D::findPreset(presetOrFile)) return preset(presetOrFile);
   std::filesystem::path p(presetOrFile);
   if (p.extension() == ".json" || std::filesystem::exists(p)) return fromJsonFile(p);
   return preset(presetOrFile);  // throws, listing the presets
 }
 
 std::string TransferFunction::toJsonText() const {
+  if (twoD) return twoD->toJsonText();
   nlohmann::json j;
   j["name"] = name;
   j["reference_step_mm"] = referenceStepMm;
@@ -266,6 +276,15 @@ std::string TransferFunction::toJsonText() const {
   j["points"] = nlohmann::json::array();
   for (const auto& p : points) j["points"].push_back({{"value", p.value}, {"rgba", {p.rgba.r, p.rgba.g, p.rgba.b, p.rgba.a}}});
   return j.dump(2);
+}
+
+TransferFunction TransferFunction::fromTwoD(std::shared_ptr<const TransferFunction2D> two) {
+  TransferFunction t;
+  t.name = two->name;
+  t.referenceStepMm = two->referenceStepMm;
+  t.points = {TfPoint{0.0, glm::dvec4(0.0)}};
+  t.twoD = std::move(two);
+  return t;
 }
 
 std::vector<glm::vec4> TransferFunction::sampleTable(double lo, double hi, int n) const {

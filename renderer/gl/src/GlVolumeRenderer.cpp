@@ -1,6 +1,8 @@
 // The shared part of the GL rendering methods (see GlVolumeRenderer.h).
 #include "GlVolumeRenderer.h"
 
+#include "slitview/renderer/TransferFunction2D.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -309,6 +311,7 @@ FrameSetup GlVolumeRenderer::beginFrame(const Scene& scene, const RenderSettings
   settings.validate();
   if (!volume_) throw SettingsError(concat(name(), ": no volume set"));
   if (!haveTf_) throw SettingsError(concat(name(), ": no transfer function set"));
+  checkTransferFunction2D(tf_, settings, name(), supportsTransferFunction2D());
   if (glApiOwner() != &context_) context_.makeCurrent();
   if (w <= 0 || h <= 0) throw SettingsError(concat(name(), ": image size ", w, "x", h, " must be positive"));
   for (int r = 0; r < 4; ++r)

@@ -59,6 +59,10 @@ class GlVolumeRenderer : public Renderer {
   RenderResult render(const View& view, const Scene& scene, const RenderSettings& settings,
                       const PixelMask& mask) final;
   int volumeUploads() const { return volumeUploads_; }
+  // Whether the method classifies by a 2D transfer function (value x
+  // gradient magnitude, TransferFunction2D.h); beginFrame refuses one
+  // (SettingsError naming --tf) where not.
+  virtual bool supportsTransferFunction2D() const { return false; }
 
   static const char* const kCommonGlsl;       // prepend after "#version 330 core"
   static const char* const kWorldVertexShader;  // for drawWorldTriangles

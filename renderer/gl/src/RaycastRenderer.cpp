@@ -141,6 +141,7 @@
 #include <vector>
 
 #include "GlVolumeRenderer.h"
+#include "Tf2dTexture.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/PreIntegration.h"
 #include "slitview/renderer/SeveralVolumes.h"
@@ -175,6 +176,9 @@ const bool kShading = SHADING != 0;
 const bool kJitter = JITTER != 0;
 const bool kQuantize = QUANTIZE != 0;
 const bool kPreIntegrated = PRE_INTEGRATION != 0;
+const bool kTf2d = TF2D != 0;              // composite: a 2D transfer function (value x gradient magnitude)
+uniform sampler2D uTf2d;        // unit 10: the 2D transfer function (Tf2dTexture.h)
+uniform vec4 uTf2dMap;          // texture coordinates (v map.x + map.y, |grad| map.z + map.w)
 uniform sampler2D uPreTable;    // unit 9: pre-integration (taubar, ehat); x back, y front
 uniform vec2 uPreMap;           // texture coordinate = value * x + y
 uniform sampler2D uRayOrigin;   // unit 3: views without a description: world mm, GL rows,
@@ -237,6 +241,17 @@ float gSamples = 0.0;
 float sampleAt(vec3 p) {
   gSamples += 1.0;
   return sampleValue(p);
+}
+
+// The 2D transfer function at value v and the gradient magnitude at pVol
+// (volume frame, per mm, central differences one spacing apart).
+vec4 classify2d(float v, vec3 pVol) {
+  gSamples += 6.0;
+  vec3 h = uSpacing;
+  vec3 g = vec3(sampleValue(pVol + vec3(h.x, 0, 0)) - sampleValue(pVol - vec3(h.x, 0, 0)),
+                sampleValue(pVol + vec3(0, h.y, 0)) - sampleValue(pVol - vec3(0, h.y, 0)),
+                sampleValue(pVol + vec3(0, 0, h.z)) - sampleValue(pVol - vec3(0, 0, h.z))) / (2.0 * h);
+  return texture(uTf2d, vec2(v * uTf2dMap.x + uTf2dMap.y, length(g) * uTf2dMap.z + uTf2dMap.w));
 }
 
 float hash12(uvec2 p) {
@@ -470,7 +485,7 @@ void main() {
         occupied = b;
       }
       float v = sampleAt(p);
-      vec4 c = classifyExact(v);
+      vec4 c = kTf2d ? classify2d(v, p) : classifyExact(v);
       if (c.a > 0.0) {
         float a = correctOpacity(c.a, h);
         vec3 rgb = c.rgb;
@@ -685,6 +700,8 @@ class RaycastRenderer final : public GlVolumeRenderer {
     GLuint textures[] = {originTexture_, directionTexture_, brickRangeTexture_, brickEmptyTexture_,
                          auxTexture_,    viewsTexture_,     columnTexture_,     preTexture_};
     glDeleteTextures(8, textures);
+    GLuint tf2d = tf2dTexture_.texture();
+    glDeleteTextures(1, &tf2d);
     glDeleteVertexArrays(1, &quadVao_);
   }
 
@@ -703,13 +720,17 @@ class RaycastRenderer final : public GlVolumeRenderer {
     GlVolumeRenderer::setVolume(std::move(volume));
     buildBricks(RenderSettings{}.brickSize);
     preTable_.reset();
+    tf2dTexture_.invalidate();
   }
 
   void setTransferFunction(const TransferFunction& tf) override {
     GlVolumeRenderer::setTransferFunction(tf);
     emptyBrickSize_ = 0;  // re-classify the bricks at the next render
     preTable_.reset();
+    tf2dTexture_.invalidate();
   }
+
+  bool supportsTransferFunction2D() const override { return true; }
 
   // One pass and one read-back (colour, and samples with depth) per image.
   ImagePlanResult renderPlan(const ImagePlan& plan, const Scene& scene, const RenderSettings& settings) override {
@@ -848,11 +869,13 @@ class RaycastRenderer final : public GlVolumeRenderer {
       throw SettingsError("pre-integration: raycast samples segment ends with pre-integration, which a jittered "
                           "start does not apply to; turn jitter or pre-integration off");
     if (preIntegrated) preparePreTable(step);
+    const bool tf2d = composite && transferFunction().isTwoD();
     int choices[] = {glslModeIndex(s.mode), composite && s.shading, composite && s.jitter, s.quantizeRaySetup8bit,
-                     useBricks, rayTexture, preIntegrated};
+                     useBricks, rayTexture, preIntegrated, tf2d};
     std::string preamble = "#extension GL_ARB_gpu_shader_fp64 : enable\n", name = "raycast";
-    const char* macros[] = {"MODE", "SHADING", "JITTER", "QUANTIZE", "USE_BRICKS", "RAY_TEXTURE", "PRE_INTEGRATION"};
-    for (int i = 0; i < 7; ++i) {
+    const char* macros[] = {"MODE", "SHADING", "JITTER", "QUANTIZE", "USE_BRICKS", "RAY_TEXTURE", "PRE_INTEGRATION",
+                            "TF2D"};
+    for (int i = 0; i < 8; ++i) {
       preamble += concat("#define ", macros[i], " ", choices[i], "\n");
       name += concat("-", choices[i]);
     }
@@ -869,6 +892,11 @@ class RaycastRenderer final : public GlVolumeRenderer {
     bindTexture(9, GL_TEXTURE_2D, preTexture_);
     glActiveTexture(GL_TEXTURE0);
     glUniform1i(loc("uPreTable"), 9);
+    if (tf2d) tf2dTexture_.upload(*transferFunction().resolved(vol.minValue, vol.maxValue).twoD, vol, 10);
+    bindTexture(10, GL_TEXTURE_2D, tf2dTexture_.texture());
+    glActiveTexture(GL_TEXTURE0);
+    glUniform1i(loc("uTf2d"), 10);
+    glUniform4fv(loc("uTf2dMap"), 1, &tf2dTexture_.map()[0]);
     if (preIntegrated) {
       // Node i at texel centre (i + 0.5) / n, value lo + i (hi - lo) / (n - 1).
       const double n = preTable_->size(), scale = (n - 1.0) / (preTable_->hi() - preTable_->lo());
@@ -1163,6 +1191,7 @@ class RaycastRenderer final : public GlVolumeRenderer {
   GLuint originTexture_ = 0, directionTexture_ = 0, brickRangeTexture_ = 0, brickEmptyTexture_ = 0,
          auxTexture_ = 0, viewsTexture_ = 0, columnTexture_ = 0, preTexture_ = 0;
   std::optional<PreIntegrationTable> preTable_;  // the one uploaded to preTexture_
+  Tf2dTexture tf2dTexture_;  // a 2D transfer function's table (composite)
   glm::ivec2 raySize_{0}, auxSize_{0};
   int viewRows_ = 0, columnWidth_ = 0;  // sizes of the views and column textures
   GLint fixedViewLoc_ = -1;

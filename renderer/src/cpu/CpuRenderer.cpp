@@ -14,6 +14,7 @@
 #include "cpu/FilteredRays.h"
 #include "cpu/RayKernel.h"
 #include "cpu/RowKernel.h"
+#include "cpu/Tf2dRays.h"
 #include "../Antialias.h"
 #include "../RayInterval.h"
 #include "slitview/renderer/SurfaceLayer.h"
@@ -21,6 +22,7 @@
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/PreIntegration.h"
 #include "slitview/renderer/SeveralVolumes.h"
+#include "slitview/renderer/TransferFunction2D.h"
 
 namespace slitview {
 
@@ -94,6 +96,10 @@ struct Setup {
   glm::dvec3 light{0.0, 0.0, 1.0};
   double gradientEpsilon = 0.0;
   bool preIntegrated = false;  // composite through the pre-integration table: samples at segment ends
+  // Composite with a 2D transfer function that depends on the gradient:
+  // every ray takes the per-ray path of Tf2dRays.h (no skipping, no
+  // shared layers). A value-only 2D function is tabulated (CpuTable).
+  std::optional<cpu::Tf2dMarch> tf2d;
   // Empty-space skipping: samples outside this box (volume frame) lie in
   // skipped bricks, so rays start and end at its faces.
   std::optional<cpu::CpuVolume::Box> occupied;
@@ -298,6 +304,8 @@ double RowTracer::run(glm::vec4* rgba, float* depth) {
   }
   if (filtered_)
     marchFiltered();
+  else if (s_.tf2d && mode == RenderMode::Composite)
+    cpu::marchTf2dRays(*s_.tf2d, b);
   else
     cpu::marchRays(k_, b);
   double taken = 0.0;
@@ -868,6 +876,7 @@ class CpuRenderer final : public Renderer {
 void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   SV_CHECK(volume_ != nullptr, "cpu renderer: render() before setVolume()");
   settings.validate();
+  checkTransferFunction2D(tf_, settings, "cpu", true);
   const Volume& vol = *volume_;
   SV_CHECK(vol.dims.x > 0 && vol.dims.y > 0 && vol.dims.z > 0 && vol.values.size() == vol.voxelCount(),
            "cpu renderer: volume has no voxels");
@@ -917,7 +926,19 @@ void CpuRenderer::prepare(const Scene& scene, const RenderSettings& settings) {
   k.earlyTermination = settings.earlyTermination >= 1.0 ? std::numeric_limits<float>::infinity()
                                                         : static_cast<float>(settings.earlyTermination);
   k.isoValue = static_cast<float>(settings.isoValue);
-  if (settings.emptySpaceSkipping && (k.mode == KernelMode::Composite || k.mode == KernelMode::Iso)) {
+  s.tf2d.reset();
+  if (k.mode == KernelMode::Composite && resolved_.twoD && resolved_.twoD->dependsOnGradient()) {
+    cpu::Tf2dMarch& t = s.tf2d.emplace();
+    t.volume = &vol;
+    t.tf = resolved_.twoD.get();
+    t.referenceStepMm = resolved_.referenceStepMm;
+    t.earlyTermination = settings.earlyTermination >= 1.0 ? kInf : settings.earlyTermination;
+    t.shading = settings.shading;
+    t.normalToWorld = s.normalToWorld;
+    t.light = s.light;
+    t.gradientEpsilon = s.gradientEpsilon;
+  }
+  if (settings.emptySpaceSkipping && !s.tf2d && (k.mode == KernelMode::Composite || k.mode == KernelMode::Iso)) {
     prepared_->buildBricks(settings.brickSize);
     k.bricks = k.mode == KernelMode::Composite ? prepared_->compositeBricks(*table_)
                                                : prepared_->isoBricks(k.isoValue);
@@ -1002,7 +1023,7 @@ RenderResult CpuRenderer::render(const View& view, const Scene& scene, const Ren
   // Opaque surfaces: rays end at their first hit, on the per-ray path.
   std::optional<SurfaceLayer> layer;
   if (!scene.surfaces.empty()) layer = surfaceLayer(SurfaceTracer(scene.surfaces, *volume_, scene, settings), view, mask);
-  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && !layer) {
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && !layer && !setup_.tf2d) {
     if (std::optional<RowGeometry> geo = rowGeometry({&view})) {
       std::vector<RowColumn> columns(static_cast<std::size_t>(w));
       for (int x = 0; x < w; ++x) columns[x] = RowColumn{0, x, 0, 1};
@@ -1075,7 +1096,7 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
     SurfaceTracer tracer(scene.surfaces, *volume_, scene, settings);
     for (int k = 0; k < plan.images; ++k) layers.push_back(surfaceLayer(tracer, plan, k));
   }
-  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && layers.empty()) {
+  if (settings.shareRowPlanes && !antialiased && !setup_.preIntegrated && layers.empty() && !setup_.tf2d) {
     if (std::optional<RowGeometry> geo = rowGeometry(plan.views)) {
       // Each (view, column) once, in view order, with the images that show it.
       const int views = static_cast<int>(plan.views.size());

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/TransferFunction2D.h"
 
 namespace slitview::cpu {
 
@@ -134,7 +135,8 @@ CpuTable::CpuTable(const TransferFunction& tf, double lo, double hi, int entries
   const double scale = entries > 1 ? (entries - 1) / (hi - lo) : 0.0;
   for (int i = 0; i < entries; ++i) {
     double v = entries > 1 ? lo + i / scale : lo;
-    glm::dvec4 c = tf.evaluate(v);
+    // A 2D function here does not depend on the gradient (CpuRenderer.cpp).
+    glm::dvec4 c = tf.twoD ? tf.twoD->evaluate(v, 0.0) : tf.evaluate(v);
     double tau = opacityToExtinction(c.a, tf.referenceStepMm);
     if (!(tau > 0.0) || !std::isfinite(tau)) tau = tau > 0.0 ? std::numeric_limits<float>::max() : 0.0;
     float* e = &entries_[static_cast<std::size_t>(i) * 4];

@@ -15,6 +15,7 @@
 #include "../RayInterval.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
+#include "slitview/renderer/TransferFunction2D.h"
 #include "slitview/renderer/View.h"
 #include "slitview/renderer/Volume.h"
 
@@ -27,6 +28,9 @@ constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess 
 struct Setup {
   const Volume* vol = nullptr;
   TransferFunction tf;  // resolved (keys in data values)
+  // A 2D transfer function (TransferFunction2D.h, resolved: tf.twoD), or
+  // null: composite classifies each sample by value and gradient magnitude.
+  const TransferFunction2D* tf2d = nullptr;
   RenderSettings settings;
   glm::dmat4 worldToVolume{1.0};
   glm::dmat3 normalToWorld{1.0};  // inverse transpose of the linear part of volumeToWorld

@@ -77,6 +77,7 @@
 #include <memory>
 
 #include "reference/Common.h"
+#include "reference/PolyRoots.h"
 #include "slitview/renderer/Parallel.h"
 
 namespace slitview::reference {
@@ -323,7 +324,9 @@ class Converged {
  public:
   Converged(const Setup& s, const ConvergedTables& t)
       : s_(s), t_(t), v_(*s.vol), col_(collocation()), tol_(s.settings.referenceTolerance),
-        invRef_(1.0 / s.tf.referenceStepMm) {}
+        invRef_(1.0 / s.tf.referenceStepMm), tf2d_(s.tf2d) {
+    if (tf2d_) breaks_ = tf2d_->breaks();
+  }
 
   PixelResult pixel(const Ray& worldRay, double tMax) {
     PixelResult out;
@@ -455,7 +458,23 @@ class Converged {
   // Shaded colour before the clamp at u of the current piece.
   glm::dvec3 shadedUnclamped(double u) const {
     glm::dvec3 g(grad_[0](u), grad_[1](u), grad_[2](u));
-    return shadeUnclamped(s_, unshadedRgb(f_->operator()(u)), g, r_.viewDir);
+    glm::dvec3 rgb;
+    if (tf2d_) {
+      double tau;
+      classify2d(u, f_->operator()(u), tau, rgb);
+    } else {
+      rgb = unshadedRgb(f_->operator()(u));
+    }
+    return shadeUnclamped(s_, rgb, g, r_.viewDir);
+  }
+
+  // A 2D transfer function at u of the current piece (value v there): the
+  // gradient magnitude from the cell's gradient cubics (grad_).
+  void classify2d(double u, double v, double& tau, glm::dvec3& rgb) const {
+    const double g = glm::length(glm::dvec3(grad_[0](u), grad_[1](u), grad_[2](u)));
+    const glm::dvec4 c = tf2d_->evaluate(v, g);
+    tau = opacityToExtinction(c.a, s_.tf.referenceStepMm);
+    rgb = glm::clamp(glm::dvec3(c), 0.0, 1.0);
   }
 
   // The integrand at u of the current piece: tau (per mm) and rgb; shaded,
@@ -468,8 +487,12 @@ class Converged {
     }
     samples_ += 1.0;
     double v = f_->operator()(u);
-    tau = tauOf(v);
-    rgb = unshadedRgb(v);
+    if (tf2d_) {
+      classify2d(u, v, tau, rgb);
+    } else {
+      tau = tauOf(v);
+      rgb = unshadedRgb(v);
+    }
     over = 0;
     if (s_.settings.shading) {
       glm::dvec3 g(grad_[0](u), grad_[1](u), grad_[2](u));
@@ -609,6 +632,12 @@ class Converged {
       filteredIntegrand(u, tau, rgb);
       return tau;
     }
+    if (tf2d_) {
+      double tau;
+      glm::dvec3 rgb;
+      classify2d(u, f_->operator()(u), tau, rgb);
+      return tau;
+    }
     return tauOf(f_->operator()(u));
   }
 
@@ -690,7 +719,7 @@ class Converged {
   // gradient turns perpendicular to the view direction (the two-sided
   // normal flips: the diffuse term jumps) and to the light (the diffuse
   // term's kink).
-  void gradientCubics(const glm::ivec3& j, double sA, std::vector<double>& cuts, double h) {
+  void gradientOnly(const glm::ivec3& j, double sA) {
     CellPiece plus, minus;
     for (int a = 0; a < 3; ++a) {
       cellCubic(j, sA, plus, a, +1);
@@ -698,6 +727,10 @@ class Converged {
       for (int k = 0; k < 4; ++k) grad_[a].q[k] = (plus.f.q[k] - minus.f.q[k]) / (2.0 * v_.spacingMm[a]);
     }
     samples_ += 6.0;
+  }
+
+  void gradientCubics(const glm::ivec3& j, double sA, std::vector<double>& cuts, double h) {
+    gradientOnly(j, sA);
     // World gradient = normalToWorld * g: dotted with a world vector w it is
     // g . (normalToWorld^T w), a cubic.
     for (const glm::dvec3& w : {r_.viewDir, s_.light}) {
@@ -728,6 +761,10 @@ class Converged {
   // critical points and key crossings (and, shaded, where the shading is
   // not smooth).
   void compositeCell(const glm::ivec3& j, const CellPiece& cp, double h, Accum& acc) {
+    if (tf2d_) {
+      compositeCell2d(j, cp, h, acc);
+      return;
+    }
     f_ = &cp.f;
     auto kLo = std::upper_bound(t_.keys.begin(), t_.keys.end(), cp.lo);
     auto kHi = std::lower_bound(t_.keys.begin(), t_.keys.end(), cp.hi);
@@ -773,6 +810,66 @@ class Converged {
       if (!(b > a)) continue;
       setSegment(cp.f(0.5 * (a + b)));
       if (!seg_->transparent) integratePiece(a, b, acc);
+    }
+  }
+
+  // A 2D transfer function (TransferFunction2D.h): the cell piece is cut
+  // wherever the classification is not smooth along the ray, so that each
+  // part's integrand is smooth and the adaptive quadrature's estimate means
+  // what it means in 1D: at the crossings of the value levels (cubic =
+  // level), of the gradient levels (|grad|^2 = G^2, degree 6: the gradient
+  // is a cubic per axis), of the triangle and Levoy edges ((v - v0)^2 = k^2
+  // |grad|^2, degree 6), and, shaded, where the shading is not smooth.
+  // Between cuts every membership is either 0 throughout or positive, so a
+  // part whose midpoint is transparent is transparent throughout (skipped).
+  // Not cut: points where the gradient vanishes inside a part (|grad| has a
+  // kink there); the estimate may miss that kink's error.
+  void compositeCell2d(const glm::ivec3& j, const CellPiece& cp, double h, Accum& acc) {
+    f_ = &cp.f;
+    std::vector<double>& cutv = cutScratch_;
+    cutv.clear();
+    cutv.push_back(0.0);
+    if (s_.settings.shading)
+      gradientCubics(j, sA_, cutv, h);
+    else
+      gradientOnly(j, sA_);
+    for (double level : breaks_.values)
+      if (level > cp.lo && level < cp.hi) addRoots(cp.f, h, level, cutv);
+    Poly g2;  // |grad|^2
+    for (int a = 0; a < 3; ++a) {
+      Poly ga;
+      ga.n = 3;
+      for (int k = 0; k < 4; ++k) ga.c[k] = grad_[a].q[k];
+      Poly sq = multiply(ga, ga);
+      g2.n = 6;
+      for (int k = 0; k <= 6; ++k) g2.c[k] += sq.c[k];
+    }
+    for (double level : breaks_.gradients) {
+      Poly p = g2;
+      p.c[0] -= level * level;
+      polyRootsIn(p, 0.0, h, cutv);
+    }
+    for (const auto& [v0, k] : breaks_.edges) {
+      Poly fv;
+      fv.n = 3;
+      for (int i = 0; i < 4; ++i) fv.c[i] = cp.f.q[i];
+      fv.c[0] -= v0;
+      Poly p = multiply(fv, fv);
+      for (int i = 0; i <= 6; ++i) p.c[i] -= k * k * g2.c[i];
+      polyRootsIn(p, 0.0, h, cutv);
+    }
+    cutv.push_back(h);
+    std::sort(cutv.begin(), cutv.end());
+    for (std::size_t i = 0; i + 1 < cutv.size() && !acc.done; ++i) {
+      double a = cutv[i], b = std::max(cutv[i + 1], a);
+      if (!(b > a)) continue;
+      double tau;
+      glm::dvec3 rgb;
+      samples_ += 1.0;
+      const double m = 0.5 * (a + b);
+      classify2d(m, cp.f(m), tau, rgb);
+      if (!(tau > 0.0)) continue;
+      adapt(a, b, 0, gk(a, b), acc);
     }
   }
 
@@ -921,6 +1018,8 @@ class Converged {
   double invRef_ = 1.0;  // 1 / referenceStepMm
   double sA_ = 0.0;
   std::vector<double> cutScratch_;
+  const TransferFunction2D* tf2d_ = nullptr;  // 2D transfer function (Setup::tf2d), or null
+  TransferFunction2D::Breaks breaks_;
 };
 
 }  // namespace

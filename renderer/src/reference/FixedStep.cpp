@@ -13,6 +13,8 @@
 //    Anti-aliased (settings.antialias, Antialias.h): tau and tau C at the
 //    midpoint are the means over the sample's window along world x (taps
 //    at most one step apart); the segment's colour is mean tau C / mean tau.
+//    A 2D transfer function (Setup::tf2d) classifies the midpoint by its
+//    value and its gradient magnitude (TransferFunction2D.h).
 //  - depth: the exact position inside the crossing segment where the
 //    accumulated opacity reaches 0.5.
 //  - mip / minip: samples at the N + 1 segment ends, then a golden-section
@@ -74,6 +76,12 @@ class FixedStep {
     return v_.sampleTrilinear(o_ + t * d_);
   }
 
+  // A 2D transfer function at value v and the gradient magnitude at p.
+  glm::dvec4 classify2d(double v, const glm::dvec3& p) {
+    samples_ += 6.0;
+    return s_.tf2d->evaluate(v, gradientMagnitudeAt(v_, p));
+  }
+
   glm::dvec3 shaded(const glm::dvec3& rgb, const glm::dvec3& p) {
     samples_ += 6.0;
     return shade(s_, rgb, p, viewDir_);
@@ -103,7 +111,7 @@ class FixedStep {
         filtered(tm, tau, rgb);
       } else {
         double v = sample(tm);
-        glm::dvec4 c = s_.tf.evaluate(v);
+        glm::dvec4 c = s_.tf2d ? classify2d(v, o_ + tm * d_) : s_.tf.evaluate(v);
         tau = opacityToExtinction(c.a, ref);
         rgb = glm::dvec3(c);
       }

@@ -19,12 +19,15 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
 
 namespace slitview {
+
+class TransferFunction2D;
 
 struct TfPoint {
   double value = 0.0;
@@ -41,6 +44,12 @@ class TransferFunction {
   // Keys are fractions of the volume's value range (0 = min, 1 = max);
   // resolved() turns them into data values.
   bool normalized = false;
+  // Set for a transfer function over value and gradient magnitude
+  // (TransferFunction2D.h; JSON with "widgets" / "classes"): the methods
+  // that support it classify through it; points then hold one transparent
+  // key. Null for a 1D function.
+  std::shared_ptr<const TransferFunction2D> twoD;
+  bool isTwoD() const { return twoD != nullptr; }
 
   // Colour and opacity (per reference step) at data value v.
   glm::dvec4 evaluate(double v) const;
@@ -48,7 +57,8 @@ class TransferFunction {
   double extinction(double v) const;
   // Opacity for a step of stepMm (opacity correction).
   double opacityForStep(double v, double stepMm) const;
-  // Largest opacity over the data interval [lo, hi] (for empty-space skipping).
+  // Largest opacity over the data interval [lo, hi] (for empty-space
+  // skipping); for a 2D function, over [lo, hi] and every gradient.
   double maxOpacity(double lo, double hi) const;
   // Data value of key i after scale and bias.
   double keyValue(std::size_t i) const { return points[i].value * scale + bias; }
@@ -68,6 +78,9 @@ class TransferFunction {
   // A preset name or a JSON file.
   static TransferFunction load(const std::string& presetOrFile);
   std::string toJsonText() const;
+  // The 1D face of a 2D function: its name and reference step, one
+  // transparent key, and twoD set.
+  static TransferFunction fromTwoD(std::shared_ptr<const TransferFunction2D> two);
 
   // Sample into n RGBA entries spanning [lo, hi] (for GPU lookup tables).
   std::vector<glm::vec4> sampleTable(double lo, double hi, int n) const;

@@ -1,0 +1,37 @@
+// raycast's 2D transfer function (TransferFunction2D.h) as a 2D lookup
+// texture: value along x over the volume's range, gradient magnitude along
+// y over [0, gradientMagnitudeBound(volume)] (no sample's gradient is
+// larger), bilinear filtering, clamped at the edges. The shader reads it
+// at texture coordinates (v map.x + map.y, |grad| map.z + map.w).
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include "slitview/gl/GlApi.h"
+#include "slitview/renderer/TransferFunction2D.h"
+#include "slitview/renderer/Volume.h"
+
+namespace slitview::gl {
+
+class Tf2dTexture {
+ public:
+  static constexpr int kValueNodes = 1024, kGradientNodes = 256;
+  Tf2dTexture();
+  ~Tf2dTexture();
+  Tf2dTexture(const Tf2dTexture&) = delete;
+  Tf2dTexture& operator=(const Tf2dTexture&) = delete;
+  // Samples `resolved` (data values) for `volume` into the texture (bound
+  // to texture unit `unit` afterwards), unless it already holds them.
+  void upload(const TransferFunction2D& resolved, const Volume& volume, int unit);
+  // Forget what the texture holds (a new volume or transfer function).
+  void invalidate() { fresh_ = false; }
+  GLuint texture() const { return texture_; }
+  const glm::vec4& map() const { return map_; }
+
+ private:
+  GLuint texture_ = 0;
+  bool fresh_ = false;
+  glm::vec4 map_{0.0f};
+};
+
+}  // namespace slitview::gl
