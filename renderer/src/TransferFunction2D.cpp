@@ -612,15 +612,17 @@ const std::map<std::string, std::shared_ptr<const TransferFunction2D>>& presets2
       // CT, HU, gradients in HU per mm, opacity per 1 mm. Air is
       // transparent and dilutes the colour of partial-volume voxels at the
       // skin; soft tissue shows only where its gradient is high (its
-      // boundaries: the skin, the ventricles), so that the head's
-      // interior stays clear; bone is opaque.
+      // boundaries, the skin above all: the head's joint histogram,
+      // `slitview info default --histogram2d`, has the air / tissue arch
+      // up to about 700 HU/mm and the tissue's own noise below 40), so
+      // that the head's interior stays clear; bone is opaque.
       auto t = std::make_shared<TransferFunction2D>();
       t->name = "ct-fuzzy";
       t->referenceStepMm = 1.0;
       t->components = {
           tissue("air", Membership::ramp(-300, -700), {0.0, 0.0, 0.0, 0.0}),
-          tissue("soft tissue", Membership::trapezoid(-700, -300, 150, 300), {0.92, 0.62, 0.52, 0.25},
-                 Membership::ramp(20, 120)),
+          tissue("soft tissue", Membership::trapezoid(-700, -300, 150, 300), {0.92, 0.62, 0.52, 0.1},
+                 Membership::ramp(40, 200)),
           tissue("bone", Membership::ramp(150, 600), {1.0, 0.96, 0.88, 0.7}),
       };
       m[t->name] = t;

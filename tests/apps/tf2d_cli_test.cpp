@@ -79,13 +79,16 @@ TEST(CliTf2d, InfoWritesTheJointHistogramWithItsAxes) {
   std::ifstream in(dir / "hist.json");
   ASSERT_TRUE(in.good());
   nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(j["x"]["from"].get<double>(), 0.0);
-  EXPECT_EQ(j["x"]["to"].get<double>(), 1.0);
-  EXPECT_EQ(j["y"]["from"].get<double>(), 0.0);
-  EXPECT_GT(j["y"]["to"].get<double>(), 0.0);
   auto js = runSlitview({"info", kPhantom, "--json", "--histogram2d", png.string()});
   ASSERT_EQ(js.exitCode, 0) << js.err;
-  EXPECT_TRUE(nlohmann::json::parse(js.out).contains("histogram2d"));
+  nlohmann::json info = nlohmann::json::parse(js.out);
+  ASSERT_TRUE(info.contains("histogram2d"));
+  // The value axis is the volume's range; the gradient axis starts at 0.
+  EXPECT_EQ(j["x"]["from"].get<double>(), info["volume"]["range"][0].get<double>());
+  EXPECT_EQ(j["x"]["to"].get<double>(), info["volume"]["range"][1].get<double>());
+  EXPECT_EQ(j["y"]["from"].get<double>(), 0.0);
+  EXPECT_GT(j["y"]["to"].get<double>(), 0.0);
+  EXPECT_EQ(info["histogram2d"]["y"]["to"], j["y"]["to"]);
   auto bad = runSlitview({"info", kPhantom, "--histogram2d", (dir / "hist.jpg").string()});
   EXPECT_EQ(bad.exitCode, 2) << bad.err;
   EXPECT_TRUE(contains(bad.err, "--histogram2d")) << bad.err;

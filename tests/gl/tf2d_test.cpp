@@ -82,16 +82,19 @@ TEST(GlTf2d, RaycastGradientDependentFunctionMatchesTheReference) {
     TransferFunction tf;
     Scene scene;
     const char* what;
+    bool jumps;  // the function jumps (a box's edges)
   };
   auto phantom = test::sheppLoganVolume(64);
   auto head = test::ctHeadEverySecondVoxel();
   std::vector<Case> cases;
   cases.push_back({phantom, twoD(R"({"reference_step_mm": 1, "widgets": [{"type": "box", "value": [-1, 2],
-      "gradient_min": 0.004, "rgba": [1, 1, 1, 0.3]}]})"), test::centredScene(*phantom), "phantom, gradient-only box"});
+      "gradient_min": 0.004, "rgba": [1, 1, 1, 0.3]}]})"), test::centredScene(*phantom), "phantom, gradient-only box",
+                   true});
   cases.push_back({phantom, twoD(R"({"reference_step_mm": 1, "widgets": [{"type": "levoy", "value": 0.25,
-      "radius_mm": 4, "rgba": [0.3, 0.6, 1, 0.4]}]})"), test::centredScene(*phantom), "phantom, Levoy iso-contour"});
+      "radius_mm": 4, "rgba": [0.3, 0.6, 1, 0.4]}]})"), test::centredScene(*phantom), "phantom, Levoy iso-contour",
+                   false});
   if (head) cases.push_back({head, TransferFunction::load("ct-fuzzy"), test::centredScene(*head, test::headUpright()),
-                             "CT head, ct-fuzzy"});
+                             "CT head, ct-fuzzy", false});
   for (const Case& k : cases) {
     MatrixView view = orbit(64, 20.0, 10.0, 650.0);
     for (bool shading : {false, true}) {
@@ -106,9 +109,18 @@ TEST(GlTf2d, RaycastGradientDependentFunctionMatchesTheReference) {
       std::printf("raycast 2D vs reference fixed step 1 mm, %s%s: max %.2f/255, RMSE %.3f/255\n", k.what,
                   shading ? ", shaded" : "", d.max * 255, d.rmse * 255);
       EXPECT_GT(d.maxAlpha, 0.1) << k.what;
-      // The table's interpolation between gradient nodes across a
-      // widget's jump (box edges) moves single samples by up to the jump.
-      EXPECT_LE(d.rmse, 2.0 / 255.0) << k.what;
+      if (k.jumps) {
+        // The table spreads the box's jump over one gradient cell: the
+        // samples inside it take a share of the widget that the exact
+        // classification does not (measured: max 19.6/255, RMSE 0.84/255
+        // on llvmpipe).
+        EXPECT_LE(d.rmse, 2.0 / 255.0) << k.what;
+      } else {
+        // Smooth functions: raycast's bound against the reference, 2/255
+        // in every channel (measured at most 0.96/255: the table's
+        // interpolation, float against double).
+        EXPECT_LE(d.max, 2.0 / 255.0) << k.what;
+      }
     }
   }
 }

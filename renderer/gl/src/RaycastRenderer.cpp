@@ -178,7 +178,7 @@ const bool kQuantize = QUANTIZE != 0;
 const bool kPreIntegrated = PRE_INTEGRATION != 0;
 const bool kTf2d = TF2D != 0;              // composite: a 2D transfer function (value x gradient magnitude)
 uniform sampler2D uTf2d;        // unit 10: the 2D transfer function (Tf2dTexture.h)
-uniform vec4 uTf2dMap;          // texture coordinates (v map.x + map.y, |grad| map.z + map.w)
+uniform vec4 uTf2dMap;          // texture coordinates (v map.x + map.y, sqrt(|grad| map.z) map.w + (1 - map.w) / 2)
 uniform sampler2D uPreTable;    // unit 9: pre-integration (taubar, ehat); x back, y front
 uniform vec2 uPreMap;           // texture coordinate = value * x + y
 uniform sampler2D uRayOrigin;   // unit 3: views without a description: world mm, GL rows,
@@ -251,7 +251,8 @@ vec4 classify2d(float v, vec3 pVol) {
   vec3 g = vec3(sampleValue(pVol + vec3(h.x, 0, 0)) - sampleValue(pVol - vec3(h.x, 0, 0)),
                 sampleValue(pVol + vec3(0, h.y, 0)) - sampleValue(pVol - vec3(0, h.y, 0)),
                 sampleValue(pVol + vec3(0, 0, h.z)) - sampleValue(pVol - vec3(0, 0, h.z))) / (2.0 * h);
-  return texture(uTf2d, vec2(v * uTf2dMap.x + uTf2dMap.y, length(g) * uTf2dMap.z + uTf2dMap.w));
+  return texture(uTf2d, vec2(v * uTf2dMap.x + uTf2dMap.y,
+                             sqrt(length(g) * uTf2dMap.z) * uTf2dMap.w + 0.5 * (1.0 - uTf2dMap.w)));
 }
 
 float hash12(uvec2 p) {

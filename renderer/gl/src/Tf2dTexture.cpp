@@ -18,7 +18,16 @@ void Tf2dTexture::upload(const TransferFunction2D& tf, const Volume& volume, int
     const double lo = volume.minValue, hi = volume.maxValue > volume.minValue ? volume.maxValue : lo + 1.0;
     double gmax = gradientMagnitudeBound(volume);
     if (!(gmax > 0.0)) gmax = 1.0;
-    const std::vector<glm::vec4> table = tf.sampleTable(lo, hi, kValueNodes, gmax, kGradientNodes);
+    // Gradient node j at g = gmax (j / (n - 1))^2: finer where gradients
+    // are small (the interiors, the thresholds that separate them from
+    // boundaries).
+    std::vector<glm::vec4> table(static_cast<std::size_t>(kValueNodes) * kGradientNodes);
+    for (int j = 0; j < kGradientNodes; ++j) {
+      const double t = j / (kGradientNodes - 1.0), g = gmax * t * t;
+      for (int i = 0; i < kValueNodes; ++i)
+        table[static_cast<std::size_t>(j) * kValueNodes + i] =
+            glm::vec4(tf.evaluate(lo + (hi - lo) * i / (kValueNodes - 1.0), g));
+    }
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, kValueNodes, kGradientNodes, 0, GL_RGBA, GL_FLOAT, table.data());
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
@@ -27,9 +36,8 @@ void Tf2dTexture::upload(const TransferFunction2D& tf, const Volume& volume, int
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     // Node i at the texel centre (i + 0.5) / n.
     const double sv = (kValueNodes - 1.0) / (hi - lo) / kValueNodes;
-    const double sg = (kGradientNodes - 1.0) / gmax / kGradientNodes;
-    map_ = glm::vec4(static_cast<float>(sv), static_cast<float>(0.5 / kValueNodes - lo * sv), static_cast<float>(sg),
-                     static_cast<float>(0.5 / kGradientNodes));
+    map_ = glm::vec4(static_cast<float>(sv), static_cast<float>(0.5 / kValueNodes - lo * sv),
+                     static_cast<float>(1.0 / gmax), static_cast<float>((kGradientNodes - 1.0) / kGradientNodes));
     fresh_ = true;
   }
   glActiveTexture(GL_TEXTURE0);

@@ -1,8 +1,10 @@
 // raycast's 2D transfer function (TransferFunction2D.h) as a 2D lookup
-// texture: value along x over the volume's range, gradient magnitude along
-// y over [0, gradientMagnitudeBound(volume)] (no sample's gradient is
-// larger), bilinear filtering, clamped at the edges. The shader reads it
-// at texture coordinates (v map.x + map.y, |grad| map.z + map.w).
+// texture: value along x over the volume's range (kValueNodes nodes, evenly
+// spaced), gradient magnitude g along y over [0, gmax =
+// gradientMagnitudeBound(volume)] (no sample's gradient is larger) with
+// node j at gmax (j / (n - 1))^2 (finer at small gradients), bilinear,
+// clamped at the edges. The shader reads it at texture coordinates
+// (v map.x + map.y, sqrt(g map.z) map.w + (1 - map.w) / 2).
 #pragma once
 
 #include <glm/glm.hpp>
@@ -15,7 +17,7 @@ namespace slitview::gl {
 
 class Tf2dTexture {
  public:
-  static constexpr int kValueNodes = 1024, kGradientNodes = 256;
+  static constexpr int kValueNodes = 1024, kGradientNodes = 512;
   Tf2dTexture();
   ~Tf2dTexture();
   Tf2dTexture(const Tf2dTexture&) = delete;

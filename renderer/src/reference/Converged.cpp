@@ -51,6 +51,14 @@
 // term's kink), and, found from the nodes, where a shaded channel reaches
 // the clamp at 1 (a kink; Illinois regula falsi). The rest is smooth.
 //
+// 2D transfer functions (Setup::tf2d, TransferFunction2D.h): the integrand
+// at a node is the classification by the cubic's value and the gradient
+// cubics' magnitude; each cell is cut at the crossings of the function's
+// value levels, gradient levels (|grad|^2 = G^2, degree 6) and triangle /
+// Levoy edges ((v - v0)^2 = k^2 |grad|^2, degree 6; PolyRoots.h), so that
+// every part is smooth and the error control above applies unchanged
+// (compositeCell2d; docs/transfer-functions-2d.md).
+//
 // Anti-aliased (settings.antialias): the integrand at each node is the
 // sample's window average of tau and tau C along world x (Common.h
 // filteredSample: the midpoint rule on taps at most one fixed step apart,

@@ -184,6 +184,10 @@ class Renderer {
 //    image's rounding (2^-24); an upper bound on the error in practice.
 //    mip / minip: the exact extremum of the cubic per piece; average: the
 //    exact integral; iso: the exact first root (estimate: rounding only).
+//    A 2D transfer function (TransferFunction2D.h) is cut also where its
+//    classification is not smooth along the ray (value levels, gradient
+//    levels, triangle and Levoy edges; reference/Converged.cpp), so the
+//    tolerance keeps its meaning.
 //  - fixed step (settings.referenceFixedStep): the midpoint rule per step
 //    segment (midpoint value, a = 1 - exp(-tau h); second order in the
 //    step), always opacity-corrected, honouring earlyTermination; with
