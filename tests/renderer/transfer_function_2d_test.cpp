@@ -9,6 +9,7 @@
 // reference at the same sample points.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -242,8 +243,8 @@ TEST(TransferFunction2D, JsonRoundTripAndPresets) {
     EXPECT_EQ(p.name, name);
     EXPECT_EQ(p.twoD->components.size(), 3u);
     p.validate(name);
-    EXPECT_NE(std::find(TransferFunction::presetNames().begin(), TransferFunction::presetNames().end(), name),
-              TransferFunction::presetNames().end());
+    const std::vector<std::string> names = TransferFunction::presetNames();
+    EXPECT_NE(std::find(names.begin(), names.end(), name), names.end());
   }
   TransferFunction ct = TransferFunction::preset("ct-fuzzy");
   EXPECT_EQ(ct.twoD->components[0].name, "air");

@@ -194,6 +194,17 @@ TEST(ViewerState, EyeMovesOnlyTheEyeKey) {
   EXPECT_NE(s.framesKey(), fk);
 }
 
+TEST(ViewerState, TwoDimensionalTransferFunctionsHaveNoKeysToEdit) {
+  ViewerState s;
+  s.volumeRange = std::make_pair(-1000.0, 2000.0);
+  s.setTf(TransferFunction::preset("ct-fuzzy"), "ct-fuzzy");
+  ASSERT_TRUE(s.tf.isTwoD());
+  EXPECT_THROW(s.setTfKey(300, {1, 1, 1, 0.5}), SettingsError);
+  EXPECT_THROW(s.moveTfKey(0, 300, 0.5), SettingsError);
+  EXPECT_THROW(s.deleteTfKey(0, 1), SettingsError);
+  EXPECT_TRUE(s.tf.isTwoD());
+}
+
 TEST(ViewerState, TransferFunctionKeys) {
   ViewerState s;
   s.volumeRange = std::make_pair(-1000.0, 2000.0);

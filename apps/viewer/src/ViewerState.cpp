@@ -450,6 +450,9 @@ void ViewerState::markTfEdited() {
 }
 
 void ViewerState::setTfKey(double value, const glm::dvec4& rgba) {
+  if (tf.isTwoD())
+    throw SettingsError(concat("tf key: '", tf.name, "' is a 2D transfer function (widgets, classes) without 1D keys; "
+                               "edit its JSON file (docs/transfer-functions-2d.md)"));
   if (!std::isfinite(value)) throw SettingsError("tf key: the value must be finite");
   for (int i = 0; i < 4; ++i)
     if (!(rgba[i] >= 0.0 && rgba[i] <= 1.0)) throw SettingsError("tf key: R,G,B,A must each be in [0, 1]");
@@ -471,6 +474,9 @@ void ViewerState::setTfKey(double value, const glm::dvec4& rgba) {
 }
 
 void ViewerState::moveTfKey(std::size_t index, double value, double alpha) {
+  if (tf.isTwoD())
+    throw SettingsError(concat("tf key: '", tf.name, "' is a 2D transfer function (widgets, classes) without 1D keys; "
+                               "edit its JSON file (docs/transfer-functions-2d.md)"));
   TransferFunction t = resolvedTf();
   for (auto& p : t.points) p.value = p.value * t.scale + t.bias;
   t.scale = 1.0, t.bias = 0.0, t.normalized = false;
@@ -486,6 +492,9 @@ void ViewerState::moveTfKey(std::size_t index, double value, double alpha) {
 }
 
 void ViewerState::deleteTfKey(double value, double tolerance) {
+  if (tf.isTwoD())
+    throw SettingsError(concat("tf key: '", tf.name, "' is a 2D transfer function (widgets, classes) without 1D keys; "
+                               "edit its JSON file (docs/transfer-functions-2d.md)"));
   TransferFunction t = resolvedTf();
   for (auto& p : t.points) p.value = p.value * t.scale + t.bias;
   t.scale = 1.0, t.bias = 0.0, t.normalized = false;
