@@ -10,6 +10,7 @@
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/SurfaceLayer.h"
+#include "slitview/renderer/TransferFunction2D.h"
 
 namespace slitview {
 
@@ -96,7 +97,9 @@ Mixed mix(const MixSetup& s, const std::vector<Hit>& hits, double mmPerT, const 
       for (const Hit* h : active) {
         const Medium& m = s.media[static_cast<std::size_t>(h->medium)];
         const glm::dvec3 p = h->o + t * h->d;
-        const glm::dvec4 c = m.tf.evaluate(m.vol->sampleTrilinear(p));
+        // A 2D transfer function classifies by value and gradient magnitude (TransferFunction2D.h).
+        const double v = m.vol->sampleTrilinear(p);
+        const glm::dvec4 c = m.tf.twoD ? m.tf.twoD->evaluate(v, gradientMagnitudeAt(*m.vol, p)) : m.tf.evaluate(v);
         const double ta = opacityToExtinction(c.a, m.tf.referenceStepMm);
         if (!(ta > 0.0)) continue;
         glm::dvec3 rgb(c);

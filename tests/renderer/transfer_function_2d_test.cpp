@@ -638,3 +638,34 @@ TEST(TransferFunction2D, RenderersRefuseWhatTwoDimensionalFunctionsDoNotHave) {
     EXPECT_NO_THROW(renderWith(method == 0 ? createReferenceRenderer() : createCpuRenderer(), vol, tf, view, mip));
   }
 }
+
+// A further volume of a scene (Scene::moreVolumes, SeveralVolumes.h) with a
+// 2D function: where volumes overlap, the mixing integrator classifies it
+// by value and gradient too. Two copies of the phantom in one place, the
+// first transparent: the scene equals the second alone.
+TEST(TransferFunction2D, FurtherVolumesOfASceneClassifyByGradient) {
+  auto vol = std::make_shared<Volume>(makeSheppLogan(32, 200.0));
+  TransferFunction clear;
+  clear.points = {{0.0, glm::dvec4(0.0)}};
+  TransferFunction edges = wrap({box(-1e9, 1e9, 0.004, kInf, {1, 0.8, 0.6, 0.3})});
+  MatrixView view(orbitMatrix(glm::dvec3(0), 30.0, 20.0, 600.0, 21.0, 1.0, 1.0, 2000.0), 24, 24);
+  RenderSettings st;
+  st.referenceFixedStep = true;
+  st.stepMm = 1.0;
+  st.earlyTermination = 1.0;
+  Scene alone = centred(*vol);
+  auto r = createReferenceRenderer();
+  r->setVolume(vol);
+  r->setTransferFunction(edges);
+  RenderResult want = r->render(view, alone, st);
+  Scene both = alone;
+  both.moreVolumes.push_back(SceneVolume{vol, edges, alone.volumeToWorld});
+  auto r2 = createReferenceRenderer();
+  r2->setVolume(vol);
+  r2->setTransferFunction(clear);
+  RenderResult got = r2->render(view, both, st);
+  ASSERT_GT(maxAlpha(want.image), 0.2);
+  const double d = maxDiff(got.image, want.image);
+  std::printf("a further volume with a 2D function against it alone: %.3g\n", d);
+  EXPECT_LE(d, 1e-4);
+}
