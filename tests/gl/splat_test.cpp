@@ -85,9 +85,12 @@ ImageRGBA reference(std::shared_ptr<const Volume> v, const TransferFunction& tf,
   return r->render(view, scene, st, mask).image;
 }
 
-// The CT head's images, one folder for the whole program.
+// The CT head's images, one folder per test: ctest runs the tests of this
+// program in parallel processes, and outputDir empties the folder it makes
+// (one shared folder let one test remove another's files mid-write).
 const std::filesystem::path& pictures() {
-  static const std::filesystem::path dir = test::outputDir("splat");
+  static const std::filesystem::path dir =
+      test::outputDir(std::string("splat_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
   return dir;
 }
 

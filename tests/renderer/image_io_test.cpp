@@ -50,7 +50,7 @@ struct LimitGuard {
 }  // namespace
 
 TEST(ImageIo, AHugeImageHeaderIsRefusedBeforeDecodingAndNamesTheFile) {
-  auto dir = test::outputDir("renderer_image_io");
+  auto dir = test::outputDir("renderer_image_io_hostile");
   auto file = dir / "hostile_60000x60000.png";
   std::ofstream(file, std::ios::binary) << hostilePng(60000, 60000);
   try {
@@ -66,7 +66,7 @@ TEST(ImageIo, AHugeImageHeaderIsRefusedBeforeDecodingAndNamesTheFile) {
 
 TEST(ImageIo, TheLimitCountsTheFloatImageAndTheDecodedChannels) {
   LimitGuard guard;
-  auto dir = test::outputDir("renderer_image_io");
+  auto dir = test::outputDir("renderer_image_io_limit");
   auto file = dir / "small_64x32.png";
   writeImage(file, ImageRGBA(64, 32, glm::vec4(0.5f, 0.25f, 1.0f, 1.0f)));
   // 64 x 32 pixels x (16 bytes RGBA float + 4 channels x 4 bytes) = 64 KiB.
@@ -83,7 +83,7 @@ TEST(ImageIo, TheLimitCountsTheFloatImageAndTheDecodedChannels) {
 // that is not what its name says is refused (not identified by content and
 // read as something else), naming the file and the format.
 TEST(ImageIo, AFileThatIsNotWhatItsExtensionSaysIsRefused) {
-  auto dir = test::outputDir("renderer_image_io");
+  auto dir = test::outputDir("renderer_image_io_extension");
   const auto exr = dir / "really_an_exr.exr";
   writeImage(exr, ImageRGBA(8, 4, glm::vec4(0.5f, 0.25f, 1.0f, 1.0f)));
   const auto png = dir / "really_an_exr.png";
