@@ -506,7 +506,12 @@ class StructureScan {
     while (p < end) {
       if (depth == 0 && pixelEnd_ && stopAtPixelData_) return p;
       if (p + 8 > end) fail(p, "an element header runs past the end");
-      if (u16(p) == 0xfffe && u16(p + 2) == 0xe00d && inItem) return p + 8;
+      if (u16(p) == 0xfffe && u16(p + 2) == 0xe00d && inItem) {
+        // PS3.5 7.5: delimiters have length 0 (GDCM would allocate a value
+        // of the length given).
+        if (u32(p + 4) != 0) fail(p, concat("an item delimiter has length ", u32(p + 4), " (must be 0)"));
+        return p + 8;
+      }
       std::uint32_t len = 0;
       p = element(p, depth, inItem, &len);
     }
@@ -582,7 +587,12 @@ class StructureScan {
                           : concat("sequence ", tagName(g, e), " ends before its delimiter"));
       const std::uint16_t ig = u16(q), ie = u16(q + 2);
       const std::uint32_t ilen = u32(q + 4);
-      if (ig == 0xfffe && ie == 0xe0dd) return q + 8;
+      if (ig == 0xfffe && ie == 0xe0dd) {
+        // PS3.5 7.5: length 0. GDCM reads a delimiter of length L as a value
+        // and allocates L bytes for it (found by fuzz_dicom: 800 MB).
+        if (ilen != 0) fail(q, concat("a sequence delimiter has length ", ilen, " (must be 0)"));
+        return q + 8;
+      }
       if (ig != 0xfffe || ie != 0xe000) fail(q, concat("expected an item in ", tagName(g, e)));
       if (ilen == 0xffffffffu) {
         if (fragments) fail(q, "a Pixel Data fragment has undefined length");

@@ -556,3 +556,11 @@ TEST(IoRobustness, UnknownPhotometricInterpretationIsRefusedBeforeDecoding) {
 TEST(IoRobustness, MultiFrameWithoutOrientationIsRefusedBeforeDecoding) {
   expectRefused("enhanced-without-orientation.dcm", {"ImageOrientationPatient (0020,0037)"});
 }
+
+// fuzz_dicom: encapsulated Pixel Data whose sequence delimiter declares a
+// length of 800 MB; GDCM allocated that much for it (peak RSS over 1 GB on a
+// 3.5 KB file). Delimiters have length 0 (PS3.5 7.5): refused before GDCM
+// reads the file.
+TEST(IoRobustness, DelimiterWithALengthIsRefusedBeforeGdcmAllocatesIt) {
+  expectRefused("sequence-delimiter-with-length.dcm", {"sequence delimiter has length 838860800"});
+}
