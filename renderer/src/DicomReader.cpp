@@ -281,8 +281,15 @@ class StructureScan {
       // Meta group 0002: explicit VR little endian.
       inMeta_ = true;
       std::optional<std::size_t> metaEnd;  // from the group length (0002,0000)
+      std::optional<std::uint16_t> previous;  // elements in ascending order (PS3.5 7.1)
       while (p + 8 <= n_ && u16(p) == 0x0002) {
         const std::size_t at = p;
+        // GDCM asserts (aborts) on a meta group whose elements repeat or go
+        // back (found by fuzz_dicom: a second copy of the group inside it).
+        if (previous && u16(at + 2) <= *previous)
+          fail(at, concat("file meta element ", tagName(0x0002, u16(at + 2)), " follows ",
+                          tagName(0x0002, *previous), " (elements must ascend)"));
+        previous = u16(at + 2);
         std::uint32_t len = 0;
         p = element(p, 0, false, &len);
         if (u16(at + 2) == 0x0000 && len == 4) metaEnd = p + u32(at + 8);

@@ -564,3 +564,9 @@ TEST(IoRobustness, MultiFrameWithoutOrientationIsRefusedBeforeDecoding) {
 TEST(IoRobustness, DelimiterWithALengthIsRefusedBeforeGdcmAllocatesIt) {
   expectRefused("sequence-delimiter-with-length.dcm", {"sequence delimiter has length 838860800"});
 }
+
+// fuzz_dicom: a file meta group holding a second copy of itself; GDCM's
+// FileMetaInformation::ReadCompat asserted on it. Meta elements must ascend.
+TEST(IoRobustness, FileMetaElementsOutOfOrderAreRefusedBeforeGdcmReadsThem) {
+  expectRefused("meta-group-out-of-order.dcm", {"file meta element (0002,0001) follows (0002,0012)"});
+}
