@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "RayInterval.h"
+#include "Shading.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/SurfaceLayer.h"
@@ -50,23 +51,8 @@ struct Mixed {
 // Renderer.h's shading model, for one volume's colour.
 glm::dvec3 shade(const MixSetup& s, const Medium& m, const glm::dvec3& rgb, const glm::dvec3& p,
                  const glm::dvec3& viewDir) {
-  glm::dvec3 g;
-  for (int a = 0; a < 3; ++a) {
-    glm::dvec3 e(0.0);
-    double h = m.vol->spacingMm[a];
-    e[a] = h;
-    g[a] = (m.vol->sampleTrilinear(p + e) - m.vol->sampleTrilinear(p - e)) / (2.0 * h);
-  }
-  glm::dvec3 gw = m.normalToWorld * g;
-  double gl = glm::length(gw);
-  if (!(gl > m.gradientEpsilon)) return rgb;
-  glm::dvec3 n = -gw / gl;
-  if (glm::dot(n, viewDir) < 0.0) n = -n;
-  double diffuse = std::max(0.0, glm::dot(n, s.light));
-  glm::dvec3 h = s.light + viewDir;
-  double hl = glm::length(h);
-  double spec = hl > 0.0 ? std::pow(std::max(0.0, glm::dot(n, h / hl)), 32.0) : 0.0;
-  return glm::clamp(rgb * (0.25 + 0.75 * diffuse) + glm::dvec3(0.25 * spec), 0.0, 1.0);
+  const glm::dvec3 g = shading::centralGradient(*m.vol, p);
+  return glm::clamp(shading::shadeUnclamped(rgb, m.normalToWorld * g, m.gradientEpsilon, s.light, viewDir), 0.0, 1.0);
 }
 
 // The mixing integrator over the hits of one ray at step stepMm (world).

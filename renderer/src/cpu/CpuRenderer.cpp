@@ -17,6 +17,7 @@
 #include "cpu/Tf2dRays.h"
 #include "../Antialias.h"
 #include "../RayInterval.h"
+#include "../Shading.h"
 #include "slitview/renderer/SurfaceLayer.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
@@ -42,7 +43,6 @@ constexpr bool kPreIntegrationDefault = false;
 // Rows of pixels marched as one batch: the kernels refill lanes within a
 // batch, so a bigger batch leaves fewer lanes idle at its end.
 constexpr int kRowsPerBatch = 8;
-constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
 
 // The reference's golden-section search for a maximum of f on [a, b]: 40
 // steps from the two first points (42 samples); bestT and best are
@@ -390,23 +390,9 @@ double RowTracer::finishIso(const RayRecord& r, int lane, glm::vec4& rgba, float
 
 // Renderer.h's shading model in double (iso hits).
 glm::dvec3 RowTracer::shade(const glm::dvec3& rgb, const glm::dvec3& p, const glm::dvec3& viewDir) const {
-  glm::dvec3 g;
-  for (int a = 0; a < 3; ++a) {
-    glm::dvec3 e(0.0);
-    double h = s_.vol->spacingMm[a];
-    e[a] = h;
-    g[a] = (s_.vol->sampleTrilinear(p + e) - s_.vol->sampleTrilinear(p - e)) / (2.0 * h);
-  }
-  glm::dvec3 gw = s_.normalToWorld * g;
-  double gl = glm::length(gw);
-  if (!(gl > s_.gradientEpsilon)) return rgb;
-  glm::dvec3 n = -gw / gl;
-  if (glm::dot(n, viewDir) < 0.0) n = -n;
-  double diffuse = std::max(0.0, glm::dot(n, s_.light));
-  glm::dvec3 h = s_.light + viewDir;
-  double hl = glm::length(h);
-  double spec = hl > 0.0 ? std::pow(std::max(0.0, glm::dot(n, h / hl)), kShininess) : 0.0;
-  return glm::clamp(rgb * (kAmbient + kDiffuse * diffuse) + glm::dvec3(kSpecular * spec), 0.0, 1.0);
+  const glm::dvec3 g = shading::centralGradient(*s_.vol, p);
+  return glm::clamp(shading::shadeUnclamped(rgb, s_.normalToWorld * g, s_.gradientEpsilon, s_.light, viewDir), 0.0,
+                    1.0);
 }
 
 // ---------------------------------------------------------------------------

@@ -13,6 +13,7 @@
 
 #include "../Antialias.h"
 #include "../RayInterval.h"
+#include "../Shading.h"
 #include "slitview/renderer/Renderer.h"
 #include "slitview/renderer/TransferFunction.h"
 #include "slitview/renderer/TransferFunction2D.h"
@@ -22,7 +23,6 @@
 namespace slitview::reference {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
 
 // Everything a pixel needs, fixed for one render.
 struct Setup {
@@ -100,16 +100,7 @@ inline double grey(const Setup& s, double v) {
 }
 
 // Central-difference gradient of the trilinear field, volume frame, per mm.
-inline glm::dvec3 gradient(const Volume& v, const glm::dvec3& p) {
-  glm::dvec3 g;
-  for (int a = 0; a < 3; ++a) {
-    glm::dvec3 e(0.0);
-    double h = v.spacingMm[a];
-    e[a] = h;
-    g[a] = (v.sampleTrilinear(p + e) - v.sampleTrilinear(p - e)) / (2.0 * h);
-  }
-  return g;
-}
+inline glm::dvec3 gradient(const Volume& v, const glm::dvec3& p) { return shading::centralGradient(v, p); }
 
 // The shading model shared by composite (settings.shading) and iso: see
 // Renderer.h, given the gradient in the volume frame. shadeUnclamped is the
@@ -117,16 +108,7 @@ inline glm::dvec3 gradient(const Volume& v, const glm::dvec3& p) {
 // shadeWithGradient clamps it. Unshaded where the gradient is 0.
 inline glm::dvec3 shadeUnclamped(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& gVolume,
                                  const glm::dvec3& viewDir) {
-  glm::dvec3 gw = s.normalToWorld * gVolume;
-  double gl = glm::length(gw);
-  if (!(gl > s.gradientEpsilon)) return rgb;
-  glm::dvec3 n = -gw / gl;
-  if (glm::dot(n, viewDir) < 0.0) n = -n;  // two-sided
-  double diffuse = std::max(0.0, glm::dot(n, s.light));
-  glm::dvec3 h = s.light + viewDir;
-  double hl = glm::length(h);
-  double spec = hl > 0.0 ? std::pow(std::max(0.0, glm::dot(n, h / hl)), kShininess) : 0.0;
-  return rgb * (kAmbient + kDiffuse * diffuse) + glm::dvec3(kSpecular * spec);
+  return shading::shadeUnclamped(rgb, s.normalToWorld * gVolume, s.gradientEpsilon, s.light, viewDir);
 }
 
 inline glm::dvec3 shadeWithGradient(const Setup& s, const glm::dvec3& rgb, const glm::dvec3& gVolume,

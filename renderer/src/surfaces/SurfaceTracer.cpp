@@ -10,6 +10,7 @@
 #include <mutex>
 #include <numeric>
 
+#include "../Shading.h"
 #include "slitview/renderer/Error.h"
 #include "slitview/renderer/Parallel.h"
 #include "slitview/renderer/Renderer.h"
@@ -19,7 +20,6 @@ namespace slitview {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kAmbient = 0.25, kDiffuse = 0.75, kSpecular = 0.25, kShininess = 32.0;
 
 struct Tri {
   glm::dvec3 a, e1, e2;    // a, b - a, c - a (world)
@@ -169,13 +169,8 @@ struct SurfaceTracer::Impl {
   bool isoCut = false;  // iso mode with cut-away: sections only where value >= iso
   double isoValue = 0.0;
 
-  glm::dvec3 shade(const glm::dvec3& colour, glm::dvec3 n, const glm::dvec3& viewDir) const {
-    if (glm::dot(n, viewDir) < 0.0) n = -n;  // two-sided
-    double diffuse = std::max(0.0, glm::dot(n, light));
-    glm::dvec3 h = light + viewDir;
-    double hl = glm::length(h);
-    double spec = hl > 0.0 ? std::pow(std::max(0.0, glm::dot(n, h / hl)), kShininess) : 0.0;
-    return glm::clamp(colour * (kAmbient + kDiffuse * diffuse) + glm::dvec3(kSpecular * spec), 0.0, 1.0);
+  glm::dvec3 shade(const glm::dvec3& colour, const glm::dvec3& n, const glm::dvec3& viewDir) const {
+    return glm::clamp(shading::litUnclamped(colour, n, light, viewDir), 0.0, 1.0);
   }
 };
 
