@@ -22,7 +22,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds="${1:-20}"
 shift || true
-all=(dicom nifti nrrd metaimage raw transfer_function display scene quilt_name frames)
+all=(dicom nifti nrrd metaimage raw transfer_function display scene mesh quilt_name frames)
 harnesses=("$@")
 ((${#harnesses[@]})) || harnesses=("${all[@]}")
 build="${SLITVIEW_FUZZ_BUILD:-$root/build-fuzz}"
@@ -62,6 +62,7 @@ max_len() {
     dicom) echo 65536 ;;
     nifti | nrrd | metaimage | raw) echo 16384 ;;
     frames) echo 8192 ;;
+    mesh) echo 8192 ;;
     *) echo 4096 ;;
   esac
 }

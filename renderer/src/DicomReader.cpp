@@ -40,6 +40,7 @@
 #include <gdcmImage.h>
 #include <gdcmImageHelper.h>
 #include <gdcmImageReader.h>
+#include <gdcmMediaStorage.h>
 #include <gdcmReader.h>
 #include <gdcmSequenceOfItems.h>
 #include <gdcmTrace.h>
@@ -695,6 +696,33 @@ void checkImageAttributes(const gdcm::DataSet& ds, const std::string& what) {
     throw InputError(concat(what, ": image size ", v[0x0011], "x", v[0x0010], " is empty"));
 }
 
+// gdcm::PixmapReader::Read (GDCM 3.0.21, gdcmPixmapReader.cxx:149) asserts,
+// for a file whose file meta Media Storage SOP Class (0002,0002) is not an
+// image and whose SOP Class UID (0008,0016) it does not know, that the meta
+// names no known class and a known transfer syntax (found by fuzz_dicom: a
+// waveform class in the meta, a mutated SOP class in the data set). Debian
+// builds GDCM with assertions on, so such a file would abort the process.
+// Returns why the file is refused, following GDCM's own branches, or nullopt
+// where GDCM would read it (or decline it without aborting).
+std::optional<std::string> gdcmWouldAbortOnMediaStorage(const gdcm::FileMetaInformation& header,
+                                                       const gdcm::DataSet& ds) {
+  const gdcm::MediaStorage ms = header.GetMediaStorage();
+  if (gdcm::MediaStorage::IsImage(ms)) return std::nullopt;
+  const gdcm::MediaStorage ms2 = ds.GetMediaStorage();
+  if (ms == gdcm::MediaStorage::MediaStorageDirectoryStorage && ms2 == gdcm::MediaStorage::MS_END) return std::nullopt;
+  if (ms == ms2 && ms != gdcm::MediaStorage::MS_END) return std::nullopt;
+  if (ms2 != gdcm::MediaStorage::MS_END) return std::nullopt;
+  const gdcm::TransferSyntax& ts = header.GetDataSetTransferSyntax();
+  if (ts == gdcm::TransferSyntax::ImplicitVRBigEndianACRNEMA || header.IsEmpty()) return std::nullopt;
+  if (ts != gdcm::TransferSyntax::TS_END && ms == gdcm::MediaStorage::MS_END) return std::nullopt;
+  const char* name = ms == gdcm::MediaStorage::MS_END ? nullptr : gdcm::MediaStorage::GetMSString(ms);
+  if (ms != gdcm::MediaStorage::MS_END)
+    return concat("not an image: the file meta's Media Storage SOP Class (0002,0002) ", name ? name : "", " is not an image class",
+                  " and the SOP Class UID (0008,0016) is missing or unknown");
+  return std::string("the file meta's Transfer Syntax (0002,0010) is unknown and neither (0002,0002) nor (0008,0016) "
+                     "names an image SOP class");
+}
+
 // Reads the header of one file. Returns nullopt for files to skip (in a
 // folder: not DICOM, or not an image); throws for explicit files.
 std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
@@ -733,6 +761,10 @@ std::optional<FileInfo> readHeader(const fs::path& p, bool explicitFile) {
   }
 
   checkImageAttributes(ds, what);
+  if (auto why = gdcmWouldAbortOnMediaStorage(reader.GetFile().GetHeader(), ds)) {
+    if (explicitFile) throw InputError(concat(what, ": ", *why));
+    return std::nullopt;
+  }
 
   FileInfo f;
   f.path = p;

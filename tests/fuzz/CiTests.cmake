@@ -13,7 +13,7 @@ set_tests_properties(robustness.build PROPERTIES FIXTURES_SETUP slitview_robustn
 add_test(NAME robustness.sanitized COMMAND bash ${_rob_script} sanitized ${_rob_dir})
 set_tests_properties(robustness.sanitized PROPERTIES FIXTURES_REQUIRED slitview_robustness TIMEOUT 1800
   ENVIRONMENT "SLITVIEW_DATA_DIR=${SLITVIEW_DATA_DIR}")
-foreach(h dicom nifti nrrd metaimage raw transfer_function display scene quilt_name frames)
+foreach(h dicom nifti nrrd metaimage raw transfer_function display scene mesh quilt_name frames)
   add_test(NAME robustness.fuzz.${h} COMMAND bash ${_rob_script} fuzz ${_rob_dir} ${h} ${SLITVIEW_CI_FUZZ_SECONDS})
   set_tests_properties(robustness.fuzz.${h} PROPERTIES FIXTURES_REQUIRED slitview_robustness SKIP_RETURN_CODE 77
     TIMEOUT 600 RESOURCE_LOCK slitview_robustness_fuzz ENVIRONMENT "SLITVIEW_DATA_DIR=${SLITVIEW_DATA_DIR}")

@@ -570,3 +570,12 @@ TEST(IoRobustness, DelimiterWithALengthIsRefusedBeforeGdcmAllocatesIt) {
 TEST(IoRobustness, FileMetaElementsOutOfOrderAreRefusedBeforeGdcmReadsThem) {
   expectRefused("meta-group-out-of-order.dcm", {"file meta element (0002,0001) follows (0002,0012)"});
 }
+
+// fuzz_dicom: the file meta names a waveform SOP class (not an image) and the
+// data set a SOP class GDCM does not know; GDCM's PixmapReader::Read asserted
+// on it (gdcmPixmapReader.cxx:149). The reader refuses it from its header
+// pass, before GDCM decodes, naming the field.
+TEST(IoRobustness, NonImageMediaStorageWithUnknownSopClassIsRefusedBeforeDecoding) {
+  expectRefused("meta-non-image-class-unknown-sop.dcm",
+                {"Media Storage SOP Class (0002,0002) 1.2.840.10008.5.1.4.1.1.9.4.1 is not an image class"});
+}
