@@ -292,7 +292,7 @@ class StructureScan {
                           tagName(0x0002, *previous), " (elements must ascend)"));
         previous = u16(at + 2);
         std::uint32_t len = 0;
-        p = element(p, 0, false, &len);
+        p = element(p, n_, 0, false, &len);
         if (u16(at + 2) == 0x0000 && len == 4) metaEnd = p + u32(at + 8);
         if (u16(at + 2) == 0x0010) ts = text(at + (longVr(at + 4) ? 12 : 8), len);
       }
@@ -521,14 +521,18 @@ class StructureScan {
         return p + 8;
       }
       std::uint32_t len = 0;
-      p = element(p, depth, inItem, &len);
+      p = element(p, end, depth, inItem, &len);
     }
     if (inItem && end == n_) fail(p, "a sequence item has no end");
     return p;
   }
 
-  // One element at p; returns the position after it.
-  std::size_t element(std::size_t p, int depth, bool inItem, std::uint32_t* lenOut) {
+  // One element at p, inside its container's bytes [.., end) (the file, or
+  // the sequence item or defined-length sequence that holds it: GDCM reads an
+  // element that overruns its item from where the item says the next one
+  // starts, and takes text for lengths there; found by fuzz_dicom: 1.4 GB
+  // from a 14 KB file). Returns the position after it.
+  std::size_t element(std::size_t p, std::size_t end, int depth, bool inItem, std::uint32_t* lenOut) {
     if (depth > 32) fail(p, "sequences nested too deep");
     const std::uint16_t g = u16(p), e = u16(p + 2);
     if (g == 0xfffe) fail(p, concat("unexpected item tag ", tagName(g, e), inItem ? " in a sequence item" : ""));
@@ -542,7 +546,7 @@ class StructureScan {
       isSq = b_[p + 4] == 'S' && b_[p + 5] == 'Q';
       isUn = b_[p + 4] == 'U' && b_[p + 5] == 'N';
       if (longVr(p + 4)) {
-        if (p + 12 > n_) fail(p, concat("the header of element ", tagName(g, e), " runs past the end"));
+        if (p + 12 > end) fail(p, concat("the header of element ", tagName(g, e), " runs past the end"));
         hdr = 12;
         len = u32(p + 8);
       } else {
@@ -560,12 +564,15 @@ class StructureScan {
       // implicit VR inside (CP-246).
       const bool saveExplicit = explicit_;
       if (isUn) explicit_ = false;
-      q = items(q, depth, !pixelData, pixelData, g, e);
+      q = items(q, end, depth, !pixelData, pixelData, g, e);
       explicit_ = saveExplicit;
     } else {
-      if (q + len > n_) {
+      if (q + len > end) {
         if (pixelData)
           fail(p, concat("Pixel Data declares ", len, " bytes but the file ends after ", n_ - q));
+        if (end != n_)
+          fail(p, concat("element ", tagName(g, e), " declares ", len, " bytes but its sequence item ends after ",
+                         end - q));
         fail(p, concat("element ", tagName(g, e), " declares ", len, " bytes but the file ends after ", n_ - q));
       }
       if (isSq && len > 0) definedSequence(q, q + len, depth);
@@ -588,9 +595,10 @@ class StructureScan {
   }
 
   // Items of an undefined-length element up to the sequence delimiter.
-  std::size_t items(std::size_t q, int depth, bool dataSets, bool fragments, std::uint16_t g, std::uint16_t e) {
+  std::size_t items(std::size_t q, std::size_t end, int depth, bool dataSets, bool fragments, std::uint16_t g,
+                    std::uint16_t e) {
     while (true) {
-      if (q + 8 > n_)
+      if (q + 8 > end)
         fail(q, fragments ? std::string("encapsulated Pixel Data ends before its sequence delimiter")
                           : concat("sequence ", tagName(g, e), " ends before its delimiter"));
       const std::uint16_t ig = u16(q), ie = u16(q + 2);
@@ -604,9 +612,9 @@ class StructureScan {
       if (ig != 0xfffe || ie != 0xe000) fail(q, concat("expected an item in ", tagName(g, e)));
       if (ilen == 0xffffffffu) {
         if (fragments) fail(q, "a Pixel Data fragment has undefined length");
-        q = elements(q + 8, n_, depth + 1, true);
+        q = elements(q + 8, end, depth + 1, true);
       } else {
-        if (q + 8 + ilen > n_)
+        if (q + 8 + ilen > end)
           fail(q, fragments ? std::string("a Pixel Data fragment runs past the end of the file")
                             : concat("an item of ", tagName(g, e), " runs past the end of the file"));
         if (dataSets && ilen > 0) elements(q + 8, q + 8 + ilen, depth + 1, false);

@@ -579,3 +579,10 @@ TEST(IoRobustness, NonImageMediaStorageWithUnknownSopClassIsRefusedBeforeDecodin
   expectRefused("meta-non-image-class-unknown-sop.dcm",
                 {"Media Storage SOP Class (0002,0002) 1.2.840.10008.5.1.4.1.1.9.4.1 is not an image class"});
 }
+
+// fuzz_dicom: an element inside a sequence item declares more bytes than its
+// item holds; GDCM then read text as the next element's length and allocated
+// 1.4 GB for a 14 KB file. Elements must fit their item: refused first.
+TEST(IoRobustness, ElementOverrunningItsSequenceItemIsRefusedBeforeGdcmReadsIt) {
+  expectRefused("element-overruns-its-item.dcm", {"element (0008,0100) declares 38 bytes but its sequence item ends"});
+}
