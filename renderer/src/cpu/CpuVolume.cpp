@@ -146,7 +146,16 @@ CpuTable::CpuTable(const TransferFunction& tf, double lo, double hi, int entries
     e[3] = static_cast<float>(c.b);
     emittingBefore_[i + 1] = emittingBefore_[i] + (e[0] > 0.0f ? 1 : 0);
   }
+  const std::size_t padded = static_cast<std::size_t>(entries) + 2 * kMaxLanes;
+  tau_.resize(padded);
+  for (auto& c : rgb_) c.resize(padded);
+  for (std::size_t i = 0; i < padded; ++i) {
+    const float* e = &entries_[4 * std::min<std::size_t>(i, static_cast<std::size_t>(entries) - 1)];
+    tau_[i] = e[0], rgb_[0][i] = e[1], rgb_[1][i] = e[2], rgb_[2][i] = e[3];
+  }
   kernel_.entries = entries_.data();
+  kernel_.tau = tau_.data();
+  for (int c = 0; c < 3; ++c) kernel_.rgb[c] = rgb_[c].data();
   kernel_.lo = static_cast<float>(lo);
   kernel_.scale = static_cast<float>(scale);
   kernel_.last = entries - 1;

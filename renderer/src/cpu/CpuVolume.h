@@ -29,6 +29,7 @@ class CpuTable {
 
   KernelTable kernel_;
   std::vector<float> entries_;
+  std::vector<float> tau_, rgb_[3];  // KernelTable::tau, rgb
   std::vector<int> emittingBefore_;  // [i]: entries with extinction > 0 among the first i
 };
 

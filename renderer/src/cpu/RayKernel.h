@@ -44,6 +44,11 @@ struct KernelBricks {
 // round((v - lo) * scale) clamped to [0, last].
 struct KernelTable {
   const float* entries = nullptr;
+  // The extinctions alone (entries[4 i]), then 2 kMaxLanes copies of the
+  // last: a packet whose entries lie close together loads them as a window
+  // (RowPacketKernel.cpp) instead of gathering.
+  const float* tau = nullptr;
+  const float* rgb[3] = {nullptr, nullptr, nullptr};  // the colours alone, padded as tau
   float lo = 0.0f, scale = 0.0f;
   int last = 0;
 };

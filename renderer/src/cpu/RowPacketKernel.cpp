@@ -134,13 +134,47 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
       // compositeRow's classification and compositing.
       const VI entryIdx = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
       const VI e4 = hn::ShiftLeft<2>(entryIdx);
-      const VF tau = hn::GatherIndex(df, entries, e4);
+      // The extinction: neighbouring lanes mostly read entries within a
+      // window of 2N (one packet, one layer, a smooth volume): two loads and
+      // permutes from the extinction-only table; else a gather from it.
+      VF tau;
+      bool windowed = false;
+      VI wIdx;
+      int e0 = 0;
+      {
+        const VI eMin = hn::MinOfLanes(di, hn::IfThenElse(hn::RebindMask(di, active), entryIdx, tableLast));
+        const VI eMax = hn::MaxOfLanes(di, hn::IfThenElse(hn::RebindMask(di, active), entryIdx, hn::Zero(di)));
+        e0 = hn::GetLane(eMin);
+        if (hn::GetLane(eMax) - e0 <= 2 * lanes - 1) {
+          const VI idx = hn::Min(hn::Max(hn::Sub(entryIdx, eMin), hn::Zero(di)), hn::Add(laneMask, laneCount));
+          windowed = true;
+          wIdx = idx;
+          const float* t = prm.table.tau + e0;
+          const auto inLane = hn::IndicesFromVec(df, hn::And(idx, laneMask));
+          const MF low = hn::RebindMask(df, hn::Lt(idx, laneCount));
+          tau = hn::IfThenElse(low, hn::TableLookupLanes(hn::LoadU(df, t), inLane),
+                               hn::TableLookupLanes(hn::LoadU(df, t + lanes), inLane));
+        } else {
+          tau = hn::GatherIndex(df, prm.table.tau, entryIdx);
+        }
+      }
       const MF emits = hn::And(active, hn::Gt(tau, zero));
       taken = hn::Add(taken, hn::IfThenElseZero(active, one));
       if (!hn::AllFalse(df, emits)) {
-        const VF cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
-        const VF cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
-        const VF cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+        VF cr, cg, cb;
+        if (windowed) {
+          const auto inLane = hn::IndicesFromVec(df, hn::And(wIdx, laneMask));
+          const MF low = hn::RebindMask(df, hn::Lt(wIdx, laneCount));
+          auto pick = [&](const float* t) {
+            return hn::IfThenElse(low, hn::TableLookupLanes(hn::LoadU(df, t + e0), inLane),
+                                  hn::TableLookupLanes(hn::LoadU(df, t + e0 + lanes), inLane));
+          };
+          cr = pick(prm.table.rgb[0]), cg = pick(prm.table.rgb[1]), cb = pick(prm.table.rgb[2]);
+        } else {
+          cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
+          cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
+          cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+        }
         const VF wgt = hn::Mul(hn::IfThenElse(hn::Eq(j, jFirst), wFirst, one), hn::IfThenElse(hn::Eq(j, jLast), wLast, one));
         composite::addSegment(emits, tau, hn::Mul(h, wgt), hn::Max(hn::MulAdd(j, h, s0), entry), cr, cg, cb, acc);
         live = hn::And(live, hn::Lt(acc.alpha, stopAt));
