@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 
 #include "TestSupport.h"
 #include "slitview/renderer/Error.h"
@@ -121,4 +123,34 @@ TEST(Mesh, ValidateNamesTheFileAndTheBadElement) {
   m.vertices[2].y = std::nan("");
   EXPECT_THROW(m.validate("x.obj"), InputError);
   EXPECT_THROW(saveMesh("x.off", cube(0.0, 1.0)), SettingsError);
+}
+
+// fuzz_mesh's regression inputs (tests/data/fuzz/mesh/: the first byte
+// picks .obj, .ply or .stl, the rest is the file, as tests/fuzz/fuzz_mesh.cpp
+// reads them): each is read as a valid mesh or refused naming the file. The
+// ASCII STL with a misspelt 'vertex' made Assimp leak the mesh it had built
+// (suppressed as third-party, tests/fuzz/lsan.supp); it must be refused.
+TEST(Mesh, FuzzRegressionInputsAreReadOrRefused) {
+  const auto root = test::sourceDir() / "tests" / "data" / "fuzz" / "mesh";
+  if (!std::filesystem::is_directory(root)) GTEST_SKIP() << "no fuzz regression inputs in " << root;
+  const char* const names[] = {"input.obj", "input.ply", "input.stl"};
+  int n = 0;
+  for (const auto& f : std::filesystem::directory_iterator(root)) {
+    std::ifstream in(f.path(), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(bytes.empty()) << f.path();
+    const auto p = test::outputDir("mesh_fuzz_" + f.path().filename().string()) /
+                   names[static_cast<unsigned char>(bytes[0]) % 3];
+    std::ofstream(p, std::ios::binary) << bytes.substr(1);
+    try {
+      Mesh m = loadMesh(p);
+      EXPECT_FALSE(m.triangles.empty()) << f.path();
+      EXPECT_NO_THROW(m.validate(p.string())) << f.path();
+      EXPECT_NE(f.path().filename().string(), "stl-ascii-misspelt-vertex") << "accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 1);
 }
