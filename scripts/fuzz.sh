@@ -16,6 +16,10 @@
 #   SLITVIEW_FUZZ_RUNS=N    stop each harness after N executions instead
 #                           (SECONDS is then only a cap), e.g. the campaign
 #                           of docs/architecture.md: SLITVIEW_FUZZ_RUNS=1000000
+#   SLITVIEW_FUZZ_SEGMENT=N with SLITVIEW_FUZZ_RUNS: the runs in fresh processes
+#                           of N executions each (libFuzzer's leak checks grow
+#                           a process's memory by ~2 MB per 1000 inputs where
+#                           third-party code leaks: docs/architecture.md)
 #   SLITVIEW_FUZZ_NO_BUILD=1  use the harnesses already built (the CI's
 #                           robustness tests build them once)
 set -euo pipefail
@@ -80,15 +84,38 @@ for h in "${harnesses[@]}"; do
   mkdir -p "$corpus" "$artifacts" "$seeds/$h"
   log="$out/$h.log"
   echo "fuzz: $h for ${seconds}s"
-  set +e
-  nice -n 10 "$exe" "${runs[@]}" -max_total_time="$seconds" -rss_limit_mb=1024 -malloc_limit_mb=1024 -timeout=10 \
-    -max_len="$(max_len "$h")" -print_final_stats=1 -artifact_prefix="$artifacts" \
-    "$corpus" "$seeds/$h" >"$log" 2>&1
-  rc=$?
-  set -e
-  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
-  rss=$(grep -o 'stat::peak_rss_mb: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
-  printf '%-18s rc %-3s executions %-10s peak RSS %s MB\n' "$h" "$rc" "$execs" "$rss" | tee -a "$summary"
+  # One libFuzzer process, or with SLITVIEW_FUZZ_SEGMENT=N (and
+  # SLITVIEW_FUZZ_RUNS) fresh processes of N executions each, one after the
+  # other on the growing corpus, until the runs are done or the time is up.
+  segment="${SLITVIEW_FUZZ_SEGMENT:-}"
+  total=0 peak=0 rc=0 k=0 begin=$(date +%s)
+  : >"$log"
+  while :; do
+    seg=("${runs[@]}")
+    if [ -n "$segment" ] && [ -n "${SLITVIEW_FUZZ_RUNS:-}" ]; then
+      left=$((SLITVIEW_FUZZ_RUNS - total))
+      seg=(-runs="$((left < segment ? left : segment))")
+      [ -n "${SLITVIEW_FUZZ_SEED:-}" ] && seg+=(-seed="$((SLITVIEW_FUZZ_SEED + k))")
+    fi
+    budget=$((seconds - ($(date +%s) - begin)))
+    ((budget > 0)) || break
+    set +e
+    nice -n 10 "$exe" "${seg[@]}" -max_total_time="$budget" -rss_limit_mb=1024 -malloc_limit_mb=1024 -timeout=10 \
+      -max_len="$(max_len "$h")" -print_final_stats=1 -artifact_prefix="$artifacts" \
+      "$corpus" "$seeds/$h" >"$log.part" 2>&1
+    rc=$?
+    set -e
+    cat "$log.part" >>"$log"
+    n=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log.part" | grep -o '[0-9]*$' || echo 0)
+    r=$(grep -o 'stat::peak_rss_mb: *[0-9]*' "$log.part" | grep -o '[0-9]*$' || echo 0)
+    total=$((total + n)) k=$((k + 1))
+    ((r > peak)) && peak=$r
+    rm -f "$log.part"
+    [ -n "$segment" ] && [ -n "${SLITVIEW_FUZZ_RUNS:-}" ] && [ "$rc" -eq 0 ] && ((total < SLITVIEW_FUZZ_RUNS)) || break
+  done
+  execs=$total rss=$peak
+  printf '%-18s rc %-3s executions %-10s peak RSS %s MB (%s process%s)\n' "$h" "$rc" "$execs" "$rss" "$k" \
+    "$([ "$k" -eq 1 ] && echo "" || echo es)" | tee -a "$summary"
   if [ "$rc" -ne 0 ]; then
     failed+=("$h")
     grep -E 'ERROR|SUMMARY|Test unit written' "$log" | head -5
