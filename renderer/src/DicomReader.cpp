@@ -343,6 +343,8 @@ class StructureScan {
     }
     rle_ = ts == "1.2.840.10008.1.2.5";
     jpegLike_ = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0;  // JPEG, JPEG-LS, JPEG 2000
+    jpeg2000_ = ts == "1.2.840.10008.1.2.4.90" || ts == "1.2.840.10008.1.2.4.91" || ts == "1.2.840.10008.1.2.4.92" ||
+                ts == "1.2.840.10008.1.2.4.93";
     Layout first = walk(start, tryBig, tryExplicit);
     if (!first.error || !ts.empty()) {
       // A data set in the other VR encoding than its transfer syntax says
@@ -371,6 +373,7 @@ class StructureScan {
       elements(start, n_, 0, false);
       if (rle_) checkRleFragments();
       if (jpegLike_) checkCodestreamSizes();
+      if (jpeg2000_) checkJpeg2000Headers();
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
@@ -476,6 +479,97 @@ class StructureScan {
       if (size && (size->first != *cols_ || size->second != *rows_))
         fail(at, concat("the ", what, " codestream of a frame is ", size->first, "x", size->second,
                         " but Columns x Rows say ", *cols_, "x", *rows_));
+    }
+  }
+
+  // GDCM 3.0.21 walks a JPEG 2000 codestream's marker segments itself
+  // (parsej2k_imp / parsejp2_imp in gdcmJPEG2000Codec.cxx, for the lossy
+  // flag) without bounds checks: a segment length past the end sends it
+  // reading beyond the buffer (found by fuzz_dicom: SEGV in
+  // JPEG2000Codec::GetHeaderInfo), a JP2 box shorter than its header makes it
+  // skip backwards, and it compares 12 bytes with the JP2 signature however
+  // short the fragment. Each buffer it walks must be one its walk stays
+  // inside: the first fragment (the header probe), the fragments joined
+  // (one frame) or each fragment (one per frame).
+  static std::uint32_t be16(const unsigned char* p) { return (std::uint32_t(p[0]) << 8) | p[1]; }
+  static std::uint32_t be32(const unsigned char* p) { return (be16(p) << 16) | be16(p + 2); }
+  // Whether GDCM's codestream walk over [p, p + n) stays inside it.
+  static bool j2kWalkStaysInside(const unsigned char* p, std::size_t n) {
+    auto hasNoLength = [](std::uint32_t m) {
+      return (m >= 0xff30 && m <= 0xff3f) || m == 0xff4f || m == 0xff93 || m == 0xffd9 || m == 0xff92;
+    };
+    std::size_t i = 0;
+    while (n - i >= 2) {
+      const std::uint32_t m = be16(p + i);
+      i += 2;
+      if (hasNoLength(m)) {
+        if (m == 0xff93) return true;  // SOD: the walk ends
+        continue;
+      }
+      if (n - i < 2) return true;
+      const std::uint32_t l = be16(p + i);
+      i += 2;
+      if (l < 2) return true;
+      const std::size_t len = l - 2;
+      if (m == 0xff52) {  // COD: GDCM reads its bytes 4 and 9
+        if (n - i < 10) return false;
+        if (p[i + 4] > 1 || p[i + 9] != 1) return true;  // it stops there
+      }
+      if (len > n - i) return false;
+      i += len;
+    }
+    return true;
+  }
+  // The same for a JP2 file: its boxes up to the contiguous codestream box,
+  // which GDCM walks as above (it does not count the boxes it skips against
+  // the buffer's size, so the codestream box must be reached inside it).
+  static bool jp2WalkStaysInside(const unsigned char* p, std::size_t n) {
+    std::size_t i = 0;
+    while (true) {
+      if (n - i < 8) return false;
+      std::uint64_t len = be32(p + i);
+      const std::uint32_t type = be32(p + i + 4);
+      i += 8;
+      if (len == 1) {
+        if (n - i < 8) return false;
+        len = (std::uint64_t(be32(p + i)) << 32) | be32(p + i + 4);
+        i += 8;
+        if (len < 8) return false;
+        len -= 8;
+      }
+      if (type == 0x6a703263) {  // 'jp2c'
+        if (len == 0) len = n - i + 8;
+        if (len < 8 || len - 8 > n - i) return false;
+        return j2kWalkStaysInside(p + i, static_cast<std::size_t>(len - 8));
+      }
+      if (len < 8 || len - 8 > n - i) return false;
+      i += static_cast<std::size_t>(len - 8);
+    }
+  }
+  static bool jpeg2000WalkStaysInside(const unsigned char* p, std::size_t n) {
+    static const unsigned char jp2[12] = {0, 0, 0, 0x0c, 0x6a, 0x50, 0x20, 0x20, 0x0d, 0x0a, 0x87, 0x0a};
+    if (n < sizeof jp2) return false;
+    return std::memcmp(p, jp2, sizeof jp2) == 0 ? jp2WalkStaysInside(p, n) : j2kWalkStaysInside(p, n);
+  }
+  void checkJpeg2000Headers() const {
+    if (fragments_.size() < 2) return;
+    auto refuse = [&](std::size_t at, const char* which) {
+      fail(at, concat("the JPEG 2000 codestream of ", which,
+                      " is shorter than its header or a marker segment or box runs past its end"));
+    };
+    const auto [at0, len0] = fragments_[1];
+    if (!jpeg2000WalkStaysInside(b_.data() + at0, len0)) refuse(at0, "the first fragment");
+    const std::size_t frames = frames_.value_or(1);
+    if (frames <= 1 && fragments_.size() > 2) {
+      std::vector<unsigned char> joined;
+      for (std::size_t i = 1; i < fragments_.size(); ++i)
+        joined.insert(joined.end(), b_.begin() + static_cast<std::ptrdiff_t>(fragments_[i].first),
+                      b_.begin() + static_cast<std::ptrdiff_t>(fragments_[i].first + fragments_[i].second));
+      if (!jpeg2000WalkStaysInside(joined.data(), joined.size())) refuse(at0, "the frame (its fragments joined)");
+    } else if (frames > 1 && fragments_.size() - 1 == frames) {
+      for (std::size_t i = 2; i < fragments_.size(); ++i)
+        if (!jpeg2000WalkStaysInside(b_.data() + fragments_[i].first, fragments_[i].second))
+          refuse(fragments_[i].first, "a frame");
     }
   }
 
@@ -648,6 +742,7 @@ class StructureScan {
   bool stopAtPixelData_ = true;
   bool rle_ = false;
   bool jpegLike_ = false;
+  bool jpeg2000_ = false;
   std::optional<std::uint32_t> rows_, cols_, bits_, samples_, frames_;
   std::vector<std::pair<std::size_t, std::uint32_t>> fragments_;  // (offset, length) of Pixel Data items
   std::optional<std::size_t> pixelEnd_;

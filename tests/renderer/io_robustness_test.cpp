@@ -586,3 +586,11 @@ TEST(IoRobustness, NonImageMediaStorageWithUnknownSopClassIsRefusedBeforeDecodin
 TEST(IoRobustness, ElementOverrunningItsSequenceItemIsRefusedBeforeGdcmReadsIt) {
   expectRefused("element-overruns-its-item.dcm", {"element (0008,0100) declares 38 bytes but its sequence item ends"});
 }
+
+// fuzz_dicom: a JPEG 2000 codestream whose marker segment declares more
+// bytes than the fragment holds; GDCM's own walk over the segments (for the
+// lossy flag, JPEG2000Codec::GetHeaderInfo) read past the buffer (SEGV).
+// The reader refuses it first.
+TEST(IoRobustness, Jpeg2000SegmentPastTheFragmentIsRefusedBeforeGdcmWalksIt) {
+  expectRefused("jpeg2000-segment-past-end.dcm", {"JPEG 2000 codestream of the first fragment"});
+}
