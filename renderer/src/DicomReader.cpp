@@ -617,7 +617,10 @@ class StructureScan {
       std::uint32_t len = 0;
       p = element(p, end, depth, inItem, &len);
     }
-    if (inItem && end == n_) fail(p, "a sequence item has no end");
+    // An item of undefined length ends with its delimiter inside its container
+    // (GDCM reads on past a container and asserts when no delimiter comes:
+    // DataSet::ReadNested, found by fuzz_dicom).
+    if (inItem) fail(p, "a sequence item of undefined length has no item delimiter");
     return p;
   }
 

@@ -594,3 +594,10 @@ TEST(IoRobustness, ElementOverrunningItsSequenceItemIsRefusedBeforeGdcmReadsIt) 
 TEST(IoRobustness, Jpeg2000SegmentPastTheFragmentIsRefusedBeforeGdcmWalksIt) {
   expectRefused("jpeg2000-segment-past-end.dcm", {"JPEG 2000 codestream of the first fragment"});
 }
+
+// fuzz_dicom: a sequence item of undefined length inside a defined-length
+// container, with no item delimiter before the container ends; GDCM read on
+// and asserted (DataSet::ReadNested, itemDelItem). Refused first.
+TEST(IoRobustness, UndefinedLengthItemWithoutDelimiterIsRefusedBeforeGdcmReadsIt) {
+  expectRefused("item-without-delimiter.dcm", {"a sequence item of undefined length has no item delimiter"});
+}
