@@ -128,17 +128,39 @@ ImageRGBA readImage(const fs::path& file) {
   const OIIO::ImageSpec& spec = in->spec();
   int w = spec.width, h = spec.height, nc = spec.nchannels;
   if (w <= 0 || h <= 0 || nc <= 0) throw InputError(concat(file.string(), ": image has no pixels"));
-  // The header's size is checked before anything is decoded: the channels
-  // read (at most 4) as float, then the RGBA float image.
+  // The header's size is checked before anything is decoded: the pixels in
+  // the file's own format, every channel, then the channels used (at most 4)
+  // as float, then the RGBA float image.
   const int used = std::min(nc, 4);
-  const long double bytes = static_cast<long double>(w) * h * (sizeof(glm::vec4) + sizeof(float) * used);
+  // One pixel format for every channel: read as stored and converted here.
+  // (Asked for float, OpenImageIO converts through a buffer of about 64 MiB
+  // whatever the image's size: ~16 MiB of ASan shadow to set and clear per
+  // read, most of the fuzz_frames harness's time.) Per-channel formats: float.
+  const bool asStored = spec.channelformats.empty() && spec.format.basetype != OIIO::TypeDesc::UNKNOWN;
+  const std::size_t storedBytes = asStored ? spec.format.size() * static_cast<std::size_t>(nc) : 0;
+  const long double bytes =
+      static_cast<long double>(w) * h * (sizeof(glm::vec4) + sizeof(float) * used + storedBytes);
   if (bytes > static_cast<long double>(imageMemoryLimitBytes()))
     throw InputError(concat(file.string(), ": image of ", w, "x", h, " would need ",
                             static_cast<double>(bytes / (1024.0L * 1024.0L)), " MiB to read, over the limit of ",
                             imageMemoryLimitBytes() / (1024 * 1024), " MiB (--max-memory-mb raises it)"));
-  std::vector<float> data(static_cast<std::size_t>(w) * h * used);
-  if (!in->read_image(0, 0, 0, used, OIIO::TypeDesc::FLOAT, data.data()))
+  const std::size_t pixels = static_cast<std::size_t>(w) * h;
+  std::vector<float> data(pixels * used);
+  if (asStored) {
+    std::vector<unsigned char> stored(pixels * storedBytes);
+    if (!in->read_image(0, 0, 0, nc, spec.format, stored.data()))
+      throw InputError(concat(file.string(), ": read failed: ", in->geterror()));
+    if (used == nc) {
+      OIIO::convert_pixel_values(spec.format, stored.data(), OIIO::TypeDesc::FLOAT, data.data(),
+                                 static_cast<int>(pixels * used));
+    } else {
+      for (std::size_t i = 0; i < pixels; ++i)
+        OIIO::convert_pixel_values(spec.format, stored.data() + i * storedBytes, OIIO::TypeDesc::FLOAT,
+                                   data.data() + i * used, used);
+    }
+  } else if (!in->read_image(0, 0, 0, used, OIIO::TypeDesc::FLOAT, data.data())) {
     throw InputError(concat(file.string(), ": read failed: ", in->geterror()));
+  }
   bool eightBit = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16;
   ImageRGBA img(w, h);
   for (std::size_t i = 0; i < img.pixels.size(); ++i) {

@@ -69,13 +69,14 @@ TEST(ImageIo, TheLimitCountsTheFloatImageAndTheDecodedChannels) {
   auto dir = test::outputDir("renderer_image_io_limit");
   auto file = dir / "small_64x32.png";
   writeImage(file, ImageRGBA(64, 32, glm::vec4(0.5f, 0.25f, 1.0f, 1.0f)));
-  // 64 x 32 pixels x (16 bytes RGBA float + 4 channels x 4 bytes) = 64 KiB.
-  setImageMemoryLimitBytes(64 * 32 * 32);
+  // 64 x 32 pixels x (16 bytes RGBA float + 4 channels x 4 bytes as float
+  // + 4 channels x 1 byte as stored: an 8-bit PNG) = 72 KiB.
+  setImageMemoryLimitBytes(64 * 32 * 36);
   ImageRGBA im = readImage(file);
   EXPECT_EQ(im.width, 64);
   EXPECT_EQ(im.height, 32);
   EXPECT_NEAR(im.at(3, 4).g, 0.25f, 1.0f / 255.0f);
-  setImageMemoryLimitBytes(64 * 32 * 32 - 1);
+  setImageMemoryLimitBytes(64 * 32 * 36 - 1);
   EXPECT_THROW(readImage(file), InputError);
 }
 
@@ -96,5 +97,42 @@ TEST(ImageIo, AFileThatIsNotWhatItsExtensionSaysIsRefused) {
     std::string m = e.what();
     EXPECT_NE(m.find(png.string()), std::string::npos) << m;
     EXPECT_NE(m.find("as png"), std::string::npos) << m;
+  }
+}
+
+// readImage reads pixels in the file's own format and converts them itself
+// (Image.cpp): every 8-bit code k of an RGBA PNG comes back as k / 255 (to
+// float rounding), alpha 255 leaves colour as stored; a float EXR and a grey
+// PNG keep their values.
+TEST(ImageIo, EveryStoredValueIsReadBackAsItsValue) {
+  auto dir = test::outputDir("renderer_image_io_values");
+  ImageRGBA8 eight(256, 1);
+  for (int k = 0; k < 256; ++k) {
+    unsigned char* p = &eight.rgba[4 * static_cast<std::size_t>(k)];
+    p[0] = static_cast<unsigned char>(k), p[1] = static_cast<unsigned char>(255 - k), p[2] = 7, p[3] = 255;
+  }
+  writeImage(dir / "codes.png", eight);
+  ImageRGBA r = readImage(dir / "codes.png");
+  ASSERT_EQ(r.width, 256);
+  for (int k = 0; k < 256; ++k) {
+    EXPECT_NEAR(r.at(k, 0).r, k / 255.0f, 1e-7f) << k;
+    EXPECT_NEAR(r.at(k, 0).g, (255 - k) / 255.0f, 1e-7f) << k;
+    EXPECT_NEAR(r.at(k, 0).b, 7 / 255.0f, 1e-7f) << k;
+    EXPECT_EQ(r.at(k, 0).a, 1.0f) << k;
+  }
+  ImageRGBA f(5, 3);
+  for (std::size_t i = 0; i < f.pixels.size(); ++i)
+    f.pixels[i] = glm::vec4(0.1f * static_cast<float>(i), -2.5f, 1e-3f, 0.75f);
+  writeImage(dir / "values.exr", f);
+  ImageRGBA fr = readImage(dir / "values.exr");
+  for (std::size_t i = 0; i < f.pixels.size(); ++i) EXPECT_EQ(fr.pixels[i], f.pixels[i]) << i;
+  ImageGray g(4, 2);
+  for (std::size_t i = 0; i < g.pixels.size(); ++i) g.pixels[i] = static_cast<float>(i) / 7.0f;
+  writeImage(dir / "grey.png", g);
+  ImageRGBA gr = readImage(dir / "grey.png");
+  for (std::size_t i = 0; i < g.pixels.size(); ++i) {
+    EXPECT_NEAR(gr.pixels[i].r, std::round(g.pixels[i] * 255.0f) / 255.0f, 1e-7f) << i;
+    EXPECT_EQ(gr.pixels[i].r, gr.pixels[i].b) << i;
+    EXPECT_EQ(gr.pixels[i].a, 1.0f) << i;
   }
 }
