@@ -342,6 +342,10 @@ class StructureScan {
       tryExplicit = validVr(p + 4);
     }
     rle_ = ts == "1.2.840.10008.1.2.5";
+    if (!ts.empty()) {
+      const gdcm::TransferSyntax syntax(gdcm::TransferSyntax::GetTSType(ts.c_str()));
+      if (syntax.IsEncapsulated()) encapsulated_ = ts;
+    }
     jpegLike_ = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0;  // JPEG, JPEG-LS, JPEG 2000
     jpeg2000_ = ts == "1.2.840.10008.1.2.4.90" || ts == "1.2.840.10008.1.2.4.91" || ts == "1.2.840.10008.1.2.4.92" ||
                 ts == "1.2.840.10008.1.2.4.93";
@@ -654,6 +658,12 @@ class StructureScan {
     }
     *lenOut = len;
     const bool pixelData = g == 0x7fe0 && e == 0x0010 && depth == 0;
+    // PS3.5 A.4: encapsulated Pixel Data has undefined length. GDCM re-reads
+    // a defined-length one as fragments and asserts on what it finds there
+    // (BasicOffsetTable::Read, found by fuzz_dicom).
+    if (pixelData && len != 0xffffffffu && !encapsulated_.empty())
+      fail(p, concat("Pixel Data has a defined length (", len, " bytes) but the transfer syntax ", encapsulated_,
+                     " is encapsulated: its Pixel Data must have undefined length (PS3.5 A.4)"));
     std::size_t q = p + hdr;
     if (len == 0xffffffffu) {
       // Undefined length: a sequence (items hold data sets), or encapsulated
@@ -746,6 +756,7 @@ class StructureScan {
   bool rle_ = false;
   bool jpegLike_ = false;
   bool jpeg2000_ = false;
+  std::string encapsulated_;  // the transfer syntax where it is encapsulated
   std::optional<std::uint32_t> rows_, cols_, bits_, samples_, frames_;
   std::vector<std::pair<std::size_t, std::uint32_t>> fragments_;  // (offset, length) of Pixel Data items
   std::optional<std::size_t> pixelEnd_;

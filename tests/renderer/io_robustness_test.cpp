@@ -601,3 +601,11 @@ TEST(IoRobustness, Jpeg2000SegmentPastTheFragmentIsRefusedBeforeGdcmWalksIt) {
 TEST(IoRobustness, UndefinedLengthItemWithoutDelimiterIsRefusedBeforeGdcmReadsIt) {
   expectRefused("item-without-delimiter.dcm", {"a sequence item of undefined length has no item delimiter"});
 }
+
+// fuzz_dicom: JPEG 2000 Pixel Data of defined length (encapsulated Pixel
+// Data has undefined length, PS3.5 A.4); GDCM re-read the bytes as fragments
+// and asserted (BasicOffsetTable::Read). Refused first, naming the syntax.
+TEST(IoRobustness, EncapsulatedPixelDataOfDefinedLengthIsRefusedBeforeGdcmDecodesIt) {
+  expectRefused("encapsulated-with-defined-length.dcm",
+                {"Pixel Data has a defined length", "1.2.840.10008.1.2.4.91 is encapsulated"});
+}
