@@ -132,11 +132,12 @@ ImageRGBA readImage(const fs::path& file) {
   // the file's own format, every channel, then the channels used (at most 4)
   // as float, then the RGBA float image.
   const int used = std::min(nc, 4);
-  // One pixel format for every channel: read as stored and converted here.
+  // One pixel format for every channel, scanlines: read as stored and converted here.
   // (Asked for float, OpenImageIO converts through a buffer of about 64 MiB
   // whatever the image's size: ~16 MiB of ASan shadow to set and clear per
   // read, most of the fuzz_frames harness's time.) Per-channel formats: float.
-  const bool asStored = spec.channelformats.empty() && spec.format.basetype != OIIO::TypeDesc::UNKNOWN;
+  const bool asStored = spec.channelformats.empty() && spec.format.basetype != OIIO::TypeDesc::UNKNOWN &&
+                        spec.tile_width == 0 && spec.depth <= 1;
   const std::size_t storedBytes = asStored ? spec.format.size() * static_cast<std::size_t>(nc) : 0;
   const long double bytes =
       static_cast<long double>(w) * h * (sizeof(glm::vec4) + sizeof(float) * used + storedBytes);
@@ -148,7 +149,9 @@ ImageRGBA readImage(const fs::path& file) {
   std::vector<float> data(pixels * used);
   if (asStored) {
     std::vector<unsigned char> stored(pixels * storedBytes);
-    if (!in->read_image(0, 0, 0, nc, spec.format, stored.data()))
+    // read_native_scanlines: read_image and read_scanlines go through the
+    // 64 MiB chunk buffer even for the native format.
+    if (!in->read_native_scanlines(0, 0, spec.y, spec.y + h, spec.z, 0, nc, stored.data()))
       throw InputError(concat(file.string(), ": read failed: ", in->geterror()));
     if (used == nc) {
       OIIO::convert_pixel_values(spec.format, stored.data(), OIIO::TypeDesc::FLOAT, data.data(),
