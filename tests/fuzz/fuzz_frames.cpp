@@ -6,6 +6,7 @@
 
 #include "FuzzSupport.h"
 #include "slitview/renderer/Error.h"
+#include "slitview/renderer/Image.h"
 #include "slitview/simulator/Inputs.h"
 
 using namespace slitview;
@@ -30,8 +31,27 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   return 0;
 }
 
+// Inputs whose first byte is odd are the PNG file itself (minus that byte):
+// libpng's own checks (chunk CRCs) refuse most mutations of them. Even ones
+// describe a valid PNG that the harness writes: byte 1 the width (1..96, or
+// the display's 96 x 72 when its top bit is set), byte 2 the height (1..72),
+// the rest the RGBA pixels (repeated to fill), so that the loader's own
+// checks (sizes against the display, the frame count) see many frames.
+std::filesystem::path frameOf(const std::uint8_t* data, std::size_t size) {
+  if (size == 0 || (data[0] & 1) != 0) return fuzz::writeInput("frame.png", data + (size ? 1 : 0), size ? size - 1 : 0);
+  const bool displaySize = size > 1 && (data[1] & 0x80) != 0;
+  const int w = displaySize ? 96 : 1 + (size > 1 ? data[1] % 96 : 0);
+  const int h = displaySize ? 72 : 1 + (size > 2 ? data[2] % 72 : 0);
+  ImageRGBA8 img(w, h);
+  const std::size_t payload = size > 3 ? size - 3 : 0;
+  for (std::size_t i = 0; i < img.rgba.size(); ++i) img.rgba[i] = payload ? data[3 + i % payload] : 0;
+  const auto p = fuzz::scratchDir() / "frame.png";
+  writeImage(p, img);
+  return p;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto path = fuzz::writeInput("frame.png", data, size);
+  const auto path = frameOf(data, size);
   try {
     auto images = simulator::readSameSize({path});
     if (images.size() != 1) std::abort();

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -175,9 +176,20 @@ int main(int argc, char** argv) {
   {
     ImageRGBA img(8, 6);
     for (std::size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = glm::vec4(float(i % 8) / 8, float(i / 8) / 6, 0.5f, 1.0f);
-    const fs::path p = gRoot / "frames" / "frame.png";
+    // fuzz_frames: a first byte 1 (the rest is the PNG file), and two
+    // descriptions (first byte 0: width, height, pixels) of a small frame and
+    // of one of the harness display's size.
+    const fs::path p = gRoot / "frames" / "frame.png.tmp";
     fs::create_directories(p.parent_path());
     writeImage(p, img);
+    std::ifstream in(p, std::ios::binary);
+    Bytes png(std::istreambuf_iterator<char>(in), {});
+    in.close();
+    fs::remove(p);
+    png.insert(png.begin(), 1);
+    put("frames", "frame-file", png);
+    put("frames", "small-described", Bytes{0, 7, 5, 10, 200, 30, 255, 90, 0, 0, 128});
+    put("frames", "display-size-described", Bytes{0, 0x80, 0, 255, 255, 255, 255, 0, 0, 0, 255});
   }
 
   put("nifti", "int16_sform.nii", nifti(4, 16, true, "seed int16 sform"));
