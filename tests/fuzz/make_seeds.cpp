@@ -179,7 +179,7 @@ int main(int argc, char** argv) {
     // fuzz_frames: a first byte 1 (the rest is the PNG file), and two
     // descriptions (first byte 0: width, height, pixels) of a small frame and
     // of one of the harness display's size.
-    const fs::path p = gRoot / "frames" / "frame.png.tmp";
+    const fs::path p = gRoot / "frames-tmp.png";
     fs::create_directories(p.parent_path());
     writeImage(p, img);
     std::ifstream in(p, std::ios::binary);
