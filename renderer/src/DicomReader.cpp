@@ -1102,6 +1102,18 @@ class GuardedImageReader : public gdcm::ImageReader {
         ds.Replace(de);
       }
     }
+    // GDCM asserts that a Recognition Code (0008,0010, retired, ACR-NEMA)
+    // starts with ACR-NEMA, ACRNEMA or MIPS 2.0, comparing 8 bytes however
+    // short the value (found by fuzz_dicom). Any other is dropped: it only
+    // marks a file as a mixture of ACR-NEMA and DICOM.
+    const gdcm::Tag recognition(0x0008, 0x0010);
+    if (ds.FindDataElement(recognition) && !ds.GetDataElement(recognition).IsEmpty()) {
+      const gdcm::ByteValue* bv = ds.GetDataElement(recognition).GetByteValue();
+      const std::string code = bv ? std::string(bv->GetPointer(), bv->GetLength()) : std::string();
+      const bool known = code.size() >= 8 && (code.compare(0, 8, "ACR-NEMA") == 0 || code.compare(0, 7, "ACRNEMA") == 0 ||
+                                              code.compare(0, 8, "MIPS 2.0") == 0);
+      if (!known) ds.Remove(recognition);
+    }
     // GDCM reads NumberOfFrames offsets from GridFrameOffsetVector unchecked.
     const gdcm::Tag offsets(0x3004, 0x000c);
     if (ds.FindDataElement(offsets)) {

@@ -609,3 +609,15 @@ TEST(IoRobustness, EncapsulatedPixelDataOfDefinedLengthIsRefusedBeforeGdcmDecode
   expectRefused("encapsulated-with-defined-length.dcm",
                 {"Pixel Data has a defined length", "1.2.840.10008.1.2.4.91 is encapsulated"});
 }
+
+// fuzz_dicom: a Recognition Code (0008,0010) that is none of the ACR-NEMA
+// codes GDCM asserts on (PixmapReader::ReadImageInternal); the retired
+// element is dropped before GDCM reads the image, and the file reads.
+TEST(IoRobustness, UnknownRecognitionCodeIsDroppedAndTheImageReads) {
+  const fs::path file = test::sourceDir() / "tests" / "data" / "fuzz" / "dicom" / "recognition-code-unknown.dcm";
+  if (!fs::exists(file)) GTEST_SKIP() << "fuzz regression input missing: " << file;
+  const fs::path copy = outDir("fuzz_recognition_code") / "input.dcm";
+  fs::copy_file(file, copy, fs::copy_options::overwrite_existing);
+  const Volume v = loadVolume(copy.string());
+  EXPECT_GT(v.dims.x * v.dims.y * v.dims.z, 0);
+}
