@@ -347,6 +347,8 @@ class StructureScan {
       if (syntax.IsEncapsulated()) encapsulated_ = ts;
     }
     jpegLike_ = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0;  // JPEG, JPEG-LS, JPEG 2000
+    ijgJpeg_ = ts == "1.2.840.10008.1.2.4.50" || ts == "1.2.840.10008.1.2.4.51" || ts == "1.2.840.10008.1.2.4.57" ||
+               ts == "1.2.840.10008.1.2.4.70";
     jpeg2000_ = ts == "1.2.840.10008.1.2.4.90" || ts == "1.2.840.10008.1.2.4.91" || ts == "1.2.840.10008.1.2.4.92" ||
                 ts == "1.2.840.10008.1.2.4.93";
     Layout first = walk(start, tryBig, tryExplicit);
@@ -378,6 +380,7 @@ class StructureScan {
       if (rle_) checkRleFragments();
       if (jpegLike_) checkCodestreamSizes();
       if (jpeg2000_) checkJpeg2000Headers();
+      if (ijgJpeg_) checkJpegHeaders();
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
@@ -577,6 +580,55 @@ class StructureScan {
     }
   }
 
+  // GDCM's JPEG codec (IJG libjpeg) asserts when reading a header gives a
+  // libjpeg warning (gdcmJPEGBITSCodec.hxx: extraneous bytes before a marker,
+  // found by fuzz_dicom; a JFIF version other than 1; an unknown Adobe
+  // transform), when a DCT frame's precision is neither 8 nor 12 (its error
+  // path), and for a colour space it cannot name (2 or more than 4
+  // components). The header of the first fragment (the one GDCM probes and
+  // decodes first) must then be clean up to its start of scan: SOI, marker
+  // segments back to back (fill bytes 0xFF allowed) that fit, one component.
+  void checkJpegHeaders() const {
+    if (fragments_.size() < 2) return;
+    const auto [at, len] = fragments_[1];
+    const unsigned char* p = b_.data() + at;
+    auto refuse = [&](std::size_t q, const std::string& why) {
+      fail(at + q, concat("the JPEG codestream of the first fragment ", why));
+    };
+    if (len < 4 || p[0] != 0xff || p[1] != 0xd8) refuse(0, "does not start with SOI (FFD8)");
+    std::size_t q = 2;
+    int components = -1;
+    while (true) {
+      if (q >= len) refuse(q, "ends before its start of scan (SOS)");
+      if (p[q] != 0xff) refuse(q, "has bytes between its marker segments");
+      while (q < len && p[q] == 0xff) ++q;
+      if (q >= len) refuse(q, "ends before its start of scan (SOS)");
+      const unsigned m = p[q++];
+      if (m == 0x01 || (m >= 0xd0 && m <= 0xd7)) continue;  // standalone markers
+      if (m == 0xd8 || m == 0xd9 || m == 0x00) refuse(q - 2, concat("has marker FF", std::hex, m, " before its start of scan"));
+      if (len - q < 2) refuse(q, "ends inside a marker segment");
+      const std::size_t l = (std::size_t(p[q]) << 8) | p[q + 1];
+      if (l < 2 || l > len - q) refuse(q, concat("has a marker segment of length ", l, " that does not fit"));
+      const unsigned char* d = p + q + 2;
+      const std::size_t n = l - 2;
+      const bool sof = m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc;
+      if (sof) {
+        if (n < 6) refuse(q, "has a frame header (SOF) too short");
+        const bool dct = m != 0xc3 && m != 0xc7 && m != 0xcb && m != 0xcf;
+        if (dct && d[0] != 8 && d[0] != 12) refuse(q, concat("has a DCT frame of precision ", int(d[0]), " (8 or 12)"));
+        components = d[5];
+        if (components != 1)
+          refuse(q, concat("has ", components, " components: only greyscale images (one component) are supported"));
+      }
+      if (m == 0xe0 && n >= 14 && std::memcmp(d, "JFIF\0", 5) == 0 && d[5] != 1)
+        refuse(q, concat("has a JFIF marker of version ", int(d[5]), " (libjpeg reads version 1)"));
+      if (m == 0xee && n >= 12 && std::memcmp(d, "Adobe", 5) == 0 && d[11] > 2)
+        refuse(q, concat("has an Adobe marker with an unknown transform ", int(d[11])));
+      q += l;
+      if (m == 0xda) return;  // start of scan: the header is done
+    }
+  }
+
   void checkRleFragments() const {
     for (std::size_t i = 1; i < fragments_.size(); ++i) {
       const auto [at, len] = fragments_[i];
@@ -756,6 +808,7 @@ class StructureScan {
   bool rle_ = false;
   bool jpegLike_ = false;
   bool jpeg2000_ = false;
+  bool ijgJpeg_ = false;
   std::string encapsulated_;  // the transfer syntax where it is encapsulated
   std::optional<std::uint32_t> rows_, cols_, bits_, samples_, frames_;
   std::vector<std::pair<std::size_t, std::uint32_t>> fragments_;  // (offset, length) of Pixel Data items

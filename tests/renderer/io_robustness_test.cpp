@@ -621,3 +621,10 @@ TEST(IoRobustness, UnknownRecognitionCodeIsDroppedAndTheImageReads) {
   const Volume v = loadVolume(copy.string());
   EXPECT_GT(v.dims.x * v.dims.y * v.dims.z, 0);
 }
+
+// fuzz_dicom: a JPEG codestream with bytes between two marker segments;
+// libjpeg warns ("extraneous bytes before marker") and GDCM's JPEG codec
+// asserts on any warning while reading the header. Refused first.
+TEST(IoRobustness, JpegHeaderWithExtraneousBytesIsRefusedBeforeGdcmReadsIt) {
+  expectRefused("jpeg-extraneous-bytes.dcm", {"JPEG codestream of the first fragment has bytes between its marker"});
+}
