@@ -355,7 +355,7 @@ class StructureScan {
     if (!first.error || !ts.empty()) {
       // A data set in the other VR encoding than its transfer syntax says
       // sends GDCM into recovery paths that can allocate gigabytes: refuse.
-      if (first.error && !walk(start, tryBig, !tryExplicit).error)
+      if (first.error && !walk(start, tryBig, !tryExplicit, false).error)
         first.error = concat("the data set is written in ", tryExplicit ? "implicit" : "explicit",
                              " VR but its transfer syntax ", ts, " says ", tryExplicit ? "explicit" : "implicit",
                              " VR (malformed file)");
@@ -370,17 +370,19 @@ class StructureScan {
     std::string why;
   };
 
-  Layout walk(std::size_t start, bool big, bool explicitVr) {
+  // codecs: also check the encapsulated frames' headers (off where a walk
+  // only probes which VR encoding the data set uses).
+  Layout walk(std::size_t start, bool big, bool explicitVr, bool codecs = true) {
     big_ = big;
     explicit_ = explicitVr;
     pixelEnd_.reset();
     fragments_.clear();
     try {
       elements(start, n_, 0, false);
-      if (rle_) checkRleFragments();
-      if (jpegLike_) checkCodestreamSizes();
-      if (jpeg2000_) checkJpeg2000Headers();
-      if (ijgJpeg_) checkJpegHeaders();
+      if (codecs && rle_) checkRleFragments();
+      if (codecs && jpegLike_) checkCodestreamSizes();
+      if (codecs && jpeg2000_) checkJpeg2000Headers();
+      if (codecs && ijgJpeg_) checkJpegHeaders();
     } catch (const Malformed& m) {
       return {m.why, n_};
     }
@@ -590,7 +592,7 @@ class StructureScan {
   // segments back to back (fill bytes 0xFF allowed) that fit, one component.
   void checkJpegHeaders() const {
     if (fragments_.size() < 2) return;
-    const auto [at, len] = fragments_[1];
+    const std::size_t at = fragments_[1].first, len = fragments_[1].second;
     const unsigned char* p = b_.data() + at;
     auto refuse = [&](std::size_t q, const std::string& why) {
       fail(at + q, concat("the JPEG codestream of the first fragment ", why));
