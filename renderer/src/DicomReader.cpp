@@ -719,6 +719,15 @@ class StructureScan {
       fail(p, concat("Pixel Data has a defined length (", len, " bytes) but the transfer syntax ", encapsulated_,
                      " is encapsulated: its Pixel Data must have undefined length (PS3.5 A.4)"));
     std::size_t q = p + hdr;
+    if (len == 0xffffffffu && (explicit_ || g == 0x0002)) {
+      // GDCM asserts on an explicit-VR element of undefined length that is
+      // not a sequence, UN or Pixel Data as OB / OW (ExplicitDataElement::
+      // ReadValue, found by fuzz_dicom).
+      const bool obOw = (b_[p + 4] == 'O' && (b_[p + 5] == 'B' || b_[p + 5] == 'W'));
+      if (!isSq && !isUn && !(g == 0x7fe0 && e == 0x0010 && obOw))
+        fail(p, concat("element ", tagName(g, e), " of VR ", static_cast<char>(b_[p + 4]), static_cast<char>(b_[p + 5]),
+                       " has undefined length (only sequences, UN and encapsulated Pixel Data may)"));
+    }
     if (len == 0xffffffffu) {
       // Undefined length: a sequence (items hold data sets), or encapsulated
       // Pixel Data (items hold fragments). Explicit UN of undefined length is

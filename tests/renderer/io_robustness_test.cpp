@@ -628,3 +628,11 @@ TEST(IoRobustness, UnknownRecognitionCodeIsDroppedAndTheImageReads) {
 TEST(IoRobustness, JpegHeaderWithExtraneousBytesIsRefusedBeforeGdcmReadsIt) {
   expectRefused("jpeg-extraneous-bytes.dcm", {"JPEG codestream of the first fragment has bytes between its marker"});
 }
+
+// fuzz_dicom: an explicit-VR OB element (not Pixel Data) of undefined
+// length; GDCM asserted that such an element is UN (ExplicitDataElement::
+// ReadValue). Only sequences, UN and encapsulated Pixel Data may have
+// undefined length: refused first.
+TEST(IoRobustness, UndefinedLengthOnAnElementThatCannotHaveItIsRefused) {
+  expectRefused("undefined-length-ob.dcm", {"element (7FE0,4010) of VR OB has undefined length"});
+}
