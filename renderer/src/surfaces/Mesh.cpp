@@ -45,6 +45,8 @@ void checkPlyHeader(const std::filesystem::path& path) {
     std::string name;
     std::uintmax_t count = 0;
     std::uintmax_t fixedBytes = 0;  // binary: fixed properties plus list counts
+    std::vector<bool> lists;        // per property: a list (count, then items)
+    std::vector<std::string> names;
   };
   std::vector<Element> elements;
   auto typeBytes = [&](const std::string& t) -> int {
@@ -80,11 +82,18 @@ void checkPlyHeader(const std::filesystem::path& path) {
       ws >> type;
       if (type == "list") {
         std::string countType, itemType;
-        ws >> countType >> itemType;
+        std::string propName;
+        ws >> countType >> itemType >> propName;
         elements.back().fixedBytes += static_cast<std::uintmax_t>(typeBytes(countType));
         typeBytes(itemType);
+        elements.back().lists.push_back(true);
+        elements.back().names.push_back(propName);
       } else {
         elements.back().fixedBytes += static_cast<std::uintmax_t>(typeBytes(type));
+        std::string propName;
+        ws >> propName;
+        elements.back().lists.push_back(false);
+        elements.back().names.push_back(propName);
       }
     } else if (word != "comment" && word != "obj_info" && !word.empty()) {
       throw InputError(concat(name, ": header: unexpected line '", line, "'"));
@@ -96,17 +105,43 @@ void checkPlyHeader(const std::filesystem::path& path) {
   const std::uintmax_t headerBytes = pos < 0 ? head.size() : static_cast<std::uintmax_t>(pos);
   const std::uintmax_t body = fileSize > headerBytes ? fileSize - headerBytes : 0;
   if (format == "ascii") {
-    std::uintmax_t need = 0;
-    for (const Element& e : elements) need += e.count;
-    // Each element takes a line: the body must hold at least that many.
-    std::uintmax_t have = 0;
+    // Each element takes a line holding exactly its properties (a list: its
+    // count, then that many items); faces name vertices that exist and have
+    // at least three. Assimp 5.2 reads past its arrays otherwise (found by
+    // fuzz_mesh: one vertex line more than declared, read as a face).
     std::ifstream all(path, std::ios::binary);
     all.seekg(static_cast<std::streamoff>(fileSize - body));
     std::string l;
-    while (have < need && std::getline(all, l))
-      if (l.find_first_not_of(" \t\r") != std::string::npos) ++have;
-    if (have < need)
-      throw InputError(concat(name, ": the header declares ", need, " elements, the body holds ", have, " lines"));
+    std::uintmax_t vertices = 0, lineNo = 0;
+    for (const Element& e : elements) {
+      if (e.name == "vertex") vertices = e.count;
+      for (std::uintmax_t k = 0; k < e.count; ++k) {
+        do {
+          if (!std::getline(all, l))
+            throw InputError(concat(name, ": the body ends in element ", e.name, " ", k, " of ", e.count));
+          ++lineNo;
+        } while (l.find_first_not_of(" \t\r") == std::string::npos);
+        std::istringstream ls(l);
+        auto number = [&](double& v) -> bool { return static_cast<bool>(ls >> v); };
+        for (std::size_t q = 0; q < e.lists.size(); ++q) {
+          double v = 0.0;
+          if (!number(v)) throw InputError(concat(name, ": body line ", lineNo, ": too few values for element ", e.name));
+          if (!e.lists[q]) continue;
+          if (!(v >= 0.0) || v != std::floor(v) || v > 1e6)
+            throw InputError(concat(name, ": body line ", lineNo, ": list count ", v, " is not a count"));
+          const bool indices = e.name == "face" && (e.names[q] == "vertex_indices" || e.names[q] == "vertex_index");
+          if (indices && v < 3) throw InputError(concat(name, ": body line ", lineNo, ": a face of ", v, " vertices"));
+          for (double n = 0; n < v; ++n) {
+            double idx = 0.0;
+            if (!number(idx)) throw InputError(concat(name, ": body line ", lineNo, ": the list holds fewer than ", v, " items"));
+            if (indices && (!(idx >= 0.0) || idx != std::floor(idx) || idx >= static_cast<double>(vertices)))
+              throw InputError(concat(name, ": body line ", lineNo, ": vertex index ", idx, " of ", vertices, " vertices"));
+          }
+        }
+        std::string extra;
+        if (ls >> extra) throw InputError(concat(name, ": body line ", lineNo, ": more values than element ", e.name, " has"));
+      }
+    }
   } else {
     std::uintmax_t need = 0;
     for (const Element& e : elements) {
@@ -150,23 +185,26 @@ Mesh loadMesh(const std::filesystem::path& path) {
     throw InputError(concat(name, ": mesh files must be .obj, .ply or .stl (got '", ext, "')"));
   if (ext == ".ply") checkPlyHeader(path);
   Assimp::Importer importer;
-  // Points and lines are dropped; polygons are triangulated; every node's
-  // transform is applied to its meshes.
+  // Points and lines are dropped; every node's transform is applied to its
+  // meshes; polygons are triangulated here (as fans), not by Assimp's
+  // Triangulate step: Debian builds Assimp with its assertions on, and that
+  // step aborts on faces a corrupt file declares (found by fuzz_mesh: an ASCII
+  // PLY with a mutated count, TriangulateProcess.cpp:238).
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(
-      name, aiProcess_Triangulate | aiProcess_PreTransformVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  const aiScene* scene =
+      importer.ReadFile(name, aiProcess_PreTransformVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
   if (!scene) throw InputError(concat(name, ": not a readable mesh (", importer.GetErrorString(), ")"));
   if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) throw InputError(concat(name, ": the mesh file is incomplete"));
   Mesh m;
   bool allNormals = true;
   for (unsigned i = 0; i < scene->mNumMeshes; ++i) {
     const aiMesh* am = scene->mMeshes[i];
-    if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    if (!(am->mPrimitiveTypes & (aiPrimitiveType_TRIANGLE | aiPrimitiveType_POLYGON))) continue;
     allNormals = allNormals && am->HasNormals();
   }
   for (unsigned i = 0; i < scene->mNumMeshes; ++i) {
     const aiMesh* am = scene->mMeshes[i];
-    if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    if (!(am->mPrimitiveTypes & (aiPrimitiveType_TRIANGLE | aiPrimitiveType_POLYGON))) continue;
     const std::size_t base = m.vertices.size();
     for (unsigned v = 0; v < am->mNumVertices; ++v) {
       const aiVector3D& p = am->mVertices[v];
@@ -185,15 +223,16 @@ Mesh loadMesh(const std::filesystem::path& path) {
     }
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      std::array<std::uint32_t, 3> t{};
-      for (int k = 0; k < 3; ++k) {
+      if (face.mNumIndices < 3) continue;
+      for (unsigned k = 0; k < face.mNumIndices; ++k)
         if (face.mIndices[k] >= am->mNumVertices)
           throw InputError(concat(name, ": face ", f, " of mesh ", i, " names vertex ", face.mIndices[k], " of ",
                                   am->mNumVertices));
-        t[k] = static_cast<std::uint32_t>(base + face.mIndices[k]);
-      }
-      m.triangles.push_back(t);
+      // A polygon as a fan around its first vertex.
+      for (unsigned k = 1; k + 1 < face.mNumIndices; ++k)
+        m.triangles.push_back({static_cast<std::uint32_t>(base + face.mIndices[0]),
+                               static_cast<std::uint32_t>(base + face.mIndices[k]),
+                               static_cast<std::uint32_t>(base + face.mIndices[k + 1])});
     }
   }
   if (!allNormals) m.normals.clear();
