@@ -81,10 +81,7 @@ void TransferFunction::validate(const std::string& where) const {
   auto fail = [&](const std::string& field, const std::string& what) {
     throw InputError(concat(where, ": ", field, ": ", what));
   };
-  if (!std::isfinite(referenceStepMm) || referenceStepMm <= 0)
-    fail("reference_step_mm", concat("must be a finite number > 0, got ", referenceStepMm));
-  if (!std::isfinite(scale) || scale == 0) fail("scale", concat("must be finite and non-zero, got ", scale));
-  if (!std::isfinite(bias)) fail("bias", "must be finite");
+  validateStepScaleBias(where, referenceStepMm, scale, bias);
   if (points.empty()) fail("points", "needs at least one point");
   for (std::size_t i = 0; i < points.size(); ++i) {
     std::string field = concat("points[", i, "]");

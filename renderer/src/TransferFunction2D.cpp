@@ -303,7 +303,7 @@ void checkMembership(const Membership& m, const std::string& where, const std::s
 
 }  // namespace
 
-void TransferFunction2D::validate(const std::string& where) const {
+void validateStepScaleBias(const std::string& where, double referenceStepMm, double scale, double bias) {
   auto fail = [&](const std::string& field, const std::string& what) {
     throw InputError(concat(where, ": ", field, ": ", what));
   };
@@ -311,6 +311,13 @@ void TransferFunction2D::validate(const std::string& where) const {
     fail("reference_step_mm", concat("must be a finite number > 0, got ", referenceStepMm));
   if (!std::isfinite(scale) || scale == 0) fail("scale", concat("must be finite and non-zero, got ", scale));
   if (!std::isfinite(bias)) fail("bias", "must be finite");
+}
+
+void TransferFunction2D::validate(const std::string& where) const {
+  auto fail = [&](const std::string& field, const std::string& what) {
+    throw InputError(concat(where, ": ", field, ": ", what));
+  };
+  validateStepScaleBias(where, referenceStepMm, scale, bias);
   if (components.empty()) fail("widgets", "a 2D transfer function needs at least one widget or class");
   if (components.size() > kMaxComponents)
     fail("widgets", concat(components.size(), " widgets and classes: at most ", kMaxComponents));

@@ -90,6 +90,11 @@ struct Tf2dComponent {
   double maxMembershipOverValues(double lo, double hi) const;
 };
 
+// The checks both kinds of transfer function make of their common fields:
+// throws InputError naming `where` and the field when reference_step_mm is
+// not finite and > 0, scale not finite and non-zero, or bias not finite.
+void validateStepScaleBias(const std::string& where, double referenceStepMm, double scale, double bias);
+
 class TransferFunction2D {
  public:
   std::string name;
