@@ -493,11 +493,15 @@ TEST(Cpu, RowSharingIsAsAccurateAsPerRayAgainstTheConvergedReference) {
   }
 }
 
-// Rays along which a layer step would stretch past 1.25 steps (the outer
-// columns of full slit views) march on their own: there the shared path
-// returns the per-ray path's pixels (to float rounding of the two ray
-// setups), and elsewhere it does not (it is in use).
-TEST(Cpu, RowSharingLeavesVeryObliqueRaysToThePerRayPath) {
+// Rays along which a render's layer step would stretch past 1.25 steps
+// (the outer columns of full slit views): at steps up to a voxel they march
+// on their own (the shared path returns the per-ray path's pixels there, to
+// float rounding of the two ray set-ups); at longer steps they take the
+// layers of a finer grid (CpuRenderer.cpp, kFinerLayersFromVoxels), where
+// their samples lie 0.8 to 1 step apart, so on those pixels the shared path
+// is about as accurate against the converged reference as the per-ray path
+// (the bound above, over the oblique pixels alone), and it is in use there.
+TEST(Cpu, RowSharingTakesVeryObliqueRaysOnTheirOwnOrInFinerLayers) {
   multiview::DisplayGeometry g = smallDisplay();
   auto vol = ctHead();
   Scene scene = displayScene(*vol, g, false, true);
@@ -505,36 +509,64 @@ TEST(Cpu, RowSharingLeavesVeryObliqueRaysToThePerRayPath) {
   std::vector<const View*> views;
   for (const auto& v : owners) views.push_back(v.get());
   ImagePlan plan = fullViewsPlan(views);
-  auto r = cpuFor(vol, test::resolvedPreset(*vol, "ct-skin-bone"));
-  RenderSettings on = sameSamples(*vol, scene);
-  RenderSettings off = on;
-  off.shareRowPlanes = false;
-  ImagePlanResult a = r->renderPlan(plan, scene, on), b = r->renderPlan(plan, scene, off);
-  int oblique = 0, differing = 0, compared = 0;
-  double worstOblique = 0.0;
-  for (std::size_t v = 0; v < views.size(); ++v) {
-    std::optional<PoleRays> p = views[v]->poleRays();
-    ASSERT_TRUE(p.has_value());
-    for (int y = 0; y < plan.height; ++y)
-      for (int x = 0; x < plan.width; ++x) {
-        const Ray w = p->ray(x + 0.5, y + 0.5);
-        const double stretch = glm::length(w.direction) / std::abs(w.direction.z);
-        const glm::vec4 d = glm::abs(a.images[v].at(x, y) - b.images[v].at(x, y));
-        const double diff = std::max({d.r, d.g, d.b, d.a});
-        if (stretch > 1.25 * (1.0 + 1e-9)) {
+  const TransferFunction tf = test::resolvedPreset(*vol, "ct-skin-bone");
+  auto ref = createReferenceRenderer();
+  ref->setVolume(vol);
+  ref->setTransferFunction(tf);
+  ImagePlanResult exact = ref->renderPlan(plan, scene, RenderSettings{});
+  auto r = cpuFor(vol, tf);
+  const double voxelMm = 2.0 * defaultStepMm(*vol, scene);
+  for (double stepVoxels : {0.25, 1.0, 2.0}) {
+    RenderSettings on = sameSamples(*vol, scene);
+    on.stepMm = stepVoxels * voxelMm;
+    RenderSettings off = on;
+    off.shareRowPlanes = false;
+    ImagePlanResult a = r->renderPlan(plan, scene, on), b = r->renderPlan(plan, scene, off);
+    int oblique = 0, differing = 0, covered = 0, othersDiffering = 0, others = 0;
+    double sqOn = 0.0, sqOff = 0.0, worstOblique = 0.0, worstStretch = 0.0;
+    for (std::size_t v = 0; v < views.size(); ++v) {
+      std::optional<PoleRays> p = views[v]->poleRays();
+      ASSERT_TRUE(p.has_value());
+      for (int y = 0; y < plan.height; ++y)
+        for (int x = 0; x < plan.width; ++x) {
+          const Ray w = p->ray(x + 0.5, y + 0.5);
+          const double stretch = glm::length(w.direction) / std::abs(w.direction.z);
+          const glm::vec4 got = a.images[v].at(x, y), own = b.images[v].at(x, y), e = exact.images[v].at(x, y);
+          const glm::vec4 d = glm::abs(got - own);
+          const double diff = std::max({d.r, d.g, d.b, d.a});
+          if (stretch < 1.25 * (1.0 - 1e-9) && own.a > 0.01f) {
+            ++others;
+            othersDiffering += diff > 0.0 ? 1 : 0;
+          }
+          if (!(stretch > 1.25 * (1.0 + 1e-9))) continue;
           ++oblique;
+          worstStretch = std::max(worstStretch, stretch);
           worstOblique = std::max(worstOblique, diff);
-        } else if (stretch < 1.25 * (1.0 - 1e-9) && b.images[v].at(x, y).a > 0.01f) {
-          ++compared;
-          differing += diff > 0.0 ? 1 : 0;
+          const glm::vec4 dOn = got - e, dOff = own - e;
+          sqOn += glm::dot(dOn, dOn), sqOff += glm::dot(dOff, dOff);
+          if (e.a > 0.01f) {
+            ++covered;
+            differing += diff > 0.0 ? 1 : 0;
+          }
         }
-      }
+    }
+    const double n = 4.0 * std::max(oblique, 1);
+    const double rmseOn = std::sqrt(sqOn / n), rmseOff = std::sqrt(sqOff / n);
+    std::printf("[cpu] full slit views, step %.2f voxels: %d very oblique pixels (stretch up to %.2f), against the "
+                "converged reference there: shared rmse %.4f/255, per ray %.4f/255; worst difference %.2e, %d of %d "
+                "covered ones differ; %d of %d others differ\n",
+                stepVoxels, oblique, worstStretch, rmseOn * 255.0, rmseOff * 255.0, worstOblique, differing, covered,
+                othersDiffering, others);
+    EXPECT_GT(oblique, 1000);
+    EXPECT_GT(covered, 500);
+    EXPECT_GT(othersDiffering, others / 10) << "the shared path is in use for the other rays";
+    if (stepVoxels <= 1.0) {
+      EXPECT_LE(worstOblique, 1e-5) << stepVoxels;
+    } else {
+      EXPECT_LE(rmseOn, 1.75 * rmseOff) << stepVoxels;
+      EXPECT_GT(differing, covered / 2) << stepVoxels;
+    }
   }
-  std::printf("[cpu] full slit views: %d very oblique pixels, worst difference %.2e; %d of %d others differ\n", oblique,
-              worstOblique, differing, compared);
-  EXPECT_GT(oblique, 1000);
-  EXPECT_LE(worstOblique, 1e-5);
-  EXPECT_GT(differing, compared / 10);
 }
 
 // ---------------------------------------------------------------------------

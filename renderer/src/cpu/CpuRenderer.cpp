@@ -403,11 +403,25 @@ glm::dvec3 RowTracer::shade(const glm::dvec3& rgb, const glm::dvec3& p, const gl
 // are resampled this much finer than the voxels, and rays interpolate
 // linearly between line points.
 constexpr double kObliqueLinePointsPerVoxel = 2.0;
-// Rays whose length between two layers exceeds this many layer spacings
-// (the outer columns of full display views, (c - x) / P_h up to 4 on
-// desktop-48) march on their own at the render's step: in layers they would
-// be sampled that much more coarsely than the step asks.
+// Rays whose length between two layers would exceed this many layer
+// spacings (the outer columns of full display views, (c - x) / P_h up to 4
+// on desktop-48) would be sampled that much more coarsely than the step
+// asks. Where the step is longer than kFinerLayersFromVoxels voxels they
+// take the layers of a finer grid (RowSharer): level m's layers are
+// kMaxLayerStretch^m times closer than the step, and a ray takes the
+// coarsest level on which its samples lie at most kFineStretch steps apart.
+// Otherwise, and beyond kMaxLayerLevel, they march on their own at the step.
 constexpr double kMaxLayerStretch = 1.25;
+constexpr int kMaxLayerLevel = 12;
+// Finer levels' rays sample at most one step apart (0.8 to 1 step), as the
+// per-ray path does: the finer layers cost no accuracy.
+constexpr double kFineStretch = 1.0;
+// Finer levels pay where the step is longer than a voxel (the per-ray
+// path's own set-up is then a large part of its rays' cost);
+// at a half-voxel step they cost 5% more than marching those rays on their
+// own, at one voxel the same, at two voxels 13% less (16 full slit views
+// of the CT head, bench_renderer_cpu CpuFrame16Views, 23 Dec 2026).
+constexpr double kFinerLayersFromVoxels = 1.0;
 // Line buffers index with exact float integers.
 constexpr double kMaxLinePoints = 1 << 23;
 
@@ -456,9 +470,9 @@ struct LayerGrid {
   }
 };
 
-LayerGrid layerGrid(const Setup& s, const Scene& scene) {
+LayerGrid layerGrid(const Setup& s, const Scene& scene, double dZ) {
   LayerGrid g;
-  g.dZ = s.stepMm;
+  g.dZ = dZ;
   const glm::dmat4 toVoxel = glm::dmat4(glm::dmat3(glm::dvec3(s.invSpacing.x, 0, 0), glm::dvec3(0, s.invSpacing.y, 0),
                                                    glm::dvec3(0, 0, s.invSpacing.z))) *
                              s.worldToVolume;
@@ -516,26 +530,45 @@ struct RowScratch {
   std::vector<float> store, lines, origins;
 };
 
-// Marches rows of rays on the shared lines.
+// Marches rows of rays on the shared lines. A ray whose piece between two
+// layers would be longer than kMaxLayerStretch steps (mm per unit of depth
+// above that: the outer columns of full display views) takes the layers of
+// a finer grid (a level, kMaxLayerStretch above) where the render has
+// finer levels, else marches on its own; the rays of one level in a row
+// share that level's lines.
 class RowSharer {
  public:
-  RowSharer(const Setup& s, const KernelParams& k, const LayerGrid& grid, const RowGeometry& geo, RowScratch& scratch)
-      : s_(s), k_(k), grid_(grid), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
+  RowSharer(const Setup& s, const KernelParams& k, const std::vector<LayerGrid>& grids, const RowGeometry& geo,
+            RowScratch& scratch)
+      : s_(s), k_(k), grids_(grids), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
         origins_(scratch.origins) {}
   // Renders row py of the columns (those the mask has); returns the samples taken.
   double row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target);
 
  private:
+  // A ray of the row before its level's layers are known.
+  struct Pending {
+    Ray w;
+    glm::dvec3 o{0.0}, d{0.0};
+    double t0 = 0.0, t1 = 0.0, mmPerT = 1.0;
+    int column = 0, level = 0;
+  };
   struct Record {
     glm::dvec3 o{0.0}, d{0.0};  // volume frame, mm per unit t (t = z0 - Z)
     double t0 = 0.0, t1 = 0.0, mmPerT = 1.0;
     int jFirst = 0, jLast = -1;
     glm::dvec3 viewDir{0.0, 0.0, 1.0};
     int column = 0;
+    int level = 0;
+    Ray w;
   };
   double sample(const Record& r, double t) const { return s_.vol->sampleTrilinear(r.o + t * r.d); }
-  double tOf(int j) const { return geo_.z0 - grid_.Z(j); }
+  double tOf(const Record& r, int j) const { return geo_.z0 - grids_[r.level].Z(j); }
   void resize(int count);
+  // Marches the pending rays of one level on its grid's lines (or hands
+  // them to the per-ray path where their lines would cost more than
+  // marching them on their own); returns the samples taken.
+  double marchLevel(int level, double y);
   double grey(double v) const {
     if (!(s_.valueRange > 0.0)) return 0.0;
     return std::clamp((v - s_.valueLo) / s_.valueRange, 0.0, 1.0);
@@ -545,9 +578,10 @@ class RowSharer {
 
   const Setup& s_;
   const KernelParams& k_;
-  const LayerGrid& grid_;
+  const std::vector<LayerGrid>& grids_;  // [level m]: layers step / kMaxLayerStretch^m apart
   const RowGeometry& geo_;
   RowTracer fallback_;
+  std::vector<Pending> pending_;
   std::vector<Record> records_;
   std::vector<float>& store_;
   std::vector<float>& lines_;
@@ -584,189 +618,38 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   const int n = static_cast<int>(columns.size());
   rowRgba_.assign(static_cast<std::size_t>(n), glm::vec4(0.0f));
   rowDepth_.assign(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
-  records_.clear();
-  const RenderMode mode = s_.settings.mode;
-  const bool skipping = s_.occupied.has_value();
-  const double dZ = grid_.dZ;
-  const double y = geo_.y0 - (py + 0.5) * geo_.dy;
-  resize(std::max(cpu::kMaxLanes, (n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes));
-  cpu::RowRays& b = rays_;
-  int jMin = std::numeric_limits<int>::max(), jMax = std::numeric_limits<int>::min();
-  double muMin = kInf, muMax = -kInf;
+  pending_.clear();
+  const int maxLevel = static_cast<int>(grids_.size()) - 1;
+  int topLevel = -1;
   for (int i = 0; i < n; ++i) {
     const RowColumn& c = columns[i];
     if (mask != nullptr && !mask->contains(c.px, py)) continue;
     const PoleRays& p = geo_.views[c.view];
-    const Ray w = p.ray(c.px + 0.5, py + 0.5);
-    const double mmPerT = glm::length(w.direction);
-    if (!(mmPerT > 0.0) || !std::isfinite(mmPerT) || s_.boxEmpty) continue;
-    Record r;
-    r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(w.origin, 1.0));
-    r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(w.direction, 0.0));
-    double t0 = 0.0, t1 = kInf;
-    if (!clipToBox(s_, r.o, r.d, w, t0, t1)) continue;
-    const double zHi = geo_.z0 - t0, zLo = geo_.z0 - t1;
-    const int jFirst = static_cast<int>(std::ceil((grid_.zRef - zHi) / dZ - 0.5));
-    const int jLast = static_cast<int>(std::floor((grid_.zRef - zLo) / dZ - 0.5));
-    if (jFirst > jLast || mmPerT > kMaxLayerStretch) {
-      // Shorter than a layer and between two, or so oblique that layers
-      // would sample it too coarsely: on its own.
-      fallback_.add(w, i);
+    Pending r;
+    r.w = p.ray(c.px + 0.5, py + 0.5);
+    r.mmPerT = glm::length(r.w.direction);
+    if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) continue;
+    r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(r.w.origin, 1.0));
+    r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(r.w.direction, 0.0));
+    r.t1 = kInf;
+    if (!clipToBox(s_, r.o, r.d, r.w, r.t0, r.t1)) continue;
+    // The coarsest level on which its samples lie close enough (level 0:
+    // kMaxLayerStretch steps, finer levels: kFineStretch).
+    int level = 0;
+    while (level <= maxLevel && !(r.mmPerT * grids_[level].dZ <= (level == 0 ? kMaxLayerStretch : kFineStretch) * s_.stepMm)) ++level;
+    if (level > maxLevel) {
+      fallback_.add(r.w, i);
       continue;
     }
-    int jStart = jFirst, jEnd = jLast;
-    if (skipping) {
-      double ta = -kInf, tb = kInf;
-      for (int a = 0; a < 3 && ta <= tb; ++a) {
-        // Oblique lines: rays read line points up to half a voxel away.
-        const double margin = grid_.aligned ? 0.0 : s_.vol->spacingMm[a];
-        const double lo = s_.occupied->lo[a] - margin, hi = s_.occupied->hi[a] + margin;
-        if (r.d[a] == 0.0) {
-          if (r.o[a] < lo || r.o[a] > hi) ta = kInf;
-          continue;
-        }
-        double u1 = (lo - r.o[a]) / r.d[a], u2 = (hi - r.o[a]) / r.d[a];
-        if (u1 > u2) std::swap(u1, u2);
-        ta = std::max(ta, u1), tb = std::min(tb, u2);
-      }
-      if (!(ta <= tb)) continue;  // every sample lies in skipped bricks
-      // One layer of margin each side for the float positions.
-      if (std::isfinite(ta)) jStart = std::max(jStart, static_cast<int>(std::floor((grid_.zRef - (geo_.z0 - ta)) / dZ - 0.5)) - 1);
-      if (std::isfinite(tb)) jEnd = std::min(jEnd, static_cast<int>(std::ceil((grid_.zRef - (geo_.z0 - tb)) / dZ - 0.5)) + 1);
-      if (jStart > jEnd) continue;
-    }
-    r.t0 = t0, r.t1 = t1, r.mmPerT = mmPerT;
-    r.jFirst = jFirst, r.jLast = jLast;
-    r.viewDir = -w.direction / mmPerT;
+    r.level = level;
     r.column = i;
-    const int q = static_cast<int>(records_.size());
-    records_.push_back(r);
-    // The ray at layer 0 and per layer (t grows by dZ per layer).
-    const glm::dvec3 p0 = w.origin + (geo_.z0 - grid_.Z(0)) * w.direction;
-    const double mu0 = grid_.mu(p0), mu1 = dZ * grid_.muAlong(w.direction);
-    b.mu0[q] = static_cast<float>(mu0), b.mu1[q] = static_cast<float>(mu1);
-    b.jStart[q] = static_cast<float>(jStart), b.jEnd[q] = static_cast<float>(jEnd);
-    b.jFirst[q] = static_cast<float>(jFirst), b.jLast[q] = static_cast<float>(jLast);
-    if (jFirst == jLast) {
-      b.wFirst[q] = static_cast<float>((zHi - zLo) / dZ), b.wLast[q] = 1.0f;
-    } else {
-      b.wFirst[q] = static_cast<float>((zHi - grid_.Z(jFirst)) / dZ + 0.5);
-      b.wLast[q] = static_cast<float>((grid_.Z(jLast) - zLo) / dZ + 0.5);
-    }
-    b.h[q] = static_cast<float>(dZ * mmPerT);
-    b.s0[q] = static_cast<float>((geo_.z0 - grid_.zRef) * mmPerT);
-    b.entryMm[q] = static_cast<float>(t0 * mmPerT);
-    if (k_.shading.enabled || k_.bricks.skip != nullptr) {
-      const glm::dvec3 base = grid_.voxel(p0), step = dZ * (w.direction.x * grid_.MX + w.direction.y * grid_.MY + w.direction.z * grid_.MZ);
-      b.baseX[q] = static_cast<float>(base.x), b.baseY[q] = static_cast<float>(base.y), b.baseZ[q] = static_cast<float>(base.z);
-      b.stepX[q] = static_cast<float>(step.x), b.stepY[q] = static_cast<float>(step.y), b.stepZ[q] = static_cast<float>(step.z);
-      glm::dvec3 hv = s_.light + r.viewDir;
-      const double hl = glm::length(hv);
-      hv = hl > 0.0 ? hv / hl : glm::dvec3(0.0);
-      b.viewX[q] = static_cast<float>(r.viewDir.x), b.viewY[q] = static_cast<float>(r.viewDir.y), b.viewZ[q] = static_cast<float>(r.viewDir.z);
-      b.halfX[q] = static_cast<float>(hv.x), b.halfY[q] = static_cast<float>(hv.y), b.halfZ[q] = static_cast<float>(hv.z);
-    }
-    jMin = std::min(jMin, jStart), jMax = std::max(jMax, jEnd);
-    for (int jj : {jStart, jEnd}) {
-      const double m = mu0 + jj * mu1;
-      muMin = std::min(muMin, m), muMax = std::max(muMax, m);
-    }
+    topLevel = std::max(topLevel, r.level);
+    pending_.push_back(r);
   }
-  double taken = fallback_.run(rowRgba_.data(), rowDepth_.data());
-  const int count = static_cast<int>(records_.size());
-  if (count > 0) {
-    const int padded = (count + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes;
-    for (int q = count; q < padded; ++q) {
-      b.mu0[q] = b.mu1[q] = 0.0f;
-      b.jStart[q] = static_cast<float>(jMin), b.jEnd[q] = static_cast<float>(jMin - 1);
-      b.jFirst[q] = b.jLast[q] = b.wFirst[q] = b.wLast[q] = b.h[q] = b.s0[q] = b.entryMm[q] = 0.0f;
-    }
-    b.count = padded;
-    // The lines: every layer the row's rays take, every point they read
-    // (with a point of margin each side).
-    cpu::RowLines lines;
-    lines.jBase = jMin;
-    lines.layers = jMax - jMin + 1;
-    int mLo = static_cast<int>(std::floor(muMin)) - 1, mHi = static_cast<int>(std::floor(muMax)) + 2;
-    if (grid_.aligned) {
-      const int last = s_.vol->dims[grid_.axis] - 1;
-      lines.clampLo = 0.0f, lines.clampHi = static_cast<float>(last);
-      mLo = std::clamp(mLo, 0, last + 1), mHi = std::clamp(mHi, 0, last + 1);
-    }
-    lines.mLo = mLo;
-    lines.stride = std::max(mHi - mLo + 1, 2);
-    SV_CHECK(static_cast<double>(lines.layers) * lines.stride < kMaxLinePoints,
-             concat("cpu renderer: a row's lines would hold ", lines.layers, " x ", lines.stride, " points"));
-    lines.rowsAlongX = grid_.aligned && grid_.axis == 0 && s_.vol != nullptr && k_.volume.voxels16 != nullptr;
-    for (int a = 0; a < 3; ++a) lines.lineStep[a] = static_cast<float>(grid_.lineStep[a]);
-    origins_.resize(static_cast<std::size_t>(lines.layers) * 3);
-    for (int i = 0; i < lines.layers; ++i) {
-      const double Z = grid_.Z(jMin + i);
-      const double Y = y + (geo_.centreY - y) * Z / geo_.poleV;
-      glm::dvec3 o = grid_.M0 + Y * grid_.MY + Z * grid_.MZ;
-      if (grid_.aligned) o[grid_.axis] = 0.0;
-      for (int a = 0; a < 3; ++a) origins_[3 * static_cast<std::size_t>(i) + a] = static_cast<float>(o[a]);
-    }
-    lines.layerOrigin = origins_.data();
-    lines_.resize(static_cast<std::size_t>(lines.layers) * lines.stride + 2 * cpu::kMaxLanes + 1);
-    lines.values = lines_.data();
-    cpu::fillLines(k_.volume, lines);
-    if (mode == RenderMode::Composite && !k_.shading.enabled) {
-      if (grid_.aligned && k_.bricks.skip != nullptr) {
-        // The bricks along each layer's line: its other two voxel
-        // coordinates are the layer's (Skipper's clamp and floor).
-        const cpu::KernelBricks& kb = k_.bricks;
-        const glm::ivec3 count(kb.countX, kb.countY, kb.countZ);
-        const int along = count[grid_.axis];
-        layerSkip_.assign(static_cast<std::size_t>(lines.layers) * along, 0);
-        for (int i = 0; i < lines.layers; ++i) {
-          glm::ivec3 brick(0);
-          for (int a = 0; a < 3; ++a) {
-            const float u = std::max(origins_[3 * static_cast<std::size_t>(i) + a], 0.0f);
-            brick[a] = std::min(static_cast<int>(std::floor(u / kb.size)), count[a] - 1);
-          }
-          for (int q = 0; q < along; ++q) {
-            brick[grid_.axis] = q;
-            layerSkip_[static_cast<std::size_t>(i) * along + q] =
-                kb.skip[brick.x + kb.countX * (brick.y + kb.countY * brick.z)] != 0 ? 1 : 0;
-          }
-        }
-        lines.skip = layerSkip_.data();
-        lines.skipBricks = along;
-        lines.skipSize = kb.size;
-      }
-      cpu::marchRowPackets(k_, lines, b);
-    } else if (grid_.aligned) {
-      cpu::marchRowRays(k_, lines, b);
-    } else {
-      // Oblique lines interpolate line points from neighbouring bricks:
-      // the occupied box (with its margin) is all the skipping.
-      KernelParams k = k_;
-      k.bricks = cpu::KernelBricks{};
-      cpu::marchRowRays(k, lines, b);
-    }
-    for (int q = 0; q < count; ++q) {
-      const Record& r = records_[q];
-      glm::vec4& out = rowRgba_[r.column];
-      float& dep = rowDepth_[r.column];
-      switch (mode) {
-        case RenderMode::Composite:
-          out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
-          dep = b.depth[q];
-          break;
-        case RenderMode::MaximumIntensity: taken += finishExtremum(r, q, +1.0, out, dep); break;
-        case RenderMode::MinimumIntensity: taken += finishExtremum(r, q, -1.0, out, dep); break;
-        case RenderMode::AverageIntensity: {
-          float g = static_cast<float>(grey(b.r[q]));
-          out = glm::vec4(g, g, g, 1.0f);
-          dep = static_cast<float>(r.t0 * r.mmPerT);
-          break;
-        }
-        case RenderMode::Isosurface: taken += finishIso(r, q, out, dep); break;
-      }
-      taken += b.taken[q];
-    }
-  }
+  const double y = geo_.y0 - (py + 0.5) * geo_.dy;
+  double taken = 0.0;
+  for (int level = 0; level <= topLevel; ++level) taken += marchLevel(level, y);
+  taken += fallback_.run(rowRgba_.data(), rowDepth_.data());
   // Scatter the row into the images.
   const std::size_t rowStart = static_cast<std::size_t>(py) * target.width;
   for (int i = 0; i < n; ++i) {
@@ -780,12 +663,213 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   return taken;
 }
 
+double RowSharer::marchLevel(int level, double y) {
+  const LayerGrid& grid = grids_[level];
+  records_.clear();
+  const RenderMode mode = s_.settings.mode;
+  const bool skipping = s_.occupied.has_value();
+  // The lock-step composite kernel reads neither voxel positions (it skips
+  // bricks per layer) nor, unshaded, view directions.
+  const bool packets = mode == RenderMode::Composite && !k_.shading.enabled;
+  const bool positions = k_.shading.enabled || (k_.bricks.skip != nullptr && !packets);
+  const double dZ = grid.dZ;
+  int n = 0;
+  for (const Pending& r : pending_) n += r.level == level ? 1 : 0;
+  if (n == 0) return 0.0;
+  resize(std::max(cpu::kMaxLanes, (n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes));
+  cpu::RowRays& b = rays_;
+  int jMin = std::numeric_limits<int>::max(), jMax = std::numeric_limits<int>::min();
+  double muMin = kInf, muMax = -kInf;
+  double layersTaken = 0.0;  // by the level's rays, for the lines' cost
+  for (const Pending& pr : pending_) {
+    if (pr.level != level) continue;
+    const Ray& w = pr.w;
+    const double mmPerT = pr.mmPerT, t0 = pr.t0, t1 = pr.t1;
+    const double zHi = geo_.z0 - t0, zLo = geo_.z0 - t1;
+    const int jFirst = static_cast<int>(std::ceil((grid.zRef - zHi) / dZ - 0.5));
+    const int jLast = static_cast<int>(std::floor((grid.zRef - zLo) / dZ - 0.5));
+    if (jFirst > jLast) {
+      // Shorter than a layer and between two: on its own.
+      fallback_.add(w, pr.column);
+      continue;
+    }
+    int jStart = jFirst, jEnd = jLast;
+    if (skipping) {
+      double ta = -kInf, tb = kInf;
+      for (int a = 0; a < 3 && ta <= tb; ++a) {
+        // Oblique lines: rays read line points up to half a voxel away.
+        const double margin = grid.aligned ? 0.0 : s_.vol->spacingMm[a];
+        const double lo = s_.occupied->lo[a] - margin, hi = s_.occupied->hi[a] + margin;
+        if (pr.d[a] == 0.0) {
+          if (pr.o[a] < lo || pr.o[a] > hi) ta = kInf;
+          continue;
+        }
+        double u1 = (lo - pr.o[a]) / pr.d[a], u2 = (hi - pr.o[a]) / pr.d[a];
+        if (u1 > u2) std::swap(u1, u2);
+        ta = std::max(ta, u1), tb = std::min(tb, u2);
+      }
+      if (!(ta <= tb)) continue;  // every sample lies in skipped bricks
+      // One layer of margin each side for the float positions.
+      if (std::isfinite(ta)) jStart = std::max(jStart, static_cast<int>(std::floor((grid.zRef - (geo_.z0 - ta)) / dZ - 0.5)) - 1);
+      if (std::isfinite(tb)) jEnd = std::min(jEnd, static_cast<int>(std::ceil((grid.zRef - (geo_.z0 - tb)) / dZ - 0.5)) + 1);
+      if (jStart > jEnd) continue;
+    }
+    Record r;
+    r.o = pr.o, r.d = pr.d;
+    r.t0 = t0, r.t1 = t1, r.mmPerT = mmPerT;
+    r.jFirst = jFirst, r.jLast = jLast;
+    r.viewDir = -w.direction / mmPerT;
+    r.column = pr.column;
+    r.level = level;
+    r.w = w;
+    const int q = static_cast<int>(records_.size());
+    records_.push_back(r);
+    // The ray at layer 0 and per layer (t grows by dZ per layer).
+    const glm::dvec3 p0 = w.origin + (geo_.z0 - grid.Z(0)) * w.direction;
+    const double mu0 = grid.mu(p0), mu1 = dZ * grid.muAlong(w.direction);
+    b.mu0[q] = static_cast<float>(mu0), b.mu1[q] = static_cast<float>(mu1);
+    b.jStart[q] = static_cast<float>(jStart), b.jEnd[q] = static_cast<float>(jEnd);
+    b.jFirst[q] = static_cast<float>(jFirst), b.jLast[q] = static_cast<float>(jLast);
+    if (jFirst == jLast) {
+      b.wFirst[q] = static_cast<float>((zHi - zLo) / dZ), b.wLast[q] = 1.0f;
+    } else {
+      b.wFirst[q] = static_cast<float>((zHi - grid.Z(jFirst)) / dZ + 0.5);
+      b.wLast[q] = static_cast<float>((grid.Z(jLast) - zLo) / dZ + 0.5);
+    }
+    b.h[q] = static_cast<float>(dZ * mmPerT);
+    b.s0[q] = static_cast<float>((geo_.z0 - grid.zRef) * mmPerT);
+    b.entryMm[q] = static_cast<float>(t0 * mmPerT);
+    if (positions) {
+      const glm::dvec3 base = grid.voxel(p0), step = dZ * (w.direction.x * grid.MX + w.direction.y * grid.MY + w.direction.z * grid.MZ);
+      b.baseX[q] = static_cast<float>(base.x), b.baseY[q] = static_cast<float>(base.y), b.baseZ[q] = static_cast<float>(base.z);
+      b.stepX[q] = static_cast<float>(step.x), b.stepY[q] = static_cast<float>(step.y), b.stepZ[q] = static_cast<float>(step.z);
+    }
+    if (k_.shading.enabled) {
+      glm::dvec3 hv = s_.light + r.viewDir;
+      const double hl = glm::length(hv);
+      hv = hl > 0.0 ? hv / hl : glm::dvec3(0.0);
+      b.viewX[q] = static_cast<float>(r.viewDir.x), b.viewY[q] = static_cast<float>(r.viewDir.y), b.viewZ[q] = static_cast<float>(r.viewDir.z);
+      b.halfX[q] = static_cast<float>(hv.x), b.halfY[q] = static_cast<float>(hv.y), b.halfZ[q] = static_cast<float>(hv.z);
+    }
+    jMin = std::min(jMin, jStart), jMax = std::max(jMax, jEnd);
+    layersTaken += jEnd - jStart + 1;
+    for (int jj : {jStart, jEnd}) {
+      const double m = mu0 + jj * mu1;
+      muMin = std::min(muMin, m), muMax = std::max(muMax, m);
+    }
+  }
+  const int count = static_cast<int>(records_.size());
+  if (count == 0) return 0.0;
+  // The lines: every layer the rays take, every point they read (with a
+  // point of margin each side).
+  cpu::RowLines lines;
+  lines.jBase = jMin;
+  lines.layers = jMax - jMin + 1;
+  int mLo = static_cast<int>(std::floor(muMin)) - 1, mHi = static_cast<int>(std::floor(muMax)) + 2;
+  if (grid.aligned) {
+    const int last = s_.vol->dims[grid.axis] - 1;
+    lines.clampLo = 0.0f, lines.clampHi = static_cast<float>(last);
+    mLo = std::clamp(mLo, 0, last + 1), mHi = std::clamp(mHi, 0, last + 1);
+  }
+  lines.mLo = mLo;
+  lines.stride = std::max(mHi - mLo + 1, 2);
+  const double linePoints = static_cast<double>(lines.layers) * lines.stride;
+  // Finer levels hold the few oblique rays of a row: where their lines
+  // would hold more points than kLinePointsPerLayer per layer the rays take,
+  // the rays march on their own (the same samples' spacing, at the step).
+  constexpr double kLinePointsPerLayer = 4.0;
+  if (level > 0 && (linePoints > kLinePointsPerLayer * layersTaken || linePoints >= kMaxLinePoints)) {
+    for (const Record& r : records_) fallback_.add(r.w, r.column);
+    return 0.0;
+  }
+  SV_CHECK(linePoints < kMaxLinePoints,
+           concat("cpu renderer: a row's lines would hold ", lines.layers, " x ", lines.stride, " points"));
+  const int padded = (count + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes;
+  for (int q = count; q < padded; ++q) {
+    b.mu0[q] = b.mu1[q] = 0.0f;
+    b.jStart[q] = static_cast<float>(jMin), b.jEnd[q] = static_cast<float>(jMin - 1);
+    b.jFirst[q] = b.jLast[q] = b.wFirst[q] = b.wLast[q] = b.h[q] = b.s0[q] = b.entryMm[q] = 0.0f;
+  }
+  b.count = padded;
+  lines.rowsAlongX = grid.aligned && grid.axis == 0 && s_.vol != nullptr && k_.volume.voxels16 != nullptr;
+  for (int a = 0; a < 3; ++a) lines.lineStep[a] = static_cast<float>(grid.lineStep[a]);
+  origins_.resize(static_cast<std::size_t>(lines.layers) * 3);
+  for (int i = 0; i < lines.layers; ++i) {
+    const double Z = grid.Z(jMin + i);
+    const double Y = y + (geo_.centreY - y) * Z / geo_.poleV;
+    glm::dvec3 o = grid.M0 + Y * grid.MY + Z * grid.MZ;
+    if (grid.aligned) o[grid.axis] = 0.0;
+    for (int a = 0; a < 3; ++a) origins_[3 * static_cast<std::size_t>(i) + a] = static_cast<float>(o[a]);
+  }
+  lines.layerOrigin = origins_.data();
+  lines_.resize(static_cast<std::size_t>(lines.layers) * lines.stride + 2 * cpu::kMaxLanes + 1);
+  lines.values = lines_.data();
+  cpu::fillLines(k_.volume, lines);
+  if (packets) {
+    if (grid.aligned && k_.bricks.skip != nullptr) {
+      // The bricks along each layer's line: its other two voxel
+      // coordinates are the layer's (Skipper's clamp and floor).
+      const cpu::KernelBricks& kb = k_.bricks;
+      const glm::ivec3 bricks(kb.countX, kb.countY, kb.countZ);
+      const int along = bricks[grid.axis];
+      layerSkip_.assign(static_cast<std::size_t>(lines.layers) * along, 0);
+      for (int i = 0; i < lines.layers; ++i) {
+        glm::ivec3 brick(0);
+        for (int a = 0; a < 3; ++a) {
+          const float u = std::max(origins_[3 * static_cast<std::size_t>(i) + a], 0.0f);
+          brick[a] = std::min(static_cast<int>(std::floor(u / kb.size)), bricks[a] - 1);
+        }
+        for (int q = 0; q < along; ++q) {
+          brick[grid.axis] = q;
+          layerSkip_[static_cast<std::size_t>(i) * along + q] =
+              kb.skip[brick.x + kb.countX * (brick.y + kb.countY * brick.z)] != 0 ? 1 : 0;
+        }
+      }
+      lines.skip = layerSkip_.data();
+      lines.skipBricks = along;
+      lines.skipSize = kb.size;
+    }
+    cpu::marchRowPackets(k_, lines, b);
+  } else if (grid.aligned) {
+    cpu::marchRowRays(k_, lines, b);
+  } else {
+    // Oblique lines interpolate line points from neighbouring bricks:
+    // the occupied box (with its margin) is all the skipping.
+    KernelParams k = k_;
+    k.bricks = cpu::KernelBricks{};
+    cpu::marchRowRays(k, lines, b);
+  }
+  double taken = 0.0;
+  for (int q = 0; q < count; ++q) {
+    const Record& r = records_[q];
+    glm::vec4& out = rowRgba_[r.column];
+    float& dep = rowDepth_[r.column];
+    switch (mode) {
+      case RenderMode::Composite:
+        out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
+        dep = b.depth[q];
+        break;
+      case RenderMode::MaximumIntensity: taken += finishExtremum(r, q, +1.0, out, dep); break;
+      case RenderMode::MinimumIntensity: taken += finishExtremum(r, q, -1.0, out, dep); break;
+      case RenderMode::AverageIntensity: {
+        float g = static_cast<float>(grey(b.r[q]));
+        out = glm::vec4(g, g, g, 1.0f);
+        dep = static_cast<float>(r.t0 * r.mmPerT);
+        break;
+      }
+      case RenderMode::Isosurface: taken += finishIso(r, q, out, dep); break;
+    }
+    taken += b.taken[q];
+  }
+  return taken;
+}
+
 // Golden-section refinement around the best layer, inside the ray's interval.
 double RowSharer::finishExtremum(const Record& r, int lane, double sign, glm::vec4& rgba, float& depth) const {
   const int bestJ = static_cast<int>(rays_.best[lane]);
-  double bestT = std::clamp(tOf(bestJ), r.t0, r.t1);
+  double bestT = std::clamp(tOf(r, bestJ), r.t0, r.t1);
   double best = sign * sample(r, bestT);
-  double a = bestJ > r.jFirst ? tOf(bestJ - 1) : r.t0, b = bestJ < r.jLast ? tOf(bestJ + 1) : r.t1;
+  double a = bestJ > r.jFirst ? tOf(r, bestJ - 1) : r.t0, b = bestJ < r.jLast ? tOf(r, bestJ + 1) : r.t1;
   goldenSectionMax([&](double t) { return sign * sample(r, t); }, a, b, bestT, best);
   float gv = static_cast<float>(grey(sign * best));
   rgba = glm::vec4(gv, gv, gv, 1.0f);
@@ -800,14 +884,14 @@ double RowSharer::finishIso(const Record& r, int lane, glm::vec4& rgba, float& d
   const double level = s_.settings.isoValue;
   double samples = 6.0;
   double hitT = r.t0;
-  double a = hitJ > r.jFirst ? tOf(hitJ - 1) : r.t0, b = tOf(hitJ);
+  double a = hitJ > r.jFirst ? tOf(r, hitJ - 1) : r.t0, b = tOf(r, hitJ);
   bool atEntry = false;
   if (hitJ == r.jFirst) {
     samples += 1.0;
     atEntry = sample(r, r.t0) >= level;  // the ray enters the box above the level: a cut face
   }
   if (!atEntry) {
-    hitT = bisectUp([&](double t) { return sample(r, t); }, level, a, b, 1e-9 * grid_.dZ, samples);
+    hitT = bisectUp([&](double t) { return sample(r, t); }, level, a, b, 1e-9 * grids_[r.level].dZ, samples);
   }
   glm::dvec3 rgb = fallback_.shadePoint(glm::dvec3(s_.tf->evaluate(level)), r.o + hitT * r.d, r.viewDir);
   rgba = glm::vec4(glm::vec3(rgb), 1.0f);
@@ -1139,12 +1223,16 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
 
 double CpuRenderer::renderRows(const Scene& scene, const RowGeometry& geo, int height,
                                const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target) {
-  const LayerGrid grid = layerGrid(setup_, scene);
+  std::vector<LayerGrid> grids;
+  const double voxelMm = 2.0 * defaultStepMm(*volume_, scene);
+  const int levels = setup_.stepMm > kFinerLayersFromVoxels * voxelMm * (1.0 + 1e-9) ? kMaxLayerLevel : 0;
+  for (int m = 0; m <= levels; ++m)
+    grids.push_back(layerGrid(setup_, scene, setup_.stepMm * std::pow(kMaxLayerStretch, -m)));
   std::vector<double> samples(static_cast<std::size_t>(height), 0.0);
   parallelFor(0, height, 1, [&](int y0, int y1) {
     // One sharer per thread, kept between rows and renders (its buffers).
     thread_local RowScratch scratch;
-    RowSharer sharer(setup_, kernel_, grid, geo, scratch);
+    RowSharer sharer(setup_, kernel_, grids, geo, scratch);
     for (int y = y0; y < y1; ++y) samples[y] = sharer.row(y, columns, mask, target);
   });
   double total = 0.0;
