@@ -621,16 +621,32 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   pending_.clear();
   const int maxLevel = static_cast<int>(grids_.size()) - 1;
   int topLevel = -1;
+  // Along one view's row, PoleRays::ray's origin and direction are affine
+  // in the pixel column, and so are their volume-frame forms: set up once
+  // per view and row, then one multiply-add per coordinate and ray.
+  const glm::dmat3 toVolume(s_.worldToVolume);
+  int lineView = -1;
+  glm::dvec3 wo0(0.0), wo1(0.0), wd0(0.0), wd1(0.0), o0(0.0), o1(0.0), d0(0.0), d1(0.0);
   for (int i = 0; i < n; ++i) {
     const RowColumn& c = columns[i];
     if (mask != nullptr && !mask->contains(c.px, py)) continue;
-    const PoleRays& p = geo_.views[c.view];
+    if (c.view != lineView) {
+      const PoleRays& p = geo_.views[c.view];
+      const Ray at0 = p.ray(0.5, py + 0.5);
+      const double z0 = std::min(p.poleH, p.poleV);
+      wo0 = at0.origin, wd0 = at0.direction;
+      wo1 = glm::dvec3(p.dx * (1.0 - z0 / p.poleH), 0.0, 0.0);
+      wd1 = glm::dvec3(p.dx / p.poleH, 0.0, 0.0);
+      o0 = glm::dvec3(s_.worldToVolume * glm::dvec4(wo0, 1.0)), d0 = toVolume * wd0;
+      o1 = toVolume * wo1, d1 = toVolume * wd1;
+      lineView = c.view;
+    }
+    const double px = c.px;
     Pending r;
-    r.w = p.ray(c.px + 0.5, py + 0.5);
+    r.w.origin = wo0 + px * wo1, r.w.direction = wd0 + px * wd1;
     r.mmPerT = glm::length(r.w.direction);
     if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) continue;
-    r.o = glm::dvec3(s_.worldToVolume * glm::dvec4(r.w.origin, 1.0));
-    r.d = glm::dvec3(s_.worldToVolume * glm::dvec4(r.w.direction, 0.0));
+    r.o = o0 + px * o1, r.d = d0 + px * d1;
     r.t1 = kInf;
     if (!clipToBox(s_, r.o, r.d, r.w, r.t0, r.t1)) continue;
     // The coarsest level on which its samples lie close enough (level 0:
