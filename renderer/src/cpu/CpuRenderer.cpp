@@ -588,7 +588,8 @@ class RowSharer {
   std::vector<float>& origins_;
   std::vector<glm::vec4> rowRgba_;
   std::vector<float> rowDepth_;
-  std::vector<std::uint8_t> layerSkip_;
+  std::vector<std::int32_t> layerSkip_;  // RowLines::skipNext
+  std::vector<std::int32_t> brickOf_;     // RowLines::brickOf
   cpu::RowRays rays_;
 };
 
@@ -828,22 +829,27 @@ double RowSharer::marchLevel(int level, double y) {
       const cpu::KernelBricks& kb = k_.bricks;
       const glm::ivec3 bricks(kb.countX, kb.countY, kb.countZ);
       const int along = bricks[grid.axis];
-      layerSkip_.assign(static_cast<std::size_t>(lines.layers) * along, 0);
+      brickOf_.resize(static_cast<std::size_t>(lines.stride));
+      for (int m = 0; m < lines.stride; ++m)
+        brickOf_[m] = std::min(static_cast<int>(std::floor(std::max(static_cast<float>(lines.mLo + m), 0.0f) / kb.size)), along - 1);
+      layerSkip_.resize(static_cast<std::size_t>(lines.layers) * along);
       for (int i = 0; i < lines.layers; ++i) {
         glm::ivec3 brick(0);
         for (int a = 0; a < 3; ++a) {
           const float u = std::max(origins_[3 * static_cast<std::size_t>(i) + a], 0.0f);
           brick[a] = std::min(static_cast<int>(std::floor(u / kb.size)), bricks[a] - 1);
         }
-        for (int q = 0; q < along; ++q) {
+        std::int32_t* next = layerSkip_.data() + static_cast<std::size_t>(i) * along;
+        int open = along;
+        for (int q = along - 1; q >= 0; --q) {
           brick[grid.axis] = q;
-          layerSkip_[static_cast<std::size_t>(i) * along + q] =
-              kb.skip[brick.x + kb.countX * (brick.y + kb.countY * brick.z)] != 0 ? 1 : 0;
+          if (kb.skip[brick.x + kb.countX * (brick.y + kb.countY * brick.z)] == 0) open = q;
+          next[q] = open;
         }
       }
-      lines.skip = layerSkip_.data();
+      lines.skipNext = layerSkip_.data();
+      lines.brickOf = brickOf_.data();
       lines.skipBricks = along;
-      lines.skipSize = kb.size;
     }
     cpu::marchRowPackets(k_, lines, b);
   } else if (grid.aligned) {

@@ -43,13 +43,16 @@ struct RowLines {
   // Where line points are voxel positions along the volume's x axis
   // (lineStep = (1, 0, 0)) and the volume is int16: filled from voxel rows.
   bool rowsAlongX = false;
-  // marchRowPackets' empty-space skipping (null: none): where line points
-  // are voxel positions, flag i * skipBricks + q is 1 where every sample of
-  // layer jBase + i whose point m0 lies in [q, q + 1) skipSize (clamped to
-  // the bricks) reads a skippable brick.
-  const std::uint8_t* skip = nullptr;
+  // marchRowPackets' empty-space skipping (null: none), where line points
+  // are voxel positions: brickOf[m - mLo] is the brick along the line that
+  // a sample with point m0 = m reads (its floor(m / brick size), clamped to
+  // the bricks), and skipNext[i * skipBricks + q] the first brick q' >= q
+  // along layer jBase + i's line that is not skippable (skipBricks: none),
+  // so the samples with points in [a, b] all read skippable bricks where
+  // skipNext[.. + brickOf[a - mLo]] > brickOf[b - mLo].
+  const std::int32_t* skipNext = nullptr;
+  const std::int32_t* brickOf = nullptr;
   int skipBricks = 0;
-  float skipSize = 8.0f;
 };
 
 // Fills every layer's line (mLo .. mLo + stride - 1) with trilinear samples.
@@ -87,7 +90,7 @@ void marchRowRays(const KernelParams& params, const RowLines& lines, const RowRa
 // consecutive rays (best: neighbouring columns of one view) take every layer
 // together and read it from the line with loads and permutes where their
 // points lie close, instead of gathers. Empty-space skipping through
-// lines.skip (per layer and brick along the line) rather than params.bricks.
+// lines.skipNext (per layer and brick along the line) rather than params.bricks.
 // The line buffer must extend 2 kMaxLanes + 1 values past the last line.
 void marchRowPackets(const KernelParams& params, const RowLines& lines, const RowRays& rays);
 

@@ -12,7 +12,7 @@
 // order, so both kernels return the same images to the last bit; only the
 // schedule differs: no lane refill, and bricks are skipped per layer (a
 // layer is left out for a packet when every lane's sample lies in a skipped
-// brick, RowLines::skip) instead of per lane; samples in skipped bricks have
+// brick, RowLines::skipNext) instead of per lane; samples in skipped bricks have
 // zero extinction, so either changes nothing but the time.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "cpu/RowPacketKernel.cpp"
@@ -107,14 +107,12 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
       const VF mMin = hn::MinOfLanes(df, hn::IfThenElse(active, m0, inf));
       const VF mMax = hn::MaxOfLanes(df, hn::IfThenElse(active, m0, hn::Neg(inf)));
       const float base = hn::GetLane(mMin);
-      if (l.skip != nullptr) {
+      if (l.skipNext != nullptr) {
         // Every active lane's sample in a skippable brick: nothing to add.
-        const std::uint8_t* flags = l.skip + static_cast<std::ptrdiff_t>(jj - l.jBase) * l.skipBricks;
-        const int qLo = std::min(static_cast<int>(std::floor(std::max(base, 0.0f) / l.skipSize)), l.skipBricks - 1);
-        const int qHi = std::min(static_cast<int>(std::floor(std::max(hn::GetLane(mMax), 0.0f) / l.skipSize)), l.skipBricks - 1);
-        bool empty = true;
-        for (int q = qLo; q <= qHi && empty; ++q) empty = flags[q] != 0;
-        if (empty) continue;
+        const std::int32_t* next = l.skipNext + static_cast<std::ptrdiff_t>(jj - l.jBase) * l.skipBricks;
+        const int qLo = l.brickOf[static_cast<int>(base) - l.mLo];
+        const int qHi = l.brickOf[static_cast<int>(hn::GetLane(mMax)) - l.mLo];
+        if (next[qLo] > qHi) continue;
       }
       VF v0, v1;
       if (hn::GetLane(mMax) - base <= static_cast<float>(2 * lanes - 1)) {
