@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "cpu/RayKernel.h"
@@ -55,6 +56,42 @@ struct Window {
         lo1(hn::LoadU(df, p + 1)),
         hi1(hn::LoadU(df, p + 1 + hn::Lanes(df))) {}
 };
+
+// The table entries (extinction and colour) of every lane's index. On
+// 512-bit x86 each lane's entry is loaded whole (16 bytes) and the 16 are
+// transposed into the four vectors: 16 loads instead of 64 gathered
+// elements (four gathers), the same values.
+HWY_INLINE void entryOf(const float* entries, VI idx, VF& tau, VF& cr, VF& cg, VF& cb) {
+  const DF df;
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  static_assert(HWY_LANES(float) == 16, "512-bit vectors");
+  const DI di;
+  const hn::Full128<float> d4;
+  const hn::Full256<float> d8;
+  const hn::Repartition<double, DF> dd;
+  alignas(64) std::int32_t at[16];
+  hn::Store(idx, di, at);
+  auto entry = [&](int i) { return hn::LoadU(d4, entries + 4 * static_cast<std::ptrdiff_t>(at[i])); };
+  // Block k of z_j: lane 4k + j's (tau, r, g, b).
+  auto lanes = [&](int j) {
+    return hn::Combine(df, hn::Combine(d8, entry(j + 12), entry(j + 8)), hn::Combine(d8, entry(j + 4), entry(j)));
+  };
+  const VF z0 = lanes(0), z1 = lanes(1), z2 = lanes(2), z3 = lanes(3);
+  const VF a = hn::InterleaveLower(df, z0, z1), b = hn::InterleaveLower(df, z2, z3);  // t0 t1 r0 r1 | t2 t3 r2 r3
+  const VF c = hn::InterleaveUpper(df, z0, z1), e = hn::InterleaveUpper(df, z2, z3);  // g0 g1 b0 b1 | g2 g3 b2 b3
+  tau = hn::BitCast(df, hn::InterleaveLower(dd, hn::BitCast(dd, a), hn::BitCast(dd, b)));
+  cr = hn::BitCast(df, hn::InterleaveUpper(dd, hn::BitCast(dd, a), hn::BitCast(dd, b)));
+  cg = hn::BitCast(df, hn::InterleaveLower(dd, hn::BitCast(dd, c), hn::BitCast(dd, e)));
+  cb = hn::BitCast(df, hn::InterleaveUpper(dd, hn::BitCast(dd, c), hn::BitCast(dd, e)));
+#else
+  const DI di;
+  const VI e4 = hn::ShiftLeft<2>(idx);
+  tau = hn::GatherIndex(df, entries, e4);
+  cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
+  cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
+  cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
+#endif
+}
 
 void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays& b) {
   const DF df;
@@ -131,11 +168,10 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
       const VF v = hn::MulAdd(f, hn::Sub(v1, v0), v0);
       // compositeRow's classification and compositing.
       const VI entryIdx = hn::Min(hn::Max(hn::NearestInt(hn::Mul(hn::Sub(v, tableLo), tableScale)), hn::Zero(di)), tableLast);
-      const VI e4 = hn::ShiftLeft<2>(entryIdx);
       // The extinction: neighbouring lanes mostly read entries within a
       // window of 2N (one packet, one layer, a smooth volume): two loads and
       // permutes from the extinction-only table; else a gather from it.
-      VF tau;
+      VF tau, cr, cg, cb;
       bool windowed = false;
       VI wIdx;
       int e0 = 0;
@@ -153,13 +189,12 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
           tau = hn::IfThenElse(low, hn::TableLookupLanes(hn::LoadU(df, t), inLane),
                                hn::TableLookupLanes(hn::LoadU(df, t + lanes), inLane));
         } else {
-          tau = hn::GatherIndex(df, prm.table.tau, entryIdx);
+          entryOf(entries, entryIdx, tau, cr, cg, cb);
         }
       }
       const MF emits = hn::And(active, hn::Gt(tau, zero));
       taken = hn::Add(taken, hn::IfThenElseZero(active, one));
       if (!hn::AllFalse(df, emits)) {
-        VF cr, cg, cb;
         if (windowed) {
           const auto inLane = hn::IndicesFromVec(df, hn::And(wIdx, laneMask));
           const MF low = hn::RebindMask(df, hn::Lt(wIdx, laneCount));
@@ -168,10 +203,6 @@ void compositePackets(const KernelParams& prm, const RowLines& l, const RowRays&
                                   hn::TableLookupLanes(hn::LoadU(df, t + e0 + lanes), inLane));
           };
           cr = pick(prm.table.rgb[0]), cg = pick(prm.table.rgb[1]), cb = pick(prm.table.rgb[2]);
-        } else {
-          cr = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 1)));
-          cg = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 2)));
-          cb = hn::GatherIndex(df, entries, hn::Add(e4, hn::Set(di, 3)));
         }
         const VF wgt = hn::Mul(hn::IfThenElse(hn::Eq(j, jFirst), wFirst, one), hn::IfThenElse(hn::Eq(j, jLast), wLast, one));
         composite::addSegment(emits, tau, hn::Mul(h, wgt), hn::Max(hn::MulAdd(j, h, s0), entry), cr, cg, cb, acc);
