@@ -560,7 +560,7 @@ class RowSharer {
     glm::dvec3 viewDir{0.0, 0.0, 1.0};
     int column = 0;
     int level = 0;
-    Ray w;
+    int pending = 0;  // its entry in pending_
   };
   double sample(const Record& r, double t) const { return s_.vol->sampleTrilinear(r.o + t * r.d); }
   double tOf(const Record& r, int j) const { return geo_.z0 - grids_[r.level].Z(j); }
@@ -582,6 +582,7 @@ class RowSharer {
   const RowGeometry& geo_;
   RowTracer fallback_;
   std::vector<Pending> pending_;
+  std::vector<int> byLevel_, levelBegin_, fillAt_;  // pending_ indices by level: level m's at [levelBegin_[m], levelBegin_[m + 1])
   std::vector<Record> records_;
   std::vector<float>& store_;
   std::vector<float>& lines_;
@@ -663,6 +664,16 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
     topLevel = std::max(topLevel, r.level);
     pending_.push_back(r);
   }
+  // The rays by level (a counting sort).
+  levelBegin_.assign(static_cast<std::size_t>(topLevel) + 2, 0);
+  for (const Pending& r : pending_) ++levelBegin_[r.level + 1];
+  for (int m = 0; m <= topLevel; ++m) levelBegin_[m + 1] += levelBegin_[m];
+  byLevel_.resize(pending_.size());
+  {
+    std::vector<int>& next = fillAt_;
+    next.assign(levelBegin_.begin(), levelBegin_.end() - 1);
+    for (int k = 0; k < static_cast<int>(pending_.size()); ++k) byLevel_[next[pending_[k].level]++] = k;
+  }
   const double y = geo_.y0 - (py + 0.5) * geo_.dy;
   double taken = 0.0;
   for (int level = 0; level <= topLevel; ++level) taken += marchLevel(level, y);
@@ -690,16 +701,18 @@ double RowSharer::marchLevel(int level, double y) {
   const bool packets = mode == RenderMode::Composite && !k_.shading.enabled;
   const bool positions = k_.shading.enabled || (k_.bricks.skip != nullptr && !packets);
   const double dZ = grid.dZ;
-  int n = 0;
-  for (const Pending& r : pending_) n += r.level == level ? 1 : 0;
+  const int* begin = byLevel_.data() + levelBegin_[level];
+  const int n = levelBegin_[level + 1] - levelBegin_[level];
   if (n == 0) return 0.0;
+  // Iso finishes with shading at the hit; shading needs the view direction.
+  const bool viewDirs = k_.shading.enabled || mode == RenderMode::Isosurface;
   resize(std::max(cpu::kMaxLanes, (n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes));
   cpu::RowRays& b = rays_;
   int jMin = std::numeric_limits<int>::max(), jMax = std::numeric_limits<int>::min();
   double muMin = kInf, muMax = -kInf;
   double layersTaken = 0.0;  // by the level's rays, for the lines' cost
-  for (const Pending& pr : pending_) {
-    if (pr.level != level) continue;
+  for (int k = 0; k < n; ++k) {
+    const Pending& pr = pending_[begin[k]];
     const Ray& w = pr.w;
     const double mmPerT = pr.mmPerT, t0 = pr.t0, t1 = pr.t1;
     const double zHi = geo_.z0 - t0, zLo = geo_.z0 - t1;
@@ -735,10 +748,10 @@ double RowSharer::marchLevel(int level, double y) {
     r.o = pr.o, r.d = pr.d;
     r.t0 = t0, r.t1 = t1, r.mmPerT = mmPerT;
     r.jFirst = jFirst, r.jLast = jLast;
-    r.viewDir = -w.direction / mmPerT;
+    if (viewDirs) r.viewDir = -w.direction / mmPerT;
     r.column = pr.column;
     r.level = level;
-    r.w = w;
+    r.pending = begin[k];
     const int q = static_cast<int>(records_.size());
     records_.push_back(r);
     // The ray at layer 0 and per layer (t grows by dZ per layer).
@@ -796,7 +809,7 @@ double RowSharer::marchLevel(int level, double y) {
   // the rays march on their own (the same samples' spacing, at the step).
   constexpr double kLinePointsPerLayer = 4.0;
   if (level > 0 && (linePoints > kLinePointsPerLayer * layersTaken || linePoints >= kMaxLinePoints)) {
-    for (const Record& r : records_) fallback_.add(r.w, r.column);
+    for (const Record& r : records_) fallback_.add(pending_[r.pending].w, r.column);
     return 0.0;
   }
   SV_CHECK(linePoints < kMaxLinePoints,
