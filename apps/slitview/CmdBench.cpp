@@ -178,6 +178,11 @@ std::vector<Config> mainConfigs(const Plan& plan, const BenchScene& s) {
     });
     out.back().series = "cpu, ET off";
   }
+  // Coarser steps at the default early termination (0.99): what the
+  // headline's speed within an RMSE of 2/255 can use.
+  if (full)
+    for (double f : D{4, 8})
+      add("cpu", concat("step x", f), "step", f * base, [&](RenderSettings& r) { r.stepMm = f * base; });
   if (full)
     add("cpu", "step x4, ESS off", "empty_space_skipping", 0, [&](RenderSettings& r) {
       r.stepMm = 4 * base;
