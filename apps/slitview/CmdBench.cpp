@@ -737,7 +737,10 @@ void addBenchCommand(CLI::App& app, Action& action) {
   cmd->add_option("--gl", a->gl, "GL backend: osmesa, egl or glfw (default $SLITVIEW_GL or osmesa)");
   cmd->callback([a, &action, cmd] {
     a->given = givenOptions(*cmd);
-    action = [a] { return runBench(*a); };
+    action = [a] {
+      keepFreedMemoryForNextFrames();
+      return runBench(*a);
+    };
   });
 }
 

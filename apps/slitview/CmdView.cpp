@@ -168,7 +168,10 @@ void addViewCommand(CLI::App& app, Action& action) {
   cmd->callback([a, &action, cmd] {
     a->render.given = givenOptions(*cmd);
     a->volume.given = a->render.given;
-    action = [a] { return runView(*a); };
+    action = [a] {
+      keepFreedMemoryForNextFrames();
+      return runView(*a);
+    };
   });
 }
 

@@ -88,6 +88,15 @@ void writeTextFile(const std::filesystem::path& file, const std::string& text);
 // the parent that started it); NaN where the system does not say.
 double peakMemoryMiB();
 
+// For commands that render frame after frame (bench, view): freed memory
+// stays with the process for the next frame's images instead of going back
+// to the system (glibc's trimming and mmap thresholds raised), so a frame
+// does not pay again for the page faults of its output images (5 to 12% of
+// a cpu frame of 16 views of 512 x 512, docs/benchmarks.md). Peak memory is
+// unchanged; the resident size no longer shrinks between frames. A no-op
+// where the C library is not glibc.
+void keepFreedMemoryForNextFrames();
+
 // Progress on a terminal (stderr is a tty): "label  12/48"; silent otherwise.
 class Progress {
  public:

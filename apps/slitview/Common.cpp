@@ -1,4 +1,7 @@
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <cmath>
 #include <cstdio>
@@ -154,6 +157,13 @@ void writeTextFile(const std::filesystem::path& file, const std::string& text) {
   f << text;
   f.close();
   if (!f) throw InputError(concat(file.string(), ": cannot write"));
+}
+
+void keepFreedMemoryForNextFrames() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 512 << 20);  // blocks up to 512 MiB from the heap (glibc's largest default: 32 MiB)
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);     // the heap's free top kept up to 1 GiB
+#endif
 }
 
 double peakMemoryMiB() {
