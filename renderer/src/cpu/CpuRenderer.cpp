@@ -553,17 +553,16 @@ class RowSharer {
     double t0 = 0.0, t1 = 0.0, mmPerT = 1.0;
     int column = 0, level = 0;
   };
+  // A pending ray marched on its level's lines: its first and last layer
+  // inside its interval, and (shading, iso) its direction towards the viewer.
   struct Record {
-    glm::dvec3 o{0.0}, d{0.0};  // volume frame, mm per unit t (t = z0 - Z)
-    double t0 = 0.0, t1 = 0.0, mmPerT = 1.0;
+    int pending = 0;  // its entry in pending_ (ray, interval, column, level)
     int jFirst = 0, jLast = -1;
     glm::dvec3 viewDir{0.0, 0.0, 1.0};
-    int column = 0;
-    int level = 0;
-    int pending = 0;  // its entry in pending_
   };
-  double sample(const Record& r, double t) const { return s_.vol->sampleTrilinear(r.o + t * r.d); }
-  double tOf(const Record& r, int j) const { return geo_.z0 - grids_[r.level].Z(j); }
+  const Pending& ray(const Record& r) const { return pending_[r.pending]; }
+  double sample(const Pending& p, double t) const { return s_.vol->sampleTrilinear(p.o + t * p.d); }
+  double tOf(const Pending& p, int j) const { return geo_.z0 - grids_[p.level].Z(j); }
   void resize(int count);
   // Marches the pending rays of one level on its grid's lines (or hands
   // them to the per-ray path where their lines would cost more than
@@ -669,11 +668,8 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   for (const Pending& r : pending_) ++levelBegin_[r.level + 1];
   for (int m = 0; m <= topLevel; ++m) levelBegin_[m + 1] += levelBegin_[m];
   byLevel_.resize(pending_.size());
-  {
-    std::vector<int>& next = fillAt_;
-    next.assign(levelBegin_.begin(), levelBegin_.end() - 1);
-    for (int k = 0; k < static_cast<int>(pending_.size()); ++k) byLevel_[next[pending_[k].level]++] = k;
-  }
+  fillAt_.assign(levelBegin_.begin(), levelBegin_.end() - 1);
+  for (int k = 0; k < static_cast<int>(pending_.size()); ++k) byLevel_[fillAt_[pending_[k].level]++] = k;
   const double y = geo_.y0 - (py + 0.5) * geo_.dy;
   double taken = 0.0;
   for (int level = 0; level <= topLevel; ++level) taken += marchLevel(level, y);
@@ -745,13 +741,9 @@ double RowSharer::marchLevel(int level, double y) {
       if (jStart > jEnd) continue;
     }
     Record r;
-    r.o = pr.o, r.d = pr.d;
-    r.t0 = t0, r.t1 = t1, r.mmPerT = mmPerT;
+    r.pending = begin[k];
     r.jFirst = jFirst, r.jLast = jLast;
     if (viewDirs) r.viewDir = -w.direction / mmPerT;
-    r.column = pr.column;
-    r.level = level;
-    r.pending = begin[k];
     const int q = static_cast<int>(records_.size());
     records_.push_back(r);
     // The ray at layer 0 and per layer (t grows by dZ per layer).
@@ -809,7 +801,7 @@ double RowSharer::marchLevel(int level, double y) {
   // the rays march on their own (the same samples' spacing, at the step).
   constexpr double kLinePointsPerLayer = 4.0;
   if (level > 0 && (linePoints > kLinePointsPerLayer * layersTaken || linePoints >= kMaxLinePoints)) {
-    for (const Record& r : records_) fallback_.add(pending_[r.pending].w, r.column);
+    for (const Record& r : records_) fallback_.add(ray(r).w, ray(r).column);
     return 0.0;
   }
   SV_CHECK(linePoints < kMaxLinePoints,
@@ -877,8 +869,8 @@ double RowSharer::marchLevel(int level, double y) {
   double taken = 0.0;
   for (int q = 0; q < count; ++q) {
     const Record& r = records_[q];
-    glm::vec4& out = rowRgba_[r.column];
-    float& dep = rowDepth_[r.column];
+    glm::vec4& out = rowRgba_[ray(r).column];
+    float& dep = rowDepth_[ray(r).column];
     switch (mode) {
       case RenderMode::Composite:
         out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
@@ -889,7 +881,7 @@ double RowSharer::marchLevel(int level, double y) {
       case RenderMode::AverageIntensity: {
         float g = static_cast<float>(grey(b.r[q]));
         out = glm::vec4(g, g, g, 1.0f);
-        dep = static_cast<float>(r.t0 * r.mmPerT);
+        dep = static_cast<float>(ray(r).t0 * ray(r).mmPerT);
         break;
       }
       case RenderMode::Isosurface: taken += finishIso(r, q, out, dep); break;
@@ -901,36 +893,38 @@ double RowSharer::marchLevel(int level, double y) {
 
 // Golden-section refinement around the best layer, inside the ray's interval.
 double RowSharer::finishExtremum(const Record& r, int lane, double sign, glm::vec4& rgba, float& depth) const {
+  const Pending& p = ray(r);
   const int bestJ = static_cast<int>(rays_.best[lane]);
-  double bestT = std::clamp(tOf(r, bestJ), r.t0, r.t1);
-  double best = sign * sample(r, bestT);
-  double a = bestJ > r.jFirst ? tOf(r, bestJ - 1) : r.t0, b = bestJ < r.jLast ? tOf(r, bestJ + 1) : r.t1;
-  goldenSectionMax([&](double t) { return sign * sample(r, t); }, a, b, bestT, best);
+  double bestT = std::clamp(tOf(p, bestJ), p.t0, p.t1);
+  double best = sign * sample(p, bestT);
+  double a = bestJ > r.jFirst ? tOf(p, bestJ - 1) : p.t0, b = bestJ < r.jLast ? tOf(p, bestJ + 1) : p.t1;
+  goldenSectionMax([&](double t) { return sign * sample(p, t); }, a, b, bestT, best);
   float gv = static_cast<float>(grey(sign * best));
   rgba = glm::vec4(gv, gv, gv, 1.0f);
-  depth = static_cast<float>(bestT * r.mmPerT);
+  depth = static_cast<float>(bestT * p.mmPerT);
   return 43.0;
 }
 
 // Bisection between the layer before the hit (or the entry) and the hit.
 double RowSharer::finishIso(const Record& r, int lane, glm::vec4& rgba, float& depth) const {
+  const Pending& p = ray(r);
   const int hitJ = static_cast<int>(rays_.best[lane]);
   if (hitJ < 0) return 0.0;
   const double level = s_.settings.isoValue;
   double samples = 6.0;
-  double hitT = r.t0;
-  double a = hitJ > r.jFirst ? tOf(r, hitJ - 1) : r.t0, b = tOf(r, hitJ);
+  double hitT = p.t0;
+  double a = hitJ > r.jFirst ? tOf(p, hitJ - 1) : p.t0, b = tOf(p, hitJ);
   bool atEntry = false;
   if (hitJ == r.jFirst) {
     samples += 1.0;
-    atEntry = sample(r, r.t0) >= level;  // the ray enters the box above the level: a cut face
+    atEntry = sample(p, p.t0) >= level;  // the ray enters the box above the level: a cut face
   }
   if (!atEntry) {
-    hitT = bisectUp([&](double t) { return sample(r, t); }, level, a, b, 1e-9 * grids_[r.level].dZ, samples);
+    hitT = bisectUp([&](double t) { return sample(p, t); }, level, a, b, 1e-9 * grids_[p.level].dZ, samples);
   }
-  glm::dvec3 rgb = fallback_.shadePoint(glm::dvec3(s_.tf->evaluate(level)), r.o + hitT * r.d, r.viewDir);
+  glm::dvec3 rgb = fallback_.shadePoint(glm::dvec3(s_.tf->evaluate(level)), p.o + hitT * p.d, r.viewDir);
   rgba = glm::vec4(glm::vec3(rgb), 1.0f);
-  depth = static_cast<float>(hitT * r.mmPerT);
+  depth = static_cast<float>(hitT * p.mmPerT);
   return samples;
 }
 
