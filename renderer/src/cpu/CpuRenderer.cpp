@@ -541,7 +541,28 @@ class RowSharer {
   RowSharer(const Setup& s, const KernelParams& k, const std::vector<LayerGrid>& grids, const RowGeometry& geo,
             RowScratch& scratch)
       : s_(s), k_(k), grids_(grids), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
-        origins_(scratch.origins) {}
+        origins_(scratch.origins) {
+    packets_ = s.settings.mode == RenderMode::Composite && !k.shading.enabled;
+    cpu::RowSetupParams& p = coarseSetup_;
+    const LayerGrid& g = grids.front();
+    for (int a = 0; a < 3; ++a) {
+      p.boxLo[a] = s.boxLo[a], p.boxHi[a] = s.boxHi[a];
+      if (s.occupied) {
+        // Oblique lines: rays read line points up to half a voxel away.
+        const double margin = g.aligned ? 0.0 : s.vol->spacingMm[a];
+        p.occLo[a] = s.occupied->lo[a] - margin, p.occHi[a] = s.occupied->hi[a] + margin;
+      }
+    }
+    p.skipping = s.occupied.has_value();
+    p.z0 = geo.z0, p.zRef = g.zRef, p.dZ = g.dZ;
+    p.maxStretchMm = kMaxLayerStretch * s.stepMm;
+    // LayerGrid::mu and muAlong as one linear form.
+    if (g.aligned) {
+      p.muK0 = g.M0[g.axis], p.muK[0] = g.MX[g.axis], p.muK[1] = g.MY[g.axis], p.muK[2] = g.MZ[g.axis];
+    } else {
+      p.muK0 = 0.0, p.muK[0] = g.muPerX, p.muK[1] = p.muK[2] = 0.0;
+    }
+  }
   // Renders row py of the columns (those the mask has); returns the samples taken.
   double row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target);
 
@@ -582,7 +603,11 @@ class RowSharer {
   RowTracer fallback_;
   std::vector<Pending> pending_;
   std::vector<int> byLevel_, levelBegin_, fillAt_;  // pending_ indices by level: level m's at [levelBegin_[m], levelBegin_[m + 1])
-  std::vector<Record> records_;
+  std::vector<Record> records_;  // level's rays from pending_, at RowRays index qBase + k (marchLevel)
+  bool packets_ = false;          // the lock-step composite kernel marches the rows
+  cpu::RowSetupParams coarseSetup_;
+  cpu::RowSetupOut coarse_;       // level 0's rays set up in SIMD: RowRays [0, coarse_.count)
+  std::vector<std::int32_t> columns_, leftover_;  // per RowRays index its row column; setUpRowRays' leftovers
   std::vector<float>& store_;
   std::vector<float>& lines_;
   std::vector<float>& origins_;
@@ -620,6 +645,9 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   rowRgba_.assign(static_cast<std::size_t>(n), glm::vec4(0.0f));
   rowDepth_.assign(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
   pending_.clear();
+  // Every level's rays are a subset of the row's columns.
+  resize((n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes + 2 * cpu::kMaxLanes);
+  columns_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
   const int maxLevel = static_cast<int>(grids_.size()) - 1;
   int topLevel = -1;
   // Along one view's row, PoleRays::ray's origin and direction are affine
@@ -628,40 +656,65 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   const glm::dmat3 toVolume(s_.worldToVolume);
   int lineView = -1;
   glm::dvec3 wo0(0.0), wo1(0.0), wd0(0.0), wd1(0.0), o0(0.0), o1(0.0), d0(0.0), d1(0.0);
-  for (int i = 0; i < n; ++i) {
+  auto viewRow = [&](int view) {
+    if (view == lineView) return;
+    const PoleRays& p = geo_.views[view];
+    const Ray at0 = p.ray(0.5, py + 0.5);
+    const double z0 = std::min(p.poleH, p.poleV);
+    wo0 = at0.origin, wd0 = at0.direction;
+    wo1 = glm::dvec3(p.dx * (1.0 - z0 / p.poleH), 0.0, 0.0);
+    wd1 = glm::dvec3(p.dx / p.poleH, 0.0, 0.0);
+    o0 = glm::dvec3(s_.worldToVolume * glm::dvec4(wo0, 1.0)), d0 = toVolume * wd0;
+    o1 = toVolume * wo1, d1 = toVolume * wd1;
+    lineView = view;
+  };
+  auto column = [&](int i) {
     const RowColumn& c = columns[i];
-    if (mask != nullptr && !mask->contains(c.px, py)) continue;
-    if (c.view != lineView) {
-      const PoleRays& p = geo_.views[c.view];
-      const Ray at0 = p.ray(0.5, py + 0.5);
-      const double z0 = std::min(p.poleH, p.poleV);
-      wo0 = at0.origin, wd0 = at0.direction;
-      wo1 = glm::dvec3(p.dx * (1.0 - z0 / p.poleH), 0.0, 0.0);
-      wd1 = glm::dvec3(p.dx / p.poleH, 0.0, 0.0);
-      o0 = glm::dvec3(s_.worldToVolume * glm::dvec4(wo0, 1.0)), d0 = toVolume * wd0;
-      o1 = toVolume * wo1, d1 = toVolume * wd1;
-      lineView = c.view;
-    }
+    viewRow(c.view);
     const double px = c.px;
     Pending r;
     r.w.origin = wo0 + px * wo1, r.w.direction = wd0 + px * wd1;
     r.mmPerT = glm::length(r.w.direction);
-    if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) continue;
+    if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) return;
     r.o = o0 + px * o1, r.d = d0 + px * d1;
     r.t1 = kInf;
-    if (!clipToBox(s_, r.o, r.d, r.w, r.t0, r.t1)) continue;
+    if (!clipToBox(s_, r.o, r.d, r.w, r.t0, r.t1)) return;
     // The coarsest level on which its samples lie close enough (level 0:
     // kMaxLayerStretch steps, finer levels: kFineStretch).
     int level = 0;
     while (level <= maxLevel && !(r.mmPerT * grids_[level].dZ <= (level == 0 ? kMaxLayerStretch : kFineStretch) * s_.stepMm)) ++level;
     if (level > maxLevel) {
       fallback_.add(r.w, i);
-      continue;
+      return;
     }
     r.level = level;
     r.column = i;
     topLevel = std::max(topLevel, r.level);
     pending_.push_back(r);
+  };
+  // The lock-step kernel's rays on level 0 are set up in SIMD over runs of
+  // one view's neighbouring columns (cpu::setUpRowRays); the rest, and
+  // every ray where a mask or clip planes take part, here.
+  coarse_ = cpu::RowSetupOut{};
+  if (packets_ && mask == nullptr && s_.settings.clipPlanes.empty() && !s_.boxEmpty) {
+    leftover_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
+    coarse_.columns = columns_.data(), coarse_.leftover = leftover_.data();
+    cpu::RowViewRun run;
+    auto put = [](const glm::dvec3& v, double* to) { to[0] = v.x, to[1] = v.y, to[2] = v.z; };
+    for (int i0 = 0, i1 = 0; i0 < n; i0 = i1) {
+      const RowColumn& c = columns[i0];
+      for (i1 = i0 + 1; i1 < n && columns[i1].view == c.view && columns[i1].px == c.px + (i1 - i0);) ++i1;
+      viewRow(c.view);
+      put(wo0, run.wo0), put(wo1, run.wo1), put(wd0, run.wd0), put(wd1, run.wd1);
+      put(o0, run.o0), put(o1, run.o1), put(d0, run.d0), put(d1, run.d1);
+      run.px0 = c.px, run.column0 = i0, run.count = i1 - i0;
+      cpu::setUpRowRays(coarseSetup_, run, rays_, coarse_);
+    }
+    for (int k = 0; k < coarse_.leftovers; ++k) column(leftover_[k]);
+    if (coarse_.count > 0) topLevel = std::max(topLevel, 0);
+  } else {
+    for (int i = 0; i < n; ++i)
+      if (mask == nullptr || mask->contains(columns[i].px, py)) column(i);
   }
   // The rays by level (a counting sort).
   levelBegin_.assign(static_cast<std::size_t>(topLevel) + 2, 0);
@@ -694,19 +747,24 @@ double RowSharer::marchLevel(int level, double y) {
   const bool skipping = s_.occupied.has_value();
   // The lock-step composite kernel reads neither voxel positions (it skips
   // bricks per layer) nor, unshaded, view directions.
-  const bool packets = mode == RenderMode::Composite && !k_.shading.enabled;
+  const bool packets = packets_;
   const bool positions = k_.shading.enabled || (k_.bricks.skip != nullptr && !packets);
   const double dZ = grid.dZ;
   const int* begin = byLevel_.data() + levelBegin_[level];
   const int n = levelBegin_[level + 1] - levelBegin_[level];
-  if (n == 0) return 0.0;
+  // Level 0's rays set up in SIMD come first (row).
+  const int qBase = level == 0 ? coarse_.count : 0;
+  if (n == 0 && qBase == 0) return 0.0;
   // Iso finishes with shading at the hit; shading needs the view direction.
   const bool viewDirs = k_.shading.enabled || mode == RenderMode::Isosurface;
-  resize(std::max(cpu::kMaxLanes, (n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes));
   cpu::RowRays& b = rays_;
   int jMin = std::numeric_limits<int>::max(), jMax = std::numeric_limits<int>::min();
   double muMin = kInf, muMax = -kInf;
   double layersTaken = 0.0;  // by the level's rays, for the lines' cost
+  if (qBase > 0) {
+    jMin = static_cast<int>(coarse_.jMin), jMax = static_cast<int>(coarse_.jMax);
+    muMin = coarse_.muMin, muMax = coarse_.muMax, layersTaken = coarse_.layersTaken;
+  }
   for (int k = 0; k < n; ++k) {
     const Pending& pr = pending_[begin[k]];
     const Ray& w = pr.w;
@@ -744,8 +802,9 @@ double RowSharer::marchLevel(int level, double y) {
     r.pending = begin[k];
     r.jFirst = jFirst, r.jLast = jLast;
     if (viewDirs) r.viewDir = -w.direction / mmPerT;
-    const int q = static_cast<int>(records_.size());
+    const int q = qBase + static_cast<int>(records_.size());
     records_.push_back(r);
+    columns_[q] = pr.column;
     // The ray at layer 0 and per layer (t grows by dZ per layer).
     const glm::dvec3 p0 = w.origin + (geo_.z0 - grid.Z(0)) * w.direction;
     const double mu0 = grid.mu(p0), mu1 = dZ * grid.muAlong(w.direction);
@@ -780,7 +839,7 @@ double RowSharer::marchLevel(int level, double y) {
       muMin = std::min(muMin, m), muMax = std::max(muMax, m);
     }
   }
-  const int count = static_cast<int>(records_.size());
+  const int count = qBase + static_cast<int>(records_.size());
   if (count == 0) return 0.0;
   // The lines: every layer the rays take, every point they read (with a
   // point of margin each side).
@@ -868,14 +927,18 @@ double RowSharer::marchLevel(int level, double y) {
   }
   double taken = 0.0;
   for (int q = 0; q < count; ++q) {
+    glm::vec4& out = rowRgba_[columns_[q]];
+    float& dep = rowDepth_[columns_[q]];
+    taken += b.taken[q];
+    if (mode == RenderMode::Composite) {
+      out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
+      dep = b.depth[q];
+      continue;
+    }
+    // The other modes' rays all come from pending_ (qBase 0).
     const Record& r = records_[q];
-    glm::vec4& out = rowRgba_[ray(r).column];
-    float& dep = rowDepth_[ray(r).column];
     switch (mode) {
-      case RenderMode::Composite:
-        out = glm::vec4(b.r[q], b.g[q], b.b[q], b.a[q]);
-        dep = b.depth[q];
-        break;
+      case RenderMode::Composite: break;
       case RenderMode::MaximumIntensity: taken += finishExtremum(r, q, +1.0, out, dep); break;
       case RenderMode::MinimumIntensity: taken += finishExtremum(r, q, -1.0, out, dep); break;
       case RenderMode::AverageIntensity: {
@@ -886,7 +949,6 @@ double RowSharer::marchLevel(int level, double y) {
       }
       case RenderMode::Isosurface: taken += finishIso(r, q, out, dep); break;
     }
-    taken += b.taken[q];
   }
   return taken;
 }

@@ -80,6 +80,36 @@ struct RowRays {
   float* taken;
 };
 
+// The set-up of a row's rays for marchRowPackets on a grid's layers
+// (CpuRenderer.cpp, RowSharer), in SIMD over a run of one view's columns.
+// A ray of the run, in pixel column px: world origin wo0 + px wo1 and
+// direction wd0 + px wd1, their volume-frame forms o0 + px o1, d0 + px d1.
+struct RowViewRun {
+  double wo0[3], wo1[3], wd0[3], wd1[3], o0[3], o1[3], d0[3], d1[3];
+  int px0 = 0, column0 = 0, count = 0;  // row columns column0 + i show pixel px0 + i
+};
+struct RowSetupParams {
+  double boxLo[3], boxHi[3];                // the (cropped) box, volume frame
+  bool skipping = false;
+  double occLo[3], occHi[3];                // the occupied box, with its margin
+  double z0 = 0.0, zRef = 0.0, dZ = 1.0;    // RowGeometry::z0 and the grid's layers
+  double maxStretchMm = 0.0;                // the grid takes rays with mm per t * dZ up to this
+  double muK0 = 0.0, muK[3] = {0, 0, 0};    // line coordinate: muK0 + muK . world point
+};
+// What setUpRowRays wrote, over the runs of a row: rays [0, count) of
+// RowRays with their row columns; the columns of rays the grid does not
+// take (longer pieces than maxStretchMm, or shorter than a layer) for the
+// scalar path; the rays' layer and line-coordinate bounds.
+struct RowSetupOut {
+  int count = 0;
+  std::int32_t* columns = nullptr;  // room for count + kMaxLanes
+  std::int32_t* leftover = nullptr;
+  int leftovers = 0;
+  double jMin = 1e300, jMax = -1e300, muMin = 1e300, muMax = -1e300, layersTaken = 0.0;
+};
+// Appends run's rays; RowRays' arrays need room for out.count + run.count + kMaxLanes.
+void setUpRowRays(const RowSetupParams& params, const RowViewRun& run, const RowRays& rays, RowSetupOut& out);
+
 // Marches every ray of the row through its layers (params.mode). Composite
 // skips bricks (params.bricks, null: none) at the rays' voxel positions
 // base + j step; rays' jStart / jEnd carry the skipping of the rest.
