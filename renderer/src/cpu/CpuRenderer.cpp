@@ -543,24 +543,31 @@ class RowSharer {
       : s_(s), k_(k), grids_(grids), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
         origins_(scratch.origins) {
     packets_ = s.settings.mode == RenderMode::Composite && !k.shading.enabled;
-    cpu::RowSetupParams& p = coarseSetup_;
-    const LayerGrid& g = grids.front();
-    for (int a = 0; a < 3; ++a) {
-      p.boxLo[a] = s.boxLo[a], p.boxHi[a] = s.boxHi[a];
-      if (s.occupied) {
-        // Oblique lines: rays read line points up to half a voxel away.
-        const double margin = g.aligned ? 0.0 : s.vol->spacingMm[a];
-        p.occLo[a] = s.occupied->lo[a] - margin, p.occHi[a] = s.occupied->hi[a] + margin;
+    const int maxLevel = static_cast<int>(grids.size()) - 1;
+    SV_CHECK(maxLevel <= cpu::kMaxSetupLevels, "cpu renderer: too many layer levels");
+    levelSetup_.resize(grids.size());
+    for (int m = 0; m <= maxLevel; ++m) {
+      cpu::RowSetupParams& p = levelSetup_[m];
+      const LayerGrid& g = grids[m];
+      for (int a = 0; a < 3; ++a) {
+        p.boxLo[a] = s.boxLo[a], p.boxHi[a] = s.boxHi[a];
+        if (s.occupied) {
+          // Oblique lines: rays read line points up to half a voxel away.
+          const double margin = g.aligned ? 0.0 : s.vol->spacingMm[a];
+          p.occLo[a] = s.occupied->lo[a] - margin, p.occHi[a] = s.occupied->hi[a] + margin;
+        }
       }
-    }
-    p.skipping = s.occupied.has_value();
-    p.z0 = geo.z0, p.zRef = g.zRef, p.dZ = g.dZ;
-    p.maxStretchMm = kMaxLayerStretch * s.stepMm;
-    // LayerGrid::mu and muAlong as one linear form.
-    if (g.aligned) {
-      p.muK0 = g.M0[g.axis], p.muK[0] = g.MX[g.axis], p.muK[1] = g.MY[g.axis], p.muK[2] = g.MZ[g.axis];
-    } else {
-      p.muK0 = 0.0, p.muK[0] = g.muPerX, p.muK[1] = p.muK[2] = 0.0;
+      p.skipping = s.occupied.has_value();
+      p.z0 = geo.z0, p.zRef = g.zRef, p.dZ = g.dZ;
+      // LayerGrid::mu and muAlong as one linear form.
+      if (g.aligned) {
+        p.muK0 = g.M0[g.axis], p.muK[0] = g.MX[g.axis], p.muK[1] = g.MY[g.axis], p.muK[2] = g.MZ[g.axis];
+      } else {
+        p.muK0 = 0.0, p.muK[0] = g.muPerX, p.muK[1] = p.muK[2] = 0.0;
+      }
+      p.level = m, p.levels = maxLevel;
+      p.maxStretchMm = kMaxLayerStretch * s.stepMm, p.fineMm = kFineStretch * s.stepMm;
+      for (int f = 0; f <= maxLevel; ++f) p.finerDZ[f] = grids[f].dZ;
     }
   }
   // Renders row py of the columns (those the mask has); returns the samples taken.
@@ -605,9 +612,25 @@ class RowSharer {
   std::vector<int> byLevel_, levelBegin_, fillAt_;  // pending_ indices by level: level m's at [levelBegin_[m], levelBegin_[m + 1])
   std::vector<Record> records_;  // level's rays from pending_, at RowRays index qBase + k (marchLevel)
   bool packets_ = false;          // the lock-step composite kernel marches the rows
-  cpu::RowSetupParams coarseSetup_;
-  cpu::RowSetupOut coarse_;       // level 0's rays set up in SIMD: RowRays [0, coarse_.count)
-  std::vector<std::int32_t> columns_, leftover_;  // per RowRays index its row column; setUpRowRays' leftovers
+  // Where the row's rays are set up in SIMD (row: simd_): per level its
+  // parameters; the level being marched (RowRays [0, set_.count)); the
+  // columns of levels m >= 1, by level (at [levelColumnBegin_[m], [m + 1])).
+  bool simd_ = false;
+  std::vector<cpu::RowSetupParams> levelSetup_;
+  cpu::RowSetupOut set_;
+  std::vector<std::int32_t> levelColumns_, levelColumnBegin_;
+  std::vector<std::int32_t> columns_, columnIndex_, leftover_, leftoverLevel_;  // per RowRays index its row column; setUpRowRays' leftovers
+  // One view's row in affine form (row: ray of column px = w0 + px w1).
+  struct ViewRow {
+    glm::dvec3 wo0{0.0}, wo1{0.0}, wd0{0.0}, wd1{0.0}, o0{0.0}, o1{0.0}, d0{0.0}, d1{0.0};
+  };
+  int py_ = 0, lineView_ = -1;
+  ViewRow vr_;
+  const std::vector<RowColumn>* columnsOf_ = nullptr;
+  const ViewRow& viewRow(int view);
+  Ray worldRay(int column);  // the ray of row column `column` (the row's)
+  // setUpRowRays over the runs of neighbouring columns in cols[0, count).
+  void setUpRuns(const cpu::RowSetupParams& p, const std::int32_t* cols, int count);
   std::vector<float>& store_;
   std::vector<float>& lines_;
   std::vector<float>& origins_;
@@ -640,43 +663,73 @@ void RowSharer::resize(int count) {
   b.depth = next(), b.best = next(), b.taken = next();
 }
 
+// Along one view's row, PoleRays::ray's origin and direction are affine in
+// the pixel column, and so are their volume-frame forms: set up once per
+// view and row, then one multiply-add per coordinate and ray.
+const RowSharer::ViewRow& RowSharer::viewRow(int view) {
+  if (view == lineView_) return vr_;
+  const PoleRays& p = geo_.views[view];
+  const Ray at0 = p.ray(0.5, py_ + 0.5);
+  const double z0 = std::min(p.poleH, p.poleV);
+  ViewRow& v = vr_;
+  v.wo0 = at0.origin, v.wd0 = at0.direction;
+  v.wo1 = glm::dvec3(p.dx * (1.0 - z0 / p.poleH), 0.0, 0.0);
+  v.wd1 = glm::dvec3(p.dx / p.poleH, 0.0, 0.0);
+  const glm::dmat3 toVolume(s_.worldToVolume);
+  v.o0 = glm::dvec3(s_.worldToVolume * glm::dvec4(v.wo0, 1.0)), v.d0 = toVolume * v.wd0;
+  v.o1 = toVolume * v.wo1, v.d1 = toVolume * v.wd1;
+  lineView_ = view;
+  return v;
+}
+
+Ray RowSharer::worldRay(int column) {
+  const RowColumn& c = (*columnsOf_)[column];
+  const ViewRow& v = viewRow(c.view);
+  const double px = c.px;
+  Ray w;
+  w.origin = v.wo0 + px * v.wo1, w.direction = v.wd0 + px * v.wd1;
+  return w;
+}
+
+void RowSharer::setUpRuns(const cpu::RowSetupParams& p, const std::int32_t* cols, int count) {
+  const std::vector<RowColumn>& columns = *columnsOf_;
+  cpu::RowViewRun run;
+  auto put = [](const glm::dvec3& v, double* to) { to[0] = v.x, to[1] = v.y, to[2] = v.z; };
+  for (int k0 = 0, k1 = 0; k0 < count; k0 = k1) {
+    const int i0 = cols[k0];
+    const RowColumn& c = columns[i0];
+    for (k1 = k0 + 1; k1 < count; ++k1) {
+      const int i = cols[k1];
+      if (i != i0 + (k1 - k0) || columns[i].view != c.view || columns[i].px != c.px + (k1 - k0)) break;
+    }
+    const ViewRow& v = viewRow(c.view);
+    put(v.wo0, run.wo0), put(v.wo1, run.wo1), put(v.wd0, run.wd0), put(v.wd1, run.wd1);
+    put(v.o0, run.o0), put(v.o1, run.o1), put(v.d0, run.d0), put(v.d1, run.d1);
+    run.px0 = c.px, run.column0 = i0, run.count = k1 - k0;
+    cpu::setUpRowRays(p, run, rays_, set_);
+  }
+}
+
 double RowSharer::row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target) {
   const int n = static_cast<int>(columns.size());
   rowRgba_.assign(static_cast<std::size_t>(n), glm::vec4(0.0f));
   rowDepth_.assign(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
   pending_.clear();
+  py_ = py, lineView_ = -1, columnsOf_ = &columns;
   // Every level's rays are a subset of the row's columns.
   resize((n + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes + 2 * cpu::kMaxLanes);
   columns_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
   const int maxLevel = static_cast<int>(grids_.size()) - 1;
   int topLevel = -1;
-  // Along one view's row, PoleRays::ray's origin and direction are affine
-  // in the pixel column, and so are their volume-frame forms: set up once
-  // per view and row, then one multiply-add per coordinate and ray.
-  const glm::dmat3 toVolume(s_.worldToVolume);
-  int lineView = -1;
-  glm::dvec3 wo0(0.0), wo1(0.0), wd0(0.0), wd1(0.0), o0(0.0), o1(0.0), d0(0.0), d1(0.0);
-  auto viewRow = [&](int view) {
-    if (view == lineView) return;
-    const PoleRays& p = geo_.views[view];
-    const Ray at0 = p.ray(0.5, py + 0.5);
-    const double z0 = std::min(p.poleH, p.poleV);
-    wo0 = at0.origin, wd0 = at0.direction;
-    wo1 = glm::dvec3(p.dx * (1.0 - z0 / p.poleH), 0.0, 0.0);
-    wd1 = glm::dvec3(p.dx / p.poleH, 0.0, 0.0);
-    o0 = glm::dvec3(s_.worldToVolume * glm::dvec4(wo0, 1.0)), d0 = toVolume * wd0;
-    o1 = toVolume * wo1, d1 = toVolume * wd1;
-    lineView = view;
-  };
   auto column = [&](int i) {
     const RowColumn& c = columns[i];
-    viewRow(c.view);
+    const ViewRow& v = viewRow(c.view);
     const double px = c.px;
     Pending r;
-    r.w.origin = wo0 + px * wo1, r.w.direction = wd0 + px * wd1;
+    r.w.origin = v.wo0 + px * v.wo1, r.w.direction = v.wd0 + px * v.wd1;
     r.mmPerT = glm::length(r.w.direction);
     if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) return;
-    r.o = o0 + px * o1, r.d = d0 + px * d1;
+    r.o = v.o0 + px * v.o1, r.d = v.d0 + px * v.d1;
     r.t1 = kInf;
     if (!clipToBox(s_, r.o, r.d, r.w, r.t0, r.t1)) return;
     // The coarsest level on which its samples lie close enough (level 0:
@@ -692,31 +745,44 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
     topLevel = std::max(topLevel, r.level);
     pending_.push_back(r);
   };
-  // The lock-step kernel's rays on level 0 are set up in SIMD over runs of
-  // one view's neighbouring columns (cpu::setUpRowRays); the rest, and
-  // every ray where a mask or clip planes take part, here.
-  coarse_ = cpu::RowSetupOut{};
-  if (packets_ && mask == nullptr && s_.settings.clipPlanes.empty() && !s_.boxEmpty) {
+  // The lock-step kernel's rays are set up in SIMD over runs of one view's
+  // neighbouring columns (cpu::setUpRowRays): level 0's here, the finer
+  // levels' in marchLevel. Where a mask or clip planes take part, or other
+  // kernels march, every ray is set up here.
+  simd_ = packets_ && mask == nullptr && s_.settings.clipPlanes.empty() && !s_.boxEmpty;
+  if (simd_) {
     leftover_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
-    coarse_.columns = columns_.data(), coarse_.leftover = leftover_.data();
-    cpu::RowViewRun run;
-    auto put = [](const glm::dvec3& v, double* to) { to[0] = v.x, to[1] = v.y, to[2] = v.z; };
-    for (int i0 = 0, i1 = 0; i0 < n; i0 = i1) {
-      const RowColumn& c = columns[i0];
-      for (i1 = i0 + 1; i1 < n && columns[i1].view == c.view && columns[i1].px == c.px + (i1 - i0);) ++i1;
-      viewRow(c.view);
-      put(wo0, run.wo0), put(wo1, run.wo1), put(wd0, run.wd0), put(wd1, run.wd1);
-      put(o0, run.o0), put(o1, run.o1), put(d0, run.d0), put(d1, run.d1);
-      run.px0 = c.px, run.column0 = i0, run.count = i1 - i0;
-      cpu::setUpRowRays(coarseSetup_, run, rays_, coarse_);
+    leftoverLevel_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
+    set_ = cpu::RowSetupOut{};
+    set_.columns = columns_.data(), set_.leftover = leftover_.data(), set_.leftoverLevel = leftoverLevel_.data();
+    columnIndex_.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) columnIndex_[i] = i;
+    setUpRuns(levelSetup_[0], columnIndex_.data(), n);
+    if (set_.count > 0) topLevel = 0;
+    // The rays level 0 does not take: by level (a counting sort), or on
+    // their own (shorter than a layer, or finer than every level).
+    levelColumnBegin_.assign(static_cast<std::size_t>(maxLevel) + 2, 0);
+    for (int k = 0; k < set_.leftovers; ++k) {
+      const int m = leftoverLevel_[k];
+      if (m >= 1 && m <= maxLevel) {
+        ++levelColumnBegin_[m + 1];
+        topLevel = std::max(topLevel, m);
+      } else {
+        fallback_.add(worldRay(leftover_[k]), leftover_[k]);
+      }
     }
-    for (int k = 0; k < coarse_.leftovers; ++k) column(leftover_[k]);
-    if (coarse_.count > 0) topLevel = std::max(topLevel, 0);
+    for (int m = 0; m <= maxLevel; ++m) levelColumnBegin_[m + 1] += levelColumnBegin_[m];
+    levelColumns_.resize(static_cast<std::size_t>(levelColumnBegin_.back()));
+    fillAt_.assign(levelColumnBegin_.begin(), levelColumnBegin_.end() - 1);
+    for (int k = 0; k < set_.leftovers; ++k) {
+      const int m = leftoverLevel_[k];
+      if (m >= 1 && m <= maxLevel) levelColumns_[fillAt_[m]++] = leftover_[k];
+    }
   } else {
     for (int i = 0; i < n; ++i)
       if (mask == nullptr || mask->contains(columns[i].px, py)) column(i);
   }
-  // The rays by level (a counting sort).
+  // The pending rays by level (a counting sort).
   levelBegin_.assign(static_cast<std::size_t>(topLevel) + 2, 0);
   for (const Pending& r : pending_) ++levelBegin_[r.level + 1];
   for (int m = 0; m <= topLevel; ++m) levelBegin_[m + 1] += levelBegin_[m];
@@ -752,8 +818,17 @@ double RowSharer::marchLevel(int level, double y) {
   const double dZ = grid.dZ;
   const int* begin = byLevel_.data() + levelBegin_[level];
   const int n = levelBegin_[level + 1] - levelBegin_[level];
-  // Level 0's rays set up in SIMD come first (row).
-  const int qBase = level == 0 ? coarse_.count : 0;
+  // The rays set up in SIMD (level 0's in row, the finer levels' here)
+  // come first; the rest are pending_'s.
+  if (simd_ && level > 0) {
+    set_ = cpu::RowSetupOut{};
+    set_.columns = columns_.data(), set_.leftover = leftover_.data(), set_.leftoverLevel = leftoverLevel_.data();
+    const int from = levelColumnBegin_[level];
+    setUpRuns(levelSetup_[level], levelColumns_.data() + from, levelColumnBegin_[level + 1] - from);
+    // Shorter than a layer and between two: on their own.
+    for (int k = 0; k < set_.leftovers; ++k) fallback_.add(worldRay(leftover_[k]), leftover_[k]);
+  }
+  const int qBase = simd_ ? set_.count : 0;
   if (n == 0 && qBase == 0) return 0.0;
   // Iso finishes with shading at the hit; shading needs the view direction.
   const bool viewDirs = k_.shading.enabled || mode == RenderMode::Isosurface;
@@ -762,8 +837,8 @@ double RowSharer::marchLevel(int level, double y) {
   double muMin = kInf, muMax = -kInf;
   double layersTaken = 0.0;  // by the level's rays, for the lines' cost
   if (qBase > 0) {
-    jMin = static_cast<int>(coarse_.jMin), jMax = static_cast<int>(coarse_.jMax);
-    muMin = coarse_.muMin, muMax = coarse_.muMax, layersTaken = coarse_.layersTaken;
+    jMin = static_cast<int>(set_.jMin), jMax = static_cast<int>(set_.jMax);
+    muMin = set_.muMin, muMax = set_.muMax, layersTaken = set_.layersTaken;
   }
   for (int k = 0; k < n; ++k) {
     const Pending& pr = pending_[begin[k]];
@@ -860,7 +935,7 @@ double RowSharer::marchLevel(int level, double y) {
   // the rays march on their own (the same samples' spacing, at the step).
   constexpr double kLinePointsPerLayer = 4.0;
   if (level > 0 && (linePoints > kLinePointsPerLayer * layersTaken || linePoints >= kMaxLinePoints)) {
-    for (const Record& r : records_) fallback_.add(ray(r).w, ray(r).column);
+    for (int q = 0; q < count; ++q) fallback_.add(worldRay(columns_[q]), columns_[q]);
     return 0.0;
   }
   SV_CHECK(linePoints < kMaxLinePoints,

@@ -80,7 +80,7 @@ struct RowRays {
   float* taken;
 };
 
-// The set-up of a row's rays for marchRowPackets on a grid's layers
+// The set-up of a row's rays for marchRowPackets on one level's layers
 // (CpuRenderer.cpp, RowSharer), in SIMD over a run of one view's columns.
 // A ray of the run, in pixel column px: world origin wo0 + px wo1 and
 // direction wd0 + px wd1, their volume-frame forms o0 + px o1, d0 + px d1.
@@ -88,22 +88,30 @@ struct RowViewRun {
   double wo0[3], wo1[3], wd0[3], wd1[3], o0[3], o1[3], d0[3], d1[3];
   int px0 = 0, column0 = 0, count = 0;  // row columns column0 + i show pixel px0 + i
 };
+inline constexpr int kMaxSetupLevels = 16;
 struct RowSetupParams {
   double boxLo[3], boxHi[3];                // the (cropped) box, volume frame
   bool skipping = false;
   double occLo[3], occHi[3];                // the occupied box, with its margin
-  double z0 = 0.0, zRef = 0.0, dZ = 1.0;    // RowGeometry::z0 and the grid's layers
-  double maxStretchMm = 0.0;                // the grid takes rays with mm per t * dZ up to this
+  double z0 = 0.0, zRef = 0.0, dZ = 1.0;    // RowGeometry::z0 and this level's layers
   double muK0 = 0.0, muK[3] = {0, 0, 0};    // line coordinate: muK0 + muK . world point
+  // Level 0 (coarsest): it takes rays with mm per t * dZ up to maxStretchMm;
+  // a ray it does not take goes to level m >= 1 of `levels`, the first with
+  // mm per t * finerDZ[m] <= fineMm (none: levels + 1). Finer levels
+  // (level > 0) take every ray of their runs.
+  int level = 0, levels = 0;
+  double maxStretchMm = 0.0, fineMm = 0.0;
+  double finerDZ[kMaxSetupLevels + 1] = {};
 };
-// What setUpRowRays wrote, over the runs of a row: rays [0, count) of
-// RowRays with their row columns; the columns of rays the grid does not
-// take (longer pieces than maxStretchMm, or shorter than a layer) for the
-// scalar path; the rays' layer and line-coordinate bounds.
+// What setUpRowRays wrote, over the runs of a row's level: rays [0, count)
+// of RowRays with their row columns; the columns of rays it does not take,
+// with their level (0: shorter than a layer; levels + 1: finer than every
+// level, on their own), the rays' layer and line-coordinate bounds.
 struct RowSetupOut {
   int count = 0;
   std::int32_t* columns = nullptr;  // room for count + kMaxLanes
   std::int32_t* leftover = nullptr;
+  std::int32_t* leftoverLevel = nullptr;
   int leftovers = 0;
   double jMin = 1e300, jMax = -1e300, muMin = 1e300, muMax = -1e300, layersTaken = 0.0;
 };

@@ -83,13 +83,22 @@ void SetUpRowRays(const RowSetupParams& prm, const RowViewRun& run, const RowRay
     const VD zHi = hn::Sub(z0, t0), zLo = hn::Sub(z0, t1);
     const VD jFirst = hn::Ceil(hn::Sub(hn::Div(hn::Sub(zRef, zHi), dZ), half));
     const VD jLast = hn::Floor(hn::Sub(hn::Div(hn::Sub(zRef, zLo), dZ), half));
-    const MD mine = hn::And(hn::Le(hn::Mul(mmPerT, dZ), maxStretch), hn::Le(jFirst, jLast));
-    const MD elsewhere = hn::AndNot(mine, live);
-    live = hn::And(live, mine);
+    const MD stretchOk = prm.level == 0 ? hn::Le(hn::Mul(mmPerT, dZ), maxStretch) : live;
+    const MD elsewhere = hn::AndNot(hn::And(stretchOk, hn::Le(jFirst, jLast)), live);
+    live = hn::AndNot(elsewhere, live);
     if (!hn::AllFalse(dd, elsewhere)) {
+      VD level = hn::IfThenElseZero(stretchOk, hn::Set(dd, static_cast<double>(prm.level)));
+      if (prm.level == 0) {
+        level = hn::IfThenElse(stretchOk, level, hn::Set(dd, prm.levels + 1.0));
+        const VD fine = hn::Set(dd, prm.fineMm);
+        for (int m = prm.levels; m >= 1; --m)
+          level = hn::IfThenElse(hn::AndNot(stretchOk, hn::Le(hn::Mul(mmPerT, hn::Set(dd, prm.finerDZ[m])), fine)),
+                                 hn::Set(dd, static_cast<double>(m)), level);
+      }
       const auto column = hn::Add(hn::Set(di, run.column0 + k), hn::Iota(di, 0));
-      out.leftovers += static_cast<int>(
-          hn::CompressStore(column, hn::RebindMask(di, narrow(elsewhere)), di, out.leftover + out.leftovers));
+      const auto taken = hn::RebindMask(di, narrow(elsewhere));
+      hn::CompressStore(hn::DemoteTo(di, level), taken, di, out.leftoverLevel + out.leftovers);
+      out.leftovers += static_cast<int>(hn::CompressStore(column, taken, di, out.leftover + out.leftovers));
     }
     VD jStart = jFirst, jEnd = jLast;
     if (prm.skipping) {
