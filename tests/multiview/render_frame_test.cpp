@@ -97,12 +97,21 @@ TEST(RenderFrame, FramesRenderedDirectlyEqualFramesComposedFromFullViews) {
     auto renderer = gl::createRenderer(method, gl::rendererNeedsGl(method) ? f.context.get() : nullptr);
     renderer->setVolume(f.volume);
     renderer->setTransferFunction(f.tf);
-    RenderSettings s;
-    s.earlyTermination = 2.0;
+    RenderSettings base;
+    base.earlyTermination = 2.0;
+    // cpu also at a two-voxel step, where more rays take its finer layers
+    // (a ray's layers must not depend on which rays share its row).
+    std::vector<RenderSettings> settings = {base};
+    if (method == "cpu") {
+      settings.push_back(base);
+      settings.back().stepMm = 4.0 * defaultStepMm(*f.volume, f.scene);
+    }
+    for (const RenderSettings& s : settings)
     for (const Case& c : cases)
       for (ProjectionModel model : {ProjectionModel::Slit, ProjectionModel::Hybrid, ProjectionModel::Eye}) {
         int views = model == ProjectionModel::Eye ? 6 : c.g.slits;
-        std::string name = "render_display_" + method + "_" + c.name + "_" + projectionModelName(model);
+        std::string name = "render_display_" + method + "_" + c.name + "_" + projectionModelName(model) +
+                           (s.stepMm > 0.0 ? "_coarse" : "");
         auto oracle = renderFrame(*renderer, c.g, f.scene, s, model, views, false, defaultDepthRange(c.g));
         std::vector<ImageRGBA> direct(c.g.regions);
         DisplayRenderCallbacks cb;

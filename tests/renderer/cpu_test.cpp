@@ -249,12 +249,15 @@ TEST(Cpu, PlanEqualsViewsComposedColumnByColumn) {
   for (auto model : {multiview::ProjectionModel::Hybrid, multiview::ProjectionModel::Eye}) {
     auto owners = multiview::makeViews(g, model, 8);
     ImagePlan plan = framesPlan(g, model, owners);
+    // The default step, and two voxels (where more rays take finer layers).
+    for (double stepVoxels : {0.0, 2.0})
     for (RenderMode mode : {RenderMode::Composite, RenderMode::MaximumIntensity, RenderMode::Isosurface})
     for (bool share : {false, true}) {
       RenderSettings s;
       s.mode = mode;
       s.isoValue = 400.0;
       s.shareRowPlanes = share;
+      s.stepMm = stepVoxels * 2.0 * defaultStepMm(*vol, scene);
       ImagePlanResult frames = r->renderPlan(plan, scene, s);
       ASSERT_EQ(static_cast<int>(frames.images.size()), plan.images);
       std::vector<RenderResult> views;
@@ -273,9 +276,9 @@ TEST(Cpu, PlanEqualsViewsComposedColumnByColumn) {
               worstDepth = std::max(worstDepth, static_cast<double>(std::abs(gotDepth - wantDepth)));
           }
         }
-      std::printf("[cpu] plan of %s frames (%s%s): %d images, max abs %.3g, depth %.3g mm, %.3g samples\n",
+      std::printf("[cpu] plan of %s frames (%s%s, step %s): %d images, max abs %.3g, depth %.3g mm, %.3g samples\n",
                   multiview::projectionModelName(model).c_str(), renderModeName(mode).c_str(),
-                  share ? ", rows shared" : "", plan.images, worst,
+                  share ? ", rows shared" : "", stepVoxels > 0.0 ? "2 voxels" : "default", plan.images, worst,
                   worstDepth, frames.stats.samples);
       EXPECT_LE(worst, 1e-5);
       EXPECT_LE(worstDepth, 1e-3);
@@ -494,14 +497,12 @@ TEST(Cpu, RowSharingIsAsAccurateAsPerRayAgainstTheConvergedReference) {
 }
 
 // Rays along which a render's layer step would stretch past 1.25 steps
-// (the outer columns of full slit views): at steps up to a voxel they march
-// on their own (the shared path returns the per-ray path's pixels there, to
-// float rounding of the two ray set-ups); at longer steps they take the
-// layers of a finer grid (CpuRenderer.cpp, kFinerLayersFromVoxels), where
-// their samples lie 0.8 to 1 step apart, so on those pixels the shared path
-// is about as accurate against the converged reference as the per-ray path
-// (the bound above, over the oblique pixels alone), and it is in use there.
-TEST(Cpu, RowSharingTakesVeryObliqueRaysOnTheirOwnOrInFinerLayers) {
+// (the outer columns of full slit views) take the layers of a finer grid
+// (CpuRenderer.cpp, kMaxLayerStretch), where their samples lie 0.8 to 1
+// step apart, so on those pixels the shared path is about as accurate
+// against the converged reference as the per-ray path at every step (the
+// bound above, over the oblique pixels alone), and it is in use there.
+TEST(Cpu, RowSharingTakesVeryObliqueRaysInFinerLayers) {
   multiview::DisplayGeometry g = smallDisplay();
   auto vol = ctHead();
   Scene scene = displayScene(*vol, g, false, true);
@@ -560,12 +561,8 @@ TEST(Cpu, RowSharingTakesVeryObliqueRaysOnTheirOwnOrInFinerLayers) {
     EXPECT_GT(oblique, 1000);
     EXPECT_GT(covered, 500);
     EXPECT_GT(othersDiffering, others / 10) << "the shared path is in use for the other rays";
-    if (stepVoxels <= 1.0) {
-      EXPECT_LE(worstOblique, 1e-5) << stepVoxels;
-    } else {
-      EXPECT_LE(rmseOn, 1.75 * rmseOff) << stepVoxels;
-      EXPECT_GT(differing, covered / 2) << stepVoxels;
-    }
+    EXPECT_LE(rmseOn, 1.75 * rmseOff) << stepVoxels;
+    EXPECT_GT(differing, covered / 2) << stepVoxels << ": the finer layers are in use";
   }
 }
 

@@ -406,22 +406,20 @@ constexpr double kObliqueLinePointsPerVoxel = 2.0;
 // Rays whose length between two layers would exceed this many layer
 // spacings (the outer columns of full display views, (c - x) / P_h up to 4
 // on desktop-48) would be sampled that much more coarsely than the step
-// asks. Where the step is longer than kFinerLayersFromVoxels voxels they
-// take the layers of a finer grid (RowSharer): level m's layers are
-// kMaxLayerStretch^m times closer than the step, and a ray takes the
-// coarsest level on which its samples lie at most kFineStretch steps apart.
-// Otherwise, and beyond kMaxLayerLevel, they march on their own at the step.
+// asks. They take the layers of a finer grid (RowSharer): level m's layers
+// are kMaxLayerStretch^m times closer than the step, and a ray takes the
+// coarsest level on which its samples lie at most kFineStretch steps apart;
+// beyond kMaxLayerLevel they march on their own at the step.
 constexpr double kMaxLayerStretch = 1.25;
 constexpr int kMaxLayerLevel = 12;
 // Finer levels' rays sample at most one step apart (0.8 to 1 step), as the
-// per-ray path does: the finer layers cost no accuracy.
+// per-ray path does: the finer layers cost no accuracy. With their rays set
+// up in SIMD (cpu::setUpRowRays) they pay at every step: 16 full slit views
+// of the CT head 15% faster than marching those rays on their own at a
+// half-voxel step, 35% at one voxel, 7% at a quarter voxel
+// (bench_renderer_cpu CpuFrame16Views, 24 Dec 2026); until then they were
+// used only at steps over a voxel.
 constexpr double kFineStretch = 1.0;
-// Finer levels pay where the step is longer than a voxel (the per-ray
-// path's own set-up is then a large part of its rays' cost);
-// at a half-voxel step they cost 5% more than marching those rays on their
-// own, at one voxel the same, at two voxels 13% less (16 full slit views
-// of the CT head, bench_renderer_cpu CpuFrame16Views, 23 Dec 2026).
-constexpr double kFinerLayersFromVoxels = 1.0;
 // Line buffers index with exact float integers.
 constexpr double kMaxLinePoints = 1 << 23;
 
@@ -636,6 +634,7 @@ class RowSharer {
   std::vector<float>& origins_;
   std::vector<glm::vec4> rowRgba_;
   std::vector<float> rowDepth_;
+  std::vector<std::int32_t> fillFrom_, fillTo_;  // RowLines::fillFrom, fillTo
   std::vector<std::int32_t> layerSkip_;  // RowLines::skipNext
   std::vector<std::int32_t> brickOf_;     // RowLines::brickOf
   cpu::RowRays rays_;
@@ -930,16 +929,43 @@ double RowSharer::marchLevel(int level, double y) {
   lines.mLo = mLo;
   lines.stride = std::max(mHi - mLo + 1, 2);
   const double linePoints = static_cast<double>(lines.layers) * lines.stride;
-  // Finer levels hold the few oblique rays of a row: where their lines
-  // would hold more points than kLinePointsPerLayer per layer the rays take,
-  // the rays march on their own (the same samples' spacing, at the step).
-  constexpr double kLinePointsPerLayer = 4.0;
-  if (level > 0 && (linePoints > kLinePointsPerLayer * layersTaken || linePoints >= kMaxLinePoints)) {
+  // Lines past the float indices' range (finer levels only, over volumes
+  // of tens of thousands of voxels): the rays march on their own.
+  if (level > 0 && linePoints >= kMaxLinePoints) {
     for (int q = 0; q < count; ++q) fallback_.add(worldRay(columns_[q]), columns_[q]);
     return 0.0;
   }
   SV_CHECK(linePoints < kMaxLinePoints,
            concat("cpu renderer: a row's lines would hold ", lines.layers, " x ", lines.stride, " points"));
+  // Finer levels hold the few oblique rays of a row, whose lines would hold
+  // many points no ray reads: where they would hold more than
+  // kLinePointsPerLayer per layer the rays take, only the points each layer's
+  // rays read are filled (a ray's result does not depend on which other
+  // rays share its row, so a frame pixel equals its view's pixel).
+  constexpr double kLinePointsPerLayer = 4.0;
+  lines.fillFrom = lines.fillTo = nullptr;
+  if (level > 0 && linePoints > kLinePointsPerLayer * layersTaken) {
+    fillFrom_.assign(static_cast<std::size_t>(lines.layers), lines.stride);
+    fillTo_.assign(static_cast<std::size_t>(lines.layers), 0);
+    // The kernels' clamped coordinate (to float rounding: a point of
+    // margin each side) and its two points.
+    const float lo = std::max(lines.clampLo, static_cast<float>(lines.mLo));
+    const float hi = std::min(lines.clampHi, static_cast<float>(lines.mLo + lines.stride - 2));
+    for (int q = 0; q < count; ++q) {
+      const int j0 = std::max(static_cast<int>(b.jStart[q]), jMin), j1 = std::min(static_cast<int>(b.jEnd[q]), jMax);
+      const float mu0 = b.mu0[q], mu1 = b.mu1[q];
+      for (int jj = j0; jj <= j1; ++jj) {
+        const float mu = std::min(std::max(std::fma(static_cast<float>(jj), mu1, mu0), lo), hi);
+        const int m = static_cast<int>(std::floor(mu)) - lines.mLo;
+        std::int32_t& from = fillFrom_[jj - jMin];
+        std::int32_t& to = fillTo_[jj - jMin];
+        from = std::min(from, m - 1), to = std::max(to, m + 3);
+      }
+    }
+    for (int i = 0; i < lines.layers; ++i)
+      fillFrom_[i] = std::max(fillFrom_[i], 0), fillTo_[i] = std::min(fillTo_[i], lines.stride);
+    lines.fillFrom = fillFrom_.data(), lines.fillTo = fillTo_.data();
+  }
   const int padded = (count + cpu::kMaxLanes - 1) / cpu::kMaxLanes * cpu::kMaxLanes;
   for (int q = count; q < padded; ++q) {
     b.mu0[q] = b.mu1[q] = 0.0f;
@@ -1390,9 +1416,7 @@ ImagePlanResult CpuRenderer::renderPlan(const ImagePlan& plan, const Scene& scen
 double CpuRenderer::renderRows(const Scene& scene, const RowGeometry& geo, int height,
                                const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target) {
   std::vector<LayerGrid> grids;
-  const double voxelMm = 2.0 * defaultStepMm(*volume_, scene);
-  const int levels = setup_.stepMm > kFinerLayersFromVoxels * voxelMm * (1.0 + 1e-9) ? kMaxLayerLevel : 0;
-  for (int m = 0; m <= levels; ++m)
+  for (int m = 0; m <= kMaxLayerLevel; ++m)
     grids.push_back(layerGrid(setup_, scene, setup_.stepMm * std::pow(kMaxLayerStretch, -m)));
   std::vector<double> samples(static_cast<std::size_t>(height), 0.0);
   parallelFor(0, height, 1, [&](int y0, int y1) {

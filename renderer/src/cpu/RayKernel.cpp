@@ -553,6 +553,8 @@ void fillLinesImpl(const KernelVolume& vol, const RowLines& l) {
   for (int i = 0; i < l.layers; ++i) {
     float* out = l.values + static_cast<std::size_t>(i) * l.stride;
     const float* o = l.layerOrigin + 3 * i;
+    const int kBegin = l.fillFrom != nullptr ? l.fillFrom[i] : 0, kEnd = l.fillTo != nullptr ? l.fillTo[i] : l.stride;
+    if (kBegin >= kEnd) continue;
     if (l.rowsAlongX) {
       // Sampler's clamp and floor of y and z, once per line.
       const float y = std::min(std::max(o[1], 0.0f), vol.hiY), z = std::min(std::max(o[2], 0.0f), vol.hiZ);
@@ -564,34 +566,34 @@ void fillLinesImpl(const KernelVolume& vol, const RowLines& l) {
       const int hiX = static_cast<int>(vol.hiX);
       const hn::Rebind<std::int16_t, DF> d16;
       const VF vfy = hn::Set(df, fy), vfz = hn::Set(df, fz);
-      int k = 0;
+      int k = kBegin;
       auto scalar = [&](int kk) {
         const int x = std::min(std::max(l.mLo + kk, 0), hiX);
         out[kk] = bilinearScalar(p00, p10, p01, p11, x, fy, fz);
       };
       // Points left of voxel 0 and right of voxel hiX: the clamp, one by one.
-      for (; k < l.stride && l.mLo + k < 0; ++k) scalar(k);
-      for (; k + lanes <= l.stride && l.mLo + k + lanes - 1 <= hiX; k += lanes) {
+      for (; k < kEnd && l.mLo + k < 0; ++k) scalar(k);
+      for (; k + lanes <= kEnd && l.mLo + k + lanes - 1 <= hiX; k += lanes) {
         const int x = l.mLo + k;
         auto row = [&](const std::int16_t* p) { return hn::ConvertTo(df, hn::PromoteTo(di, hn::LoadU(d16, p + x))); };
         const VF a = row(p00), b = row(p10), c = row(p01), d = row(p11);
         const VF e = hn::MulAdd(vfy, hn::Sub(b, a), a), g = hn::MulAdd(vfy, hn::Sub(d, c), c);
         hn::StoreU(hn::MulAdd(vfz, hn::Sub(g, e), e), df, out + k);
       }
-      for (; k < l.stride; ++k) scalar(k);
+      for (; k < kEnd; ++k) scalar(k);
       continue;
     }
     const VF ox = hn::Set(df, o[0]), oy = hn::Set(df, o[1]), oz = hn::Set(df, o[2]);
     const VF sx = hn::Set(df, l.lineStep[0]), sy = hn::Set(df, l.lineStep[1]), sz = hn::Set(df, l.lineStep[2]);
     alignas(64) float tail[kMaxLanes];
-    for (int k = 0; k < l.stride; k += lanes) {
+    for (int k = kBegin; k < kEnd; k += lanes) {
       const VF m = hn::Add(iota, hn::Set(df, static_cast<float>(l.mLo + k)));
       const VF v = sample(hn::MulAdd(m, sx, ox), hn::MulAdd(m, sy, oy), hn::MulAdd(m, sz, oz));
-      if (k + lanes <= l.stride) {
+      if (k + lanes <= kEnd) {
         hn::StoreU(v, df, out + k);
       } else {
         hn::Store(v, df, tail);
-        for (int t = 0; k + t < l.stride; ++t) out[k + t] = tail[t];
+        for (int t = 0; k + t < kEnd; ++t) out[k + t] = tail[t];
       }
     }
   }

@@ -53,6 +53,11 @@ struct RowLines {
   const std::int32_t* skipNext = nullptr;
   const std::int32_t* brickOf = nullptr;
   int skipBricks = 0;
+  // fillLines fills points mLo + k of layer jBase + i for k in
+  // [fillFrom[i], fillTo[i]) only (null: every point); the rest keep what
+  // the buffer held. A point's value depends on its layer and m alone.
+  const std::int32_t* fillFrom = nullptr;
+  const std::int32_t* fillTo = nullptr;
 };
 
 // Fills every layer's line (mLo .. mLo + stride - 1) with trilinear samples.
