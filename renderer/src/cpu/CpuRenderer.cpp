@@ -415,9 +415,9 @@ constexpr int kMaxLayerLevel = 12;
 // Finer levels' rays sample at most one step apart (0.8 to 1 step), as the
 // per-ray path does: the finer layers cost no accuracy. With their rays set
 // up in SIMD (cpu::setUpRowRays) they pay at every step: 16 full slit views
-// of the CT head 15% faster than marching those rays on their own at a
-// half-voxel step, 35% at one voxel, 7% at a quarter voxel
-// (bench_renderer_cpu CpuFrame16Views, 24 Dec 2026); until then they were
+// of the CT head 17% faster than marching those rays on their own at a
+// half-voxel step, 29% at one voxel, 6% at a quarter voxel
+// (bench_renderer_cpu CpuFrame16Views, 23 Dec 2026, late); before that they were
 // used only at steps over a voxel.
 constexpr double kFineStretch = 1.0;
 // Line buffers index with exact float integers.

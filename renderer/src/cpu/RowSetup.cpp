@@ -44,6 +44,22 @@ hn::Mask<DF> narrow(MD m) {
 // a + px b, as the scalar code's glm expression (product, then sum).
 VD affine(DD dd, double a, double b, VD px) { return hn::Add(hn::Set(dd, a), hn::Mul(px, hn::Set(dd, b))); }
 
+// cutToBoxAndPlanes' slab test (RayInterval.h) without planes: narrows
+// [t0, t1] to the box [lo, hi] along o + t d; a lane parallel to an axis and
+// outside the box's slab leaves `live`.
+void cutToSlabs(const VD (&o)[3], const VD (&d)[3], const double (&lo)[3], const double (&hi)[3], VD& t0, VD& t1,
+                MD& live) {
+  const DD dd;
+  for (int a = 0; a < 3; ++a) {
+    const MD flat = hn::Eq(d[a], hn::Zero(dd));
+    const VD l = hn::Set(dd, lo[a]), h = hn::Set(dd, hi[a]);
+    live = hn::AndNot(hn::And(flat, hn::Or(hn::Lt(o[a], l), hn::Gt(o[a], h))), live);
+    const VD ta = hn::Div(hn::Sub(l, o[a]), d[a]), tb = hn::Div(hn::Sub(h, o[a]), d[a]);
+    t0 = hn::IfThenElse(flat, t0, hn::Max(t0, hn::Min(ta, tb)));
+    t1 = hn::IfThenElse(flat, t1, hn::Min(t1, hn::Max(ta, tb)));
+  }
+}
+
 }  // namespace
 
 void SetUpRowRays(const RowSetupParams& prm, const RowViewRun& run, const RowRays& rays, RowSetupOut& out) {
@@ -69,14 +85,7 @@ void SetUpRowRays(const RowSetupParams& prm, const RowViewRun& run, const RowRay
     MD live = hn::And(inRun, hn::And(hn::Gt(mmPerT, zero), hn::IsFinite(mmPerT)));
     // The box.
     VD t0 = zero, t1 = inf;
-    for (int a = 0; a < 3; ++a) {
-      const MD flat = hn::Eq(d[a], zero);
-      const VD lo = hn::Set(dd, prm.boxLo[a]), hi = hn::Set(dd, prm.boxHi[a]);
-      live = hn::AndNot(hn::And(flat, hn::Or(hn::Lt(o[a], lo), hn::Gt(o[a], hi))), live);
-      const VD ta = hn::Div(hn::Sub(lo, o[a]), d[a]), tb = hn::Div(hn::Sub(hi, o[a]), d[a]);
-      t0 = hn::IfThenElse(flat, t0, hn::Max(t0, hn::Min(ta, tb)));
-      t1 = hn::IfThenElse(flat, t1, hn::Min(t1, hn::Max(ta, tb)));
-    }
+    cutToSlabs(o, d, prm.boxLo, prm.boxHi, t0, t1, live);
     live = hn::And(live, hn::And(hn::Lt(t0, t1), hn::IsFinite(t1)));
     if (hn::AllFalse(dd, live)) continue;
     // Coarsest layers, and at least one layer inside the interval.
@@ -103,14 +112,7 @@ void SetUpRowRays(const RowSetupParams& prm, const RowViewRun& run, const RowRay
     VD jStart = jFirst, jEnd = jLast;
     if (prm.skipping) {
       VD ta = hn::Neg(inf), tb = inf;
-      for (int a = 0; a < 3; ++a) {
-        const MD flat = hn::Eq(d[a], zero);
-        const VD lo = hn::Set(dd, prm.occLo[a]), hi = hn::Set(dd, prm.occHi[a]);
-        live = hn::AndNot(hn::And(flat, hn::Or(hn::Lt(o[a], lo), hn::Gt(o[a], hi))), live);
-        const VD u1 = hn::Div(hn::Sub(lo, o[a]), d[a]), u2 = hn::Div(hn::Sub(hi, o[a]), d[a]);
-        ta = hn::IfThenElse(flat, ta, hn::Max(ta, hn::Min(u1, u2)));
-        tb = hn::IfThenElse(flat, tb, hn::Min(tb, hn::Max(u1, u2)));
-      }
+      cutToSlabs(o, d, prm.occLo, prm.occHi, ta, tb, live);
       live = hn::And(live, hn::Le(ta, tb));
       // One layer of margin each side for the float positions.
       const VD one = hn::Set(dd, 1.0);
