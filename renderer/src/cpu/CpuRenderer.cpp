@@ -528,46 +528,50 @@ struct RowScratch {
   std::vector<float> store, lines, origins;
 };
 
+// setUpRowRays' parameters for each level of the render's layer grids.
+std::vector<cpu::RowSetupParams> rowSetups(const Setup& s, const std::vector<LayerGrid>& grids, const RowGeometry& geo) {
+  const int maxLevel = static_cast<int>(grids.size()) - 1;
+  SV_CHECK(maxLevel <= cpu::kMaxSetupLevels, "cpu renderer: too many layer levels");
+  std::vector<cpu::RowSetupParams> setups(grids.size());
+  for (int m = 0; m <= maxLevel; ++m) {
+    cpu::RowSetupParams& p = setups[m];
+    const LayerGrid& g = grids[m];
+    for (int a = 0; a < 3; ++a) {
+      p.boxLo[a] = s.boxLo[a], p.boxHi[a] = s.boxHi[a];
+      if (s.occupied) {
+        // Oblique lines: rays read line points up to half a voxel away.
+        const double margin = g.aligned ? 0.0 : s.vol->spacingMm[a];
+        p.occLo[a] = s.occupied->lo[a] - margin, p.occHi[a] = s.occupied->hi[a] + margin;
+      }
+    }
+    p.skipping = s.occupied.has_value();
+    p.z0 = geo.z0, p.zRef = g.zRef, p.dZ = g.dZ;
+    // LayerGrid::mu and muAlong as one linear form.
+    if (g.aligned) {
+      p.muK0 = g.M0[g.axis], p.muK[0] = g.MX[g.axis], p.muK[1] = g.MY[g.axis], p.muK[2] = g.MZ[g.axis];
+    } else {
+      p.muK0 = 0.0, p.muK[0] = g.muPerX, p.muK[1] = p.muK[2] = 0.0;
+    }
+    p.level = m, p.levels = maxLevel;
+    p.maxStretchMm = kMaxLayerStretch * s.stepMm, p.fineMm = kFineStretch * s.stepMm;
+    for (int f = 0; f <= maxLevel; ++f) p.finerDZ[f] = grids[f].dZ;
+  }
+  return setups;
+}
+
 // Marches rows of rays on the shared lines. A ray whose piece between two
 // layers would be longer than kMaxLayerStretch steps (mm per unit of depth
 // above that: the outer columns of full display views) takes the layers of
-// a finer grid (a level, kMaxLayerStretch above) where the render has
-// finer levels, else marches on its own; the rays of one level in a row
-// share that level's lines.
+// a finer grid (a level, kMaxLayerStretch above), or beyond the finest
+// level marches on its own; the rays of one level in a row share that
+// level's lines.
 class RowSharer {
  public:
-  RowSharer(const Setup& s, const KernelParams& k, const std::vector<LayerGrid>& grids, const RowGeometry& geo,
-            RowScratch& scratch)
-      : s_(s), k_(k), grids_(grids), geo_(geo), fallback_(s, k), store_(scratch.store), lines_(scratch.lines),
-        origins_(scratch.origins) {
-    packets_ = s.settings.mode == RenderMode::Composite && !k.shading.enabled;
-    const int maxLevel = static_cast<int>(grids.size()) - 1;
-    SV_CHECK(maxLevel <= cpu::kMaxSetupLevels, "cpu renderer: too many layer levels");
-    levelSetup_.resize(grids.size());
-    for (int m = 0; m <= maxLevel; ++m) {
-      cpu::RowSetupParams& p = levelSetup_[m];
-      const LayerGrid& g = grids[m];
-      for (int a = 0; a < 3; ++a) {
-        p.boxLo[a] = s.boxLo[a], p.boxHi[a] = s.boxHi[a];
-        if (s.occupied) {
-          // Oblique lines: rays read line points up to half a voxel away.
-          const double margin = g.aligned ? 0.0 : s.vol->spacingMm[a];
-          p.occLo[a] = s.occupied->lo[a] - margin, p.occHi[a] = s.occupied->hi[a] + margin;
-        }
-      }
-      p.skipping = s.occupied.has_value();
-      p.z0 = geo.z0, p.zRef = g.zRef, p.dZ = g.dZ;
-      // LayerGrid::mu and muAlong as one linear form.
-      if (g.aligned) {
-        p.muK0 = g.M0[g.axis], p.muK[0] = g.MX[g.axis], p.muK[1] = g.MY[g.axis], p.muK[2] = g.MZ[g.axis];
-      } else {
-        p.muK0 = 0.0, p.muK[0] = g.muPerX, p.muK[1] = p.muK[2] = 0.0;
-      }
-      p.level = m, p.levels = maxLevel;
-      p.maxStretchMm = kMaxLayerStretch * s.stepMm, p.fineMm = kFineStretch * s.stepMm;
-      for (int f = 0; f <= maxLevel; ++f) p.finerDZ[f] = grids[f].dZ;
-    }
-  }
+  RowSharer(const Setup& s, const KernelParams& k, const std::vector<LayerGrid>& grids,
+            const std::vector<cpu::RowSetupParams>& setups, const RowGeometry& geo, RowScratch& scratch)
+      : s_(s), k_(k), grids_(grids), levelSetup_(setups), geo_(geo), fallback_(s, k),
+        packets_(s.settings.mode == RenderMode::Composite && !k.shading.enabled), store_(scratch.store),
+        lines_(scratch.lines), origins_(scratch.origins) {}
   // Renders row py of the columns (those the mask has); returns the samples taken.
   double row(int py, const std::vector<RowColumn>& columns, const PixelMask* mask, const RowTarget& target);
 
@@ -590,9 +594,8 @@ class RowSharer {
   double sample(const Pending& p, double t) const { return s_.vol->sampleTrilinear(p.o + t * p.d); }
   double tOf(const Pending& p, int j) const { return geo_.z0 - grids_[p.level].Z(j); }
   void resize(int count);
-  // Marches the pending rays of one level on its grid's lines (or hands
-  // them to the per-ray path where their lines would cost more than
-  // marching them on their own); returns the samples taken.
+  // Marches one level's rays (set up in SIMD or pending) on its grid's
+  // lines; returns the samples taken.
   double marchLevel(int level, double y);
   double grey(double v) const {
     if (!(s_.valueRange > 0.0)) return 0.0;
@@ -604,20 +607,20 @@ class RowSharer {
   const Setup& s_;
   const KernelParams& k_;
   const std::vector<LayerGrid>& grids_;  // [level m]: layers step / kMaxLayerStretch^m apart
+  const std::vector<cpu::RowSetupParams>& levelSetup_;  // [level m]: rowSetups
   const RowGeometry& geo_;
   RowTracer fallback_;
+  const bool packets_;  // the lock-step composite kernel marches the rows
   std::vector<Pending> pending_;
   std::vector<int> byLevel_, levelBegin_, fillAt_;  // pending_ indices by level: level m's at [levelBegin_[m], levelBegin_[m + 1])
   std::vector<Record> records_;  // level's rays from pending_, at RowRays index qBase + k (marchLevel)
-  bool packets_ = false;          // the lock-step composite kernel marches the rows
-  // Where the row's rays are set up in SIMD (row: simd_): per level its
-  // parameters; the level being marched (RowRays [0, set_.count)); the
-  // columns of levels m >= 1, by level (at [levelColumnBegin_[m], [m + 1])).
+  // Where the row's rays are set up in SIMD (row: simd_): the level being
+  // marched (RowRays [0, set_.count)); the columns of levels m >= 1, by
+  // level (at [levelColumnBegin_[m], [m + 1])).
   bool simd_ = false;
-  std::vector<cpu::RowSetupParams> levelSetup_;
   cpu::RowSetupOut set_;
   std::vector<std::int32_t> levelColumns_, levelColumnBegin_;
-  std::vector<std::int32_t> columns_, columnIndex_, leftover_, leftoverLevel_;  // per RowRays index its row column; setUpRowRays' leftovers
+  std::vector<std::int32_t> columns_, leftover_, leftoverLevel_;  // per RowRays index its row column; setUpRowRays' leftovers
   // One view's row in affine form (row: ray of column px = w0 + px w1).
   struct ViewRow {
     glm::dvec3 wo0{0.0}, wo1{0.0}, wd0{0.0}, wd1{0.0}, o0{0.0}, o1{0.0}, d0{0.0}, d1{0.0};
@@ -627,7 +630,8 @@ class RowSharer {
   const std::vector<RowColumn>* columnsOf_ = nullptr;
   const ViewRow& viewRow(int view);
   Ray worldRay(int column);  // the ray of row column `column` (the row's)
-  // setUpRowRays over the runs of neighbouring columns in cols[0, count).
+  // setUpRowRays over the runs of neighbouring columns in cols[0, count)
+  // (cols null: columns 0 .. count - 1).
   void setUpRuns(const cpu::RowSetupParams& p, const std::int32_t* cols, int count);
   std::vector<float>& store_;
   std::vector<float>& lines_;
@@ -694,11 +698,12 @@ void RowSharer::setUpRuns(const cpu::RowSetupParams& p, const std::int32_t* cols
   const std::vector<RowColumn>& columns = *columnsOf_;
   cpu::RowViewRun run;
   auto put = [](const glm::dvec3& v, double* to) { to[0] = v.x, to[1] = v.y, to[2] = v.z; };
+  auto col = [cols](int k) { return cols != nullptr ? cols[k] : k; };
   for (int k0 = 0, k1 = 0; k0 < count; k0 = k1) {
-    const int i0 = cols[k0];
+    const int i0 = col(k0);
     const RowColumn& c = columns[i0];
     for (k1 = k0 + 1; k1 < count; ++k1) {
-      const int i = cols[k1];
+      const int i = col(k1);
       if (i != i0 + (k1 - k0) || columns[i].view != c.view || columns[i].px != c.px + (k1 - k0)) break;
     }
     const ViewRow& v = viewRow(c.view);
@@ -721,11 +726,10 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
   const int maxLevel = static_cast<int>(grids_.size()) - 1;
   int topLevel = -1;
   auto column = [&](int i) {
-    const RowColumn& c = columns[i];
-    const ViewRow& v = viewRow(c.view);
-    const double px = c.px;
     Pending r;
-    r.w.origin = v.wo0 + px * v.wo1, r.w.direction = v.wd0 + px * v.wd1;
+    r.w = worldRay(i);
+    const ViewRow& v = viewRow(columns[i].view);
+    const double px = columns[i].px;
     r.mmPerT = glm::length(r.w.direction);
     if (!(r.mmPerT > 0.0) || !std::isfinite(r.mmPerT) || s_.boxEmpty) return;
     r.o = v.o0 + px * v.o1, r.d = v.d0 + px * v.d1;
@@ -754,9 +758,7 @@ double RowSharer::row(int py, const std::vector<RowColumn>& columns, const Pixel
     leftoverLevel_.resize(static_cast<std::size_t>(n) + 2 * cpu::kMaxLanes);
     set_ = cpu::RowSetupOut{};
     set_.columns = columns_.data(), set_.leftover = leftover_.data(), set_.leftoverLevel = leftoverLevel_.data();
-    columnIndex_.resize(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) columnIndex_[i] = i;
-    setUpRuns(levelSetup_[0], columnIndex_.data(), n);
+    setUpRuns(levelSetup_[0], nullptr, n);
     if (set_.count > 0) topLevel = 0;
     // The rays level 0 does not take: by level (a counting sort), or on
     // their own (shorter than a layer, or finer than every level).
@@ -1418,11 +1420,12 @@ double CpuRenderer::renderRows(const Scene& scene, const RowGeometry& geo, int h
   std::vector<LayerGrid> grids;
   for (int m = 0; m <= kMaxLayerLevel; ++m)
     grids.push_back(layerGrid(setup_, scene, setup_.stepMm * std::pow(kMaxLayerStretch, -m)));
+  const std::vector<cpu::RowSetupParams> setups = rowSetups(setup_, grids, geo);
   std::vector<double> samples(static_cast<std::size_t>(height), 0.0);
   parallelFor(0, height, 1, [&](int y0, int y1) {
     // One sharer per thread, kept between rows and renders (its buffers).
     thread_local RowScratch scratch;
-    RowSharer sharer(setup_, kernel_, grids, geo, scratch);
+    RowSharer sharer(setup_, kernel_, grids, setups, geo, scratch);
     for (int y = y0; y < y1; ++y) samples[y] = sharer.row(y, columns, mask, target);
   });
   double total = 0.0;
